@@ -1,0 +1,1 @@
+"""Packaged MJCF assets (installed as ``tactile_envs.assets``)."""

@@ -1,0 +1,1 @@
+"""Hand-coded thesis policies, baselines and learned-agent wrappers."""

@@ -1,0 +1,1 @@
+"""Gymnasium environment classes."""

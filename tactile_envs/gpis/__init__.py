@@ -1,0 +1,1 @@
+"""Gaussian Process Implicit Surfaces (thesis Chapter 3, Appendix A). numpy/scipy only."""

@@ -1,0 +1,1 @@
+"""Object library: procedural shapes, mugs, mesh loading and ground truth."""

@@ -1,0 +1,1 @@
+"""MuJoCo simulation layer: WAM + BarrettHand model assembly, kinematics, touch execution."""
