@@ -1,1 +1,31 @@
-"""Hand-coded thesis policies, baselines and learned-agent wrappers."""
+"""Hand-coded thesis policies, baselines and learned-agent wrappers.
+
+Exploration (thesis Chapter 3): :class:`RandomTouch`, :class:`MaxVariance`,
+:class:`MutualInformation` (Table 3.1), :class:`MultiFidelity` (Table 3.2, the thesis's sampler)
+and :class:`GreedyOracle` (ground-truth look-ahead upper bound); :func:`run_episode` runs one on
+``TactileExploration-v0``. Grasp planning (Chapter 4): :mod:`policies.som`.
+"""
+
+from .exploration import (
+    GreedyOracle,
+    MaxVariance,
+    MultiFidelity,
+    MutualInformation,
+    Policy,
+    RandomTouch,
+    thesis_candidates,
+)
+from .rollout import POLICIES, make_policy, run_episode
+
+__all__ = [
+    "POLICIES",
+    "GreedyOracle",
+    "MaxVariance",
+    "MultiFidelity",
+    "MutualInformation",
+    "Policy",
+    "RandomTouch",
+    "make_policy",
+    "run_episode",
+    "thesis_candidates",
+]

@@ -13,4 +13,14 @@ from __future__ import annotations
 
 __version__ = "0.1.0"
 
-ENV_IDS: tuple[str, ...] = ()
+from gymnasium.envs.registration import register, registry
+
+#: Every environment id this package registers (tests parametrize over it).
+ENV_IDS: tuple[str, ...] = ("TactileExploration-v0",)
+
+if "TactileExploration-v0" not in registry:
+    register(
+        id="TactileExploration-v0",
+        entry_point="tactile_envs.envs.tactile_exploration:TactileExplorationEnv",
+        max_episode_steps=50,
+    )

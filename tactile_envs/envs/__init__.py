@@ -1,1 +1,5 @@
-"""Gymnasium environment classes."""
+"""Gymnasium environment classes (thin: they compose objects, sim and the GPIS estimate)."""
+
+from .tactile_exploration import TactileExplorationEnv
+
+__all__ = ["TactileExplorationEnv"]

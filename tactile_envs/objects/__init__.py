@@ -1,1 +1,58 @@
-"""Object library: procedural shapes, mugs, mesh loading and ground truth."""
+"""Object library: procedural shapes, mugs, mesh loading and ground truth (physics-free).
+
+Every object is a :class:`ShapeObject` in the resting frame (x, y centred on the bounding box,
+bottom at z = 0, +z up, metres) with a watertight mesh, reference surface points and normals, a
+vectorised signed distance (negative inside, Eq. 3.1), exact ray intersection, its bounds, region
+of interest and six extreme points (the thesis's initial touches)::
+
+    from tactile_envs.objects import make_object
+    duck = make_object("duck")                 # the default object of the main job
+    mug = make_object("mug_donald_duck")       # Table 4.5 dimensions, handle towards +x
+    bunny = make_object("../shared/data/meshes/bunny.obj", size=0.15)
+"""
+
+from tactile_envs.objects.builtin import (
+    BUILTIN_DEFAULT_SIZES,
+    BUILTIN_NAMES,
+    duck_field,
+    teapot_field,
+)
+from tactile_envs.objects.mesh_io import (
+    MESH_SUFFIXES,
+    MeshFileNotFoundError,
+    MeshLoadError,
+    load_mesh_object,
+)
+from tactile_envs.objects.mugs import (
+    MUG_DIMENSIONS_CM,
+    NOVEL_MUGS,
+    TRAINING_MUGS,
+    MugObject,
+    make_mug,
+    mug_name,
+)
+from tactile_envs.objects.registry import DEFAULT_OBJECT, clear_cache, list_objects, make_object
+from tactile_envs.objects.shape import RayHit, ShapeObject
+
+__all__ = [
+    "BUILTIN_DEFAULT_SIZES",
+    "BUILTIN_NAMES",
+    "DEFAULT_OBJECT",
+    "MESH_SUFFIXES",
+    "MUG_DIMENSIONS_CM",
+    "NOVEL_MUGS",
+    "TRAINING_MUGS",
+    "MeshFileNotFoundError",
+    "MeshLoadError",
+    "MugObject",
+    "RayHit",
+    "ShapeObject",
+    "clear_cache",
+    "duck_field",
+    "list_objects",
+    "load_mesh_object",
+    "make_mug",
+    "make_object",
+    "mug_name",
+    "teapot_field",
+]

@@ -1,0 +1,64 @@
+"""Render the WAM + BarrettHand touching a mug (physics mode) to ``docs/images/touch_mug.png``.
+
+python scripts/render_touch_mug.py [--out docs/images/touch_mug.png] [--width 1200 --height 900]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import tempfile
+from pathlib import Path
+
+os.environ.setdefault("MUJOCO_GL", "osmesa")
+
+import matplotlib.pyplot as plt
+import mujoco
+import numpy as np
+
+from tactile_envs.objects import make_object
+from tactile_envs.sim import TouchExecutor, build_scene
+
+
+def main(argv: list[str] | None = None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument(
+        "--out", default=str(Path(__file__).resolve().parent.parent / "docs/images/touch_mug.png")
+    )
+    ap.add_argument("--width", type=int, default=1200)
+    ap.add_argument("--height", type=int, default=900)
+    args = ap.parse_args(argv)
+    obj = make_object("mug_thermos")
+    scene = build_scene(obj)
+    # touch the mug body's side facing the camera (-y), a third of the way up, handle at +x
+    z = 0.6 * obj.bounds[1, 2]
+    probe = TouchExecutor(scene, "ray").touch(scene.object_to_world([0.0, -0.08, z]), [0, 1.0, 0])
+    res = TouchExecutor(scene, "physics").touch(probe.point, np.array([0.0, 1.0, 0.0]))
+    print(
+        f"touch: {res.status} at {np.round(res.point, 4)} pad {res.pad} cell {res.cell} "
+        f"force {res.force:.2f} N travel {res.travel * 1000:.1f} mm"
+    )
+    scene.set_markers([res.point], radius=0.004, rgba=(0.95, 0.1, 0.1, 1.0))
+    cam = mujoco.MjvCamera()
+    cam.type = mujoco.mjtCamera.mjCAMERA_FREE
+    cam.lookat[:] = res.point + [0.0, -0.06, 0.16]
+    cam.distance = 1.0
+    cam.azimuth = 150.0
+    cam.elevation = -12.0
+    img = scene.render(args.width, args.height, camera=cam)
+    scene.close()
+    out = Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=out.parent, suffix=".png")
+    os.close(fd)
+    try:
+        plt.imsave(tmp, img)
+        os.replace(tmp, out)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+    print(f"wrote {out}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,318 @@
+"""The state of a tactile shape estimate: GPIS posterior, estimated surface and touch candidates.
+
+This is the physics-free object that the :class:`~tactile_envs.envs.TactileExplorationEnv` keeps
+per episode and that the thesis policies (``policies/``) can also drive directly, without any
+simulator: add touches, read the estimated surface (Eq. 3.9), score candidate touch points by
+posterior variance (Eq. 3.8), mutual-information gain (Eq. 3.14) and surface variation
+(Eq. 3.18), and compute the multi-fidelity weight alpha (Eq. 3.22).
+
+Coordinates: every public method takes and returns *world* coordinates (metres) unless its name
+says ``normalised``; the GPIS itself works in the normalised coordinates of the region of interest
+(:class:`~tactile_envs.gpis.Region`: longest side = 2 units), so the thesis's hyperparameters
+(sigma_l 0.2-0.3, sigma_eps^2 0.01-0.05) carry over to objects of any size.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+from typing import Literal
+
+import numpy as np
+
+from .gpis import (
+    EstimatedSurface,
+    GPISPosterior,
+    Region,
+    SquaredExponentialKernel,
+    estimate_surface,
+    mi_denominators,
+    multi_fidelity_weight,
+    shape_metrics,
+    surface_variation,
+)
+
+__all__ = ["EstimatorConfig", "ShapeEstimator", "farthest_point_sampling"]
+
+
+@dataclass(frozen=True)
+class EstimatorConfig:
+    """Hyperparameters of a :class:`ShapeEstimator` (thesis defaults where it gives them).
+
+    Attributes
+    ----------
+    resolution:
+        Grid points per axis of the posterior mean/variance grid ``R`` (thesis: 41 for the duck,
+        51 for the bunny; 32 keeps RL observations small).
+    sigma_0, sigma_l, noise_var:
+        SE kernel of Eq. (3.4) in normalised units; ``noise_var`` is sigma_eps^2.
+    prior_mean:
+        ``0.0`` (the thesis's zero mean with Williams-Fitzgibbon anchors) or ``"sphere"`` (a sphere
+        fitted to the touches; removes most spurious far level-set pieces, see DESIGN.md).
+    surface_keep:
+        Which level-set components form the estimated surface (``"enclosing"`` drops pieces that
+        do not enclose the interior anchor).
+    k_neighbours:
+        Neighbourhood size ``k`` of the surface variation (Eq. 3.15).
+    free_space:
+        Add the start of each approach line (where the fingertip moved through free space) as an
+        exterior observation ``y = +1``.
+    grid_dtype:
+        ``"float32"`` (default; within 1e-5 of float64) or ``"float64"`` storage of the grid state.
+    """
+
+    resolution: int = 32
+    sigma_0: float = 1.0
+    sigma_l: float = 0.25
+    noise_var: float = 0.05
+    prior_mean: float | Literal["sphere"] = "sphere"
+    surface_keep: Literal["all", "enclosing", "largest"] = "enclosing"
+    k_neighbours: int = 16
+    free_space: bool = True
+    grid_dtype: Literal["float32", "float64"] = "float32"
+
+    def kernel(self) -> SquaredExponentialKernel:
+        """The SE kernel of Eq. (3.4) with these hyperparameters."""
+        return SquaredExponentialKernel(self.sigma_0, self.sigma_l, self.noise_var)
+
+    def replace(self, **changes: object) -> EstimatorConfig:
+        """A copy with some fields changed (unknown names raise ``TypeError``)."""
+        return replace(self, **changes)
+
+
+def farthest_point_sampling(points: np.ndarray, k: int, *, start: int = 0) -> np.ndarray:
+    """Indices of ``k`` points chosen greedily, each farthest from those already chosen.
+
+    Deterministic given ``start``; returns all indices (in FPS order) when ``k >= len(points)``.
+    Cost O(k n) with one vectorised distance update per pick.
+    """
+    pts = np.asarray(points, dtype=np.float64)
+    n = len(pts)
+    if n == 0:
+        return np.zeros(0, dtype=np.int64)
+    k = min(int(k), n)
+    chosen = np.empty(k, dtype=np.int64)
+    chosen[0] = int(start) % n
+    dist = np.sum((pts - pts[chosen[0]]) ** 2, axis=1)
+    for i in range(1, k):
+        chosen[i] = int(np.argmax(dist))
+        np.minimum(dist, np.sum((pts - pts[chosen[i]]) ** 2, axis=1), out=dist)
+    return chosen
+
+
+@dataclass
+class _Cache:
+    surface: EstimatedSurface | None = None
+    surface_world: np.ndarray | None = None
+    nu: float | None = None
+    extra: dict = field(default_factory=dict)
+
+
+class ShapeEstimator:
+    """GPIS shape estimate of one object from touches (thesis Section 3.2, Table 3.2 steps 3-9).
+
+    Parameters
+    ----------
+    region:
+        The region of interest ``Upsilon`` (world coordinates) that contains the object.
+    config:
+        :class:`EstimatorConfig`; defaults follow the thesis (sigma_0 = 1, sigma_l = 0.25,
+        sigma_eps^2 = 0.05).
+    interior_anchor:
+        World point known to be inside the object (Williams & Fitzgibbon's y = -1 anchor); default
+        the region's centre.
+    """
+
+    def __init__(
+        self,
+        region: Region,
+        config: EstimatorConfig | None = None,
+        *,
+        interior_anchor: np.ndarray | None = None,
+    ) -> None:
+        if not isinstance(region, Region):
+            raise TypeError(
+                f"region must be a tactile_envs.gpis.Region, got {type(region).__name__}"
+            )
+        self.region = region
+        self.config = EstimatorConfig() if config is None else config
+        if not isinstance(self.config, EstimatorConfig):
+            raise TypeError(f"config must be an EstimatorConfig, got {type(config).__name__}")
+        if self.config.grid_dtype not in ("float32", "float64"):
+            raise ValueError(
+                f"grid_dtype must be 'float32' or 'float64', got {self.config.grid_dtype!r}"
+            )
+        self.kernel = self.config.kernel()
+        anchor = None if interior_anchor is None else region.to_normalised(interior_anchor)
+        self.posterior = GPISPosterior.for_region(
+            region,
+            self.config.resolution,
+            self.kernel,
+            prior_mean=self.config.prior_mean,
+            interior_anchor=anchor,
+            grid_dtype=np.dtype(self.config.grid_dtype),
+        )
+        self._touches: list[np.ndarray] = []
+        self._cache = _Cache()
+
+    # ------------------------------------------------------------------ updates
+    def add_touch(self, point: np.ndarray, *, free_space: np.ndarray | None = None) -> None:
+        """Condition on a surface contact ``point`` (y = 0) and optional free-space points (y = +1).
+
+        ``free_space`` (world, (3,) or (k, 3)) are points the fingertip passed through before the
+        contact; they are used only when ``config.free_space`` is set and they lie in the region.
+        """
+        p = self._world_point(point, "point")
+        self.posterior.add_surface_point(self.region.to_normalised(p))
+        self._touches.append(p)
+        if free_space is not None:
+            self.add_free_space(free_space)
+        self._cache = _Cache()
+
+    def add_free_space(self, points: np.ndarray) -> None:
+        """Exterior evidence: points known to be outside the object (y = +1), e.g. a missed line."""
+        if not self.config.free_space:
+            return
+        pts = np.atleast_2d(np.asarray(points, dtype=np.float64))
+        if pts.shape[-1] != 3 or not np.all(np.isfinite(pts)):
+            raise ValueError(
+                f"free-space points must be finite (k, 3) world points, got {points!r}"
+            )
+        inside = self.region.contains(pts)
+        if np.any(inside):
+            self.posterior.add_exterior_points(self.region.to_normalised(pts[inside]))
+            self._cache = _Cache()
+
+    # ------------------------------------------------------------------ state
+    @property
+    def touches(self) -> np.ndarray:
+        """World positions of the surface contacts so far, shape (n, 3)."""
+        return np.array(self._touches).reshape(-1, 3)
+
+    @property
+    def n_touches(self) -> int:
+        """Number of surface contacts conditioned on."""
+        return len(self._touches)
+
+    def mean_grid(self) -> np.ndarray:
+        """Posterior mean ``mu`` of Eq. (3.7) on the R^3 grid (a view: do not modify)."""
+        return self.posterior.mean_grid()
+
+    def variance_grid(self) -> np.ndarray:
+        """Posterior variance ``V`` of Eq. (3.8) on the R^3 grid (a view: do not modify)."""
+        return self.posterior.variance_grid()
+
+    @property
+    def surface(self) -> EstimatedSurface:
+        """Estimated surface (Eq. 3.9) in normalised coordinates, cached until the next touch."""
+        if self._cache.surface is None:
+            self._cache.surface = estimate_surface(self.posterior, keep=self.config.surface_keep)
+        return self._cache.surface
+
+    @property
+    def surface_points(self) -> np.ndarray:
+        """Estimated-surface points in world coordinates, shape (m, 3)."""
+        if self._cache.surface_world is None:
+            self._cache.surface_world = self.region.to_world(self.surface.vertices)
+        return self._cache.surface_world
+
+    @property
+    def surface_normals(self) -> np.ndarray:
+        """Outward unit normals at :attr:`surface_points` (the mean's gradient direction)."""
+        return self.surface.normals
+
+    def mean_variance(self) -> float:
+        """``nu_n = tr(V(X | X_sn)) / N``, the mean predicted variance over the grid (Eq. 3.22)."""
+        if self._cache.nu is None:
+            self._cache.nu = float(self.posterior.mean_variance())
+        return self._cache.nu
+
+    def alpha(self) -> float:
+        """Multi-fidelity weight ``alpha_{n+1}`` of Eq. (3.22) (nu normalised by sigma_0^2)."""
+        return multi_fidelity_weight(self.mean_variance(), self.kernel.sigma_0)
+
+    # ------------------------------------------------------------------ candidates
+    def candidate_indices(self, k: int) -> np.ndarray:
+        """Indices into :attr:`surface_points` of ``k`` candidates by farthest-point sampling.
+
+        FPS spreads candidates evenly over the estimated surface and is deterministic: it starts
+        from the surface point of highest posterior variance.
+        """
+        surf = self.surface
+        if surf.is_empty:
+            return np.zeros(0, dtype=np.int64)
+        if "start" not in self._cache.extra:
+            _, var = self.posterior.predict(surf.vertices)
+            self._cache.extra["start"] = int(np.argmax(var))
+        return farthest_point_sampling(surf.vertices, k, start=self._cache.extra["start"])
+
+    def candidate_features(
+        self, points: np.ndarray, *, normalised: bool = False
+    ) -> dict[str, np.ndarray]:
+        """Posterior variance, MI gain phi (Eq. 3.14) and surface variation gamma (Eq. 3.18).
+
+        ``points`` are candidate touch points (normally on the estimated surface). The MI
+        denominator conditions each candidate on the *other* candidates only, with their prior
+        covariance (DESIGN.md's reading of Eq. 3.14). gamma uses the ``k`` nearest estimated-surface
+        points around each candidate.
+        """
+        pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+        u = pts if normalised else self.region.to_normalised(pts)
+        m = len(u)
+        if m == 0:
+            z = np.zeros(0)
+            return {"variance": z, "mi_gain": z.copy(), "surface_variation": z.copy()}
+        _, var = self.posterior.predict(u)
+        var = np.maximum(var, 0.0)
+        nv = self.kernel.noise_var
+        den = mi_denominators(u, self.kernel)
+        phi = 0.5 * np.log((var + nv) / den)
+        surf = self.surface.vertices
+        k = min(self.config.k_neighbours, len(surf))
+        if k >= 3:
+            gamma = surface_variation(surf, k, query_points=u)
+        else:
+            gamma = np.zeros(m)
+        return {"variance": var, "mi_gain": phi, "surface_variation": np.asarray(gamma)}
+
+    # ------------------------------------------------------------------ evaluation
+    def metrics(
+        self,
+        reference_points: np.ndarray,
+        *,
+        reference_gamma: np.ndarray | None = None,
+        reference_occupancy: np.ndarray | None = None,
+        featured_share: float = 0.2,
+    ) -> dict[str, float]:
+        """Reconstruction error against the true surface (Hausdorff Eq. 3.35, Chamfer, featured
+        Hausdorff, F-score, and IoU when ``reference_occupancy`` (the true inside-mask on this
+        estimator's grid) is given); distances in metres and normalised by the bbox diagonal."""
+        occ = None
+        if reference_occupancy is not None:
+            occ = (np.asarray(reference_occupancy, bool), self.mean_grid() < 0.0)
+        return shape_metrics(
+            reference_points,
+            self.surface_points,
+            reference_gamma=reference_gamma,
+            occupancy=occ,
+            featured_share=featured_share,
+            k=self.config.k_neighbours,
+        )
+
+    def copy(self) -> ShapeEstimator:
+        """An independent copy (cheap: the posterior shares its immutable grid blocks)."""
+        new = object.__new__(ShapeEstimator)
+        new.region = self.region
+        new.config = self.config
+        new.kernel = self.kernel
+        new.posterior = self.posterior.copy()
+        new._touches = list(self._touches)
+        new._cache = _Cache()
+        return new
+
+    # ------------------------------------------------------------------ helpers
+    @staticmethod
+    def _world_point(point: np.ndarray, name: str) -> np.ndarray:
+        p = np.asarray(point, dtype=np.float64)
+        if p.shape != (3,) or not np.all(np.isfinite(p)):
+            raise ValueError(f"{name} must be a finite 3-vector, got {point!r}")
+        return p.copy()

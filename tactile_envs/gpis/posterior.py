@@ -1,0 +1,664 @@
+"""Incremental GPIS posterior (Eq. 3.7, 3.8) on a regular grid, one touch at a time.
+
+State, after ``n`` observations ``X`` with values ``Y`` (Eq. 3.3) and prior mean ``m``:
+
+* ``L``: lower Cholesky factor of ``Sigma_XX = K(X, X) + diag(sigma_eps^2)`` (Eq. 3.4);
+* ``w = L^-1 (Y - m(X))``;
+* ``V = L^-1 K(X, grid)`` (n x G), kept in fixed-size row blocks;
+* the grid mean ``mu = m(grid) + V^T w`` (Eq. 3.7) and variance ``sigma_0^2 - sum_i V_i^2`` (Eq. 3.8).
+
+Appending k observations adds k rows to ``L`` (O(n^2 k)), k entries to ``w`` and k rows to ``V``
+(one pass over ``V``: O(n G k)), and updates ``mu`` and the variance by the new rows only. This is
+the efficient form of the thesis's sequential GPR (Eq. 3.26, 3.29; :mod:`.sequential`): the new row
+of ``V`` is exactly ``Sigma(grid, x_n | X_{n-1}) / sqrt(V(x_n | X_{n-1}))``, so
+``variance -= row^2`` *is* Eq. (3.29) and ``mean += row * w_n`` is Eq. (3.26). A touch therefore
+costs O(n^2 + nG) instead of the O(n^3 + n^2 G) of a refit. On a regular grid the SE kernel is
+separable per axis, so ``K(x_new, grid)`` costs three 1-D exponentials and an outer product.
+
+Rows once written are never changed, so :meth:`GPISPosterior.copy` shares all full blocks of ``V``
+with the original (copy-on-write for the partly filled last one): cheap enough for one-step
+look-ahead policies.
+"""
+
+from __future__ import annotations
+
+import numbers
+from typing import Literal
+
+import numpy as np
+import scipy.linalg
+
+from ._validation import point_array, points_array, positive_float, positive_int, values_array
+from .kernel import SquaredExponentialKernel
+from .prior import ConstantMean, PriorMean, SphereMean, fit_sphere
+from .region import Region, RegularGrid
+
+__all__ = ["DEFAULT_ANCHORS", "GPISPosterior", "robust_cholesky"]
+
+DEFAULT_ANCHORS = "williams-fitzgibbon"
+"""Default anchors: interior y = -1 at the grid centre, exterior y = +1 on the box boundary."""
+
+_JITTER_FLOOR = 1e-10  # relative to sigma_0^2
+
+
+def robust_cholesky(
+    a: np.ndarray, *, scale: float = 1.0, max_tries: int = 12
+) -> tuple[np.ndarray, float]:
+    """Lower Cholesky factor of a symmetric matrix, adding diagonal jitter only if needed.
+
+    Tries ``a`` as is; if that fails, or a pivot ``L_ii^2`` falls below ``1e-10 * scale`` (a
+    near-singular factor whose solves would amplify rounding error), adds
+    ``jitter = 1e-10 * scale * 10^t`` for t = 0, 1, ... (``scale`` ~ the matrix's typical
+    diagonal). Returns ``(L, jitter)``; raises ``numpy.linalg.LinAlgError`` if even
+    ``1e-10 * scale * 10^(max_tries - 1)`` does not help.
+    """
+    floor = _JITTER_FLOOR * scale
+    try:
+        chol = scipy.linalg.cholesky(a, lower=True, check_finite=False)
+        if np.min(np.diag(chol)) ** 2 >= floor:
+            return chol, 0.0
+    except np.linalg.LinAlgError:
+        pass
+    eye = np.eye(a.shape[0])
+    for t in range(max_tries):
+        jitter = floor * 10.0**t
+        try:
+            chol = scipy.linalg.cholesky(a + jitter * eye, lower=True, check_finite=False)
+        except np.linalg.LinAlgError:
+            continue
+        if np.min(np.diag(chol)) ** 2 >= 0.5 * floor:
+            return chol, jitter
+    raise np.linalg.LinAlgError(
+        f"matrix not positive definite even with jitter {jitter:.3g} (diag min {np.min(np.diag(a))!r})"
+    )
+
+
+class GPISPosterior:
+    """Gaussian Process Implicit Surface posterior, updated one observation (or batch) at a time.
+
+    Observation values follow Eq. (3.1): ``0`` on the surface, ``< 0`` inside (interior anchors,
+    ``-1``), ``> 0`` outside (exterior points and free space passed through on an approach line,
+    ``+1``). All points are in the coordinates of ``grid`` -- use :meth:`for_region` to work in the
+    normalised coordinates of a :class:`Region` (and ``region.to_normalised`` on world points).
+
+    Parameters
+    ----------
+    kernel:
+        :class:`SquaredExponentialKernel` (default 1, 0.25, 0.05, the thesis's values).
+    grid:
+        :class:`RegularGrid` on which the mean and variance are kept up to date, or ``None`` to
+        keep only the factorisation (then use :meth:`predict`).
+    prior_mean:
+        ``m(x)``: a number (constant mean, the thesis uses 0), a :class:`PriorMean`, or
+        ``"sphere"`` (default): the signed distance to a sphere fitted (:func:`fit_sphere`) to the
+        surface touches with its radius scaled by ``sphere_radius_scale`` (default 0.8), refitted
+        after a batch that adds surface points once there are ``>= 4`` (zero mean before that),
+        whenever the fit has moved by more than ``sphere_refit_tol`` (centre shift + radius
+        change, default 0.01 grid units). Refitting changes ``w`` and the mean only: O(n^2 + nG),
+        i.e. a second pass over ``V``; pass ``0.0`` for the thesis's zero mean and the cheapest
+        update.
+    anchors:
+        ``"williams-fitzgibbon"`` (default, Williams & Fitzgibbon 2007, the thesis's [4]): an
+        interior anchor ``y = -1`` at ``interior_anchor`` (default the grid centre) and exterior
+        anchors ``y = +1`` at the boundary points of a ``boundary_per_axis^3`` lattice over the
+        grid box (3: 26 points, corners + edge midpoints + face centres). ``None`` adds nothing.
+    grid_dtype:
+        ``np.float64`` or ``np.float32`` storage of ``V`` (the grid mean/variance accumulate in
+        float64 either way; float32 halves memory and the per-touch memory traffic).
+    block_rows:
+        Rows of ``V`` per storage block (memory is allocated one block at a time).
+
+    Defaults, chosen by measurement (bunny scaled to 1.5 units in [-1, 1]^3, 41^3 grid,
+    kernel (1, 0.25, 0.05), the six true extreme points + random surface touches, each touch also
+    giving one free-space point y = +1 at 0.2 along the outward normal; mean of 6 seeds, Hausdorff
+    as a share of the bounding-box diagonal, 20 / 50 touches): zero mean + W&F anchors 0.229 /
+    0.156; sphere prior (radius x1.0) 0.177 / 0.117; sphere prior (radius x0.8) 0.156 / 0.112.
+    Without free-space points: zero mean + 8 corner anchors 0.320 / 0.333, + 26 boundary anchors
+    0.209 / 0.200 (the far-field mean hovers at 0 and the level set bulges out: pitfall 1),
+    sphere x0.8 0.148 / 0.128.
+    """
+
+    def __init__(
+        self,
+        kernel: SquaredExponentialKernel | None = None,
+        grid: RegularGrid | None = None,
+        *,
+        prior_mean: float | PriorMean | Literal["sphere"] | None = "sphere",
+        anchors: Literal["williams-fitzgibbon"] | None = DEFAULT_ANCHORS,
+        interior_anchor: np.ndarray | None = None,
+        boundary_per_axis: int = 3,
+        grid_dtype: type | np.dtype = np.float64,
+        block_rows: int = 32,
+        sphere_radius_scale: float = 0.8,
+        sphere_refit_tol: float = 0.01,
+        region: Region | None = None,
+    ) -> None:
+        if kernel is None:
+            kernel = SquaredExponentialKernel()
+        if not isinstance(kernel, SquaredExponentialKernel):
+            raise TypeError(f"kernel must be a SquaredExponentialKernel, got {type(kernel).__name__}")
+        if grid is not None and not isinstance(grid, RegularGrid):
+            raise TypeError(f"grid must be a RegularGrid or None, got {type(grid).__name__}")
+        if region is not None and not isinstance(region, Region):
+            raise TypeError(f"region must be a Region or None, got {type(region).__name__}")
+        dtype = np.dtype(grid_dtype)
+        if dtype not in (np.dtype(np.float64), np.dtype(np.float32)):
+            raise ValueError(f"grid_dtype must be float64 or float32, got {grid_dtype!r}")
+        if anchors not in (None, DEFAULT_ANCHORS):
+            raise ValueError(f"anchors must be {DEFAULT_ANCHORS!r} or None, got {anchors!r}")
+        self.kernel = kernel
+        self.grid = grid
+        self.region = region
+        self.grid_dtype = dtype
+        self.block_rows = positive_int(block_rows, "block_rows")
+        self.sphere_radius_scale = positive_float(sphere_radius_scale, "sphere_radius_scale")
+        self.sphere_refit_tol = positive_float(sphere_refit_tol, "sphere_refit_tol", allow_zero=True)
+        self._auto_sphere = False
+        if isinstance(prior_mean, str):
+            if prior_mean != "sphere":
+                raise ValueError(f"prior_mean string must be 'sphere', got {prior_mean!r}")
+            self._auto_sphere = True
+            prior_mean = ConstantMean(0.0)
+        elif prior_mean is None:
+            prior_mean = ConstantMean(0.0)
+        elif isinstance(prior_mean, numbers.Real) and not isinstance(prior_mean, bool):
+            prior_mean = ConstantMean(float(prior_mean))
+        elif not isinstance(prior_mean, PriorMean):
+            raise TypeError(
+                f"prior_mean must be a number, a PriorMean, 'sphere' or None, got {prior_mean!r}"
+            )
+        self._prior: PriorMean = prior_mean
+
+        cap = 64
+        self._n = 0
+        self._x = np.empty((cap, 3))
+        self._y = np.empty(cap)
+        self._noise = np.empty(cap)
+        self._jitter = np.zeros(cap)
+        self._chol = np.zeros((cap, cap))
+        self._w = np.empty(cap)
+        self._alpha: np.ndarray | None = None
+        self._blocks: list[np.ndarray] = []
+        self._tail_owned = True
+        self._pending: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
+        self._n_pending = 0
+        if grid is not None:
+            self._grid_points = grid.points
+            self._mean = self._prior(self._grid_points).astype(np.float64)
+            self._var = np.full(grid.size, kernel.signal_var)
+        else:
+            self._grid_points = None
+            self._mean = None
+            self._var = None
+
+        if anchors == DEFAULT_ANCHORS:
+            if grid is None:
+                raise ValueError("anchors='williams-fitzgibbon' needs a grid (it uses the grid's box)")
+            centre = grid.centre if interior_anchor is None else interior_anchor
+            self.add_interior_point(centre)
+            self.add_exterior_points(grid.boundary_points(boundary_per_axis))
+
+    # ------------------------------------------------------------------ construction helpers
+    @classmethod
+    def for_region(
+        cls,
+        region: Region,
+        resolution: int | tuple[int, int, int] = 41,
+        kernel: SquaredExponentialKernel | None = None,
+        **kwargs: object,
+    ) -> GPISPosterior:
+        """A posterior on ``region.grid(resolution)``, i.e. in the region's normalised coordinates."""
+        if not isinstance(region, Region):
+            raise TypeError(f"region must be a Region, got {type(region).__name__}")
+        return cls(kernel, region.grid(resolution), region=region, **kwargs)  # type: ignore[arg-type]
+
+    # ------------------------------------------------------------------ properties
+    @property
+    def n_observations(self) -> int:
+        """Number of observations (touches and anchors) conditioned on."""
+        return self._n + self._n_pending
+
+    @property
+    def prior_mean(self) -> PriorMean:
+        """The current prior mean ``m(x)``."""
+        self._flush()
+        return self._prior
+
+    @property
+    def observations(self) -> tuple[np.ndarray, np.ndarray]:
+        """Copies of the observed points (n, 3) and values (n,)."""
+        self._flush()
+        return self._x[: self._n].copy(), self._y[: self._n].copy()
+
+    @property
+    def noise_variances(self) -> np.ndarray:
+        """Per-observation noise variances used on the diagonal (n,) (jitter excluded)."""
+        self._flush()
+        return self._noise[: self._n].copy()
+
+    @property
+    def jitter(self) -> np.ndarray:
+        """Extra diagonal jitter added per observation to keep the factor valid (normally zeros)."""
+        self._flush()
+        return self._jitter[: self._n].copy()
+
+    @property
+    def surface_points(self) -> np.ndarray:
+        """Observed points with value 0 (touches)."""
+        self._flush()
+        return self._x[: self._n][self._y[: self._n] == 0.0].copy()
+
+    @property
+    def interior_points(self) -> np.ndarray:
+        """Observed points with value < 0 (interior anchors)."""
+        self._flush()
+        return self._x[: self._n][self._y[: self._n] < 0.0].copy()
+
+    @property
+    def exterior_points(self) -> np.ndarray:
+        """Observed points with value > 0 (exterior anchors, free space)."""
+        self._flush()
+        return self._x[: self._n][self._y[: self._n] > 0.0].copy()
+
+    @property
+    def cholesky_factor(self) -> np.ndarray:
+        """Copy of ``L`` with ``L L^T = K(X, X) + diag(noise + jitter)``."""
+        self._flush()
+        return self._chol[: self._n, : self._n].copy()
+
+    # ------------------------------------------------------------------ observations
+    def add_observation(self, x: np.ndarray, y: float, *, noise_var: float | None = None) -> None:
+        """Condition on one measurement ``y = f(x) + eps`` (Eq. 3.3)."""
+        self.add_observations(point_array(x, "x")[None, :], [y], noise_var=noise_var)
+
+    def add_surface_point(self, x: np.ndarray, *, noise_var: float | None = None) -> None:
+        """A touch: ``f(x) = 0``."""
+        self.add_observation(x, 0.0, noise_var=noise_var)
+
+    def add_surface_points(self, points: np.ndarray, *, noise_var: float | None = None) -> None:
+        """Several touches (one batched update)."""
+        pts = points_array(points, "points")
+        self.add_observations(pts, np.zeros(len(pts)), noise_var=noise_var)
+
+    def add_interior_point(
+        self, x: np.ndarray, value: float = -1.0, *, noise_var: float | None = None
+    ) -> None:
+        """An interior anchor, ``f(x) = value < 0`` (Williams & Fitzgibbon: -1)."""
+        if not value < 0:
+            raise ValueError(f"interior value must be < 0, got {value!r}")
+        self.add_observation(x, value, noise_var=noise_var)
+
+    def add_exterior_point(
+        self, x: np.ndarray, value: float = 1.0, *, noise_var: float | None = None
+    ) -> None:
+        """An exterior point, ``f(x) = value > 0`` (boundary anchor or free space on an approach)."""
+        if not value > 0:
+            raise ValueError(f"exterior value must be > 0, got {value!r}")
+        self.add_observation(x, value, noise_var=noise_var)
+
+    def add_exterior_points(
+        self, points: np.ndarray, value: float = 1.0, *, noise_var: float | None = None
+    ) -> None:
+        """Several exterior points (e.g. free space sampled along an approach line), one update."""
+        if not value > 0:
+            raise ValueError(f"exterior value must be > 0, got {value!r}")
+        pts = points_array(points, "points")
+        self.add_observations(pts, np.full(len(pts), float(value)), noise_var=noise_var)
+
+    def add_observations(
+        self, points: np.ndarray, values: np.ndarray, *, noise_var: float | np.ndarray | None = None
+    ) -> None:
+        """Condition on k measurements at once (one pass over the grid state for all k)."""
+        pts = points_array(points, "points")
+        k = pts.shape[0]
+        if k == 0:
+            return
+        vals = values_array(values, k, "values")
+        if noise_var is None:
+            noise = np.full(k, self.kernel.noise_var)
+        else:
+            noise = values_array(noise_var, k, "noise_var")
+            if np.any(noise <= 0):
+                bad = noise[noise <= 0][0]
+                raise ValueError(f"noise_var must be > 0, got {bad!r}")
+        self._pending.append((pts, vals, noise))
+        self._n_pending += k
+
+    def _flush(self) -> None:
+        """Apply the queued observations as one batched update (one pass over ``V``).
+
+        Adds are queued and applied together at the next query, so a touch plus its free-space
+        points (several ``add_*`` calls) cost one pass over the grid state; a sphere refit due in
+        the same batch is fused into that pass.
+        """
+        if not self._pending:
+            return
+        pts = np.concatenate([p[0] for p in self._pending])
+        vals = np.concatenate([p[1] for p in self._pending])
+        noise = np.concatenate([p[2] for p in self._pending])
+        self._pending = []
+        self._n_pending = 0
+        new_prior = None
+        if self._auto_sphere and np.any(vals == 0.0):
+            n = self._n
+            old_surf = self._x[:n][self._y[:n] == 0.0]
+            surf = np.concatenate([old_surf, pts[vals == 0.0]])
+            if len(surf) >= 4:
+                fitted = fit_sphere(surf, radius_scale=self.sphere_radius_scale)
+                old = self._prior
+                if (
+                    not isinstance(old, SphereMean)
+                    or np.linalg.norm(fitted.centre - old.centre) + abs(fitted.radius - old.radius)
+                    > self.sphere_refit_tol
+                ):
+                    new_prior = fitted
+        self._append(pts, vals, noise, new_prior)
+
+    def set_prior_mean(self, prior_mean: PriorMean | float) -> None:
+        """Replace ``m(x)``: recomputes ``w`` (O(n^2)) and the grid mean (O(nG)); variance unchanged."""
+        if isinstance(prior_mean, numbers.Real) and not isinstance(prior_mean, bool):
+            prior_mean = ConstantMean(float(prior_mean))
+        if not isinstance(prior_mean, PriorMean):
+            raise TypeError(f"prior_mean must be a number or a PriorMean, got {prior_mean!r}")
+        self._flush()
+        self._prior = prior_mean
+        n = self._n
+        self._alpha = None
+        if n:
+            r = self._y[:n] - prior_mean(self._x[:n])
+            self._w[:n] = scipy.linalg.solve_triangular(
+                self._chol[:n, :n], r, lower=True, check_finite=False
+            )
+        if self.grid is not None:
+            mean = prior_mean(self._grid_points).astype(np.float64)
+            if n:
+                mean += self._v_times(self._w[:n])
+            self._mean = mean
+
+    # ------------------------------------------------------------------ internals
+    def _ensure_capacity(self, needed: int) -> None:
+        cap = self._x.shape[0]
+        if needed <= cap:
+            return
+        new_cap = max(needed, 2 * cap)
+        n = self._n
+        x = np.empty((new_cap, 3))
+        x[:n] = self._x[:n]
+        chol = np.zeros((new_cap, new_cap))
+        chol[:n, :n] = self._chol[:n, :n]
+        grow = {}
+        for name in ("_y", "_noise", "_jitter", "_w"):
+            arr = np.zeros(new_cap)
+            arr[:n] = getattr(self, name)[:n]
+            grow[name] = arr
+        self._x, self._chol = x, chol
+        for name, arr in grow.items():
+            setattr(self, name, arr)
+
+    def _grid_kernel_rows(self, pts: np.ndarray) -> np.ndarray:
+        """``K(pts, grid)`` (k, G) from the separable per-axis factors."""
+        ax, ay, az = self.grid.axes
+        k = self.kernel
+        out = np.empty((pts.shape[0], self.grid.size))
+        for i, p in enumerate(pts):
+            ex = k.axis_factors(ax, p[0]) * k.signal_var
+            ey = k.axis_factors(ay, p[1])
+            ez = k.axis_factors(az, p[2])
+            np.multiply.outer(np.multiply.outer(ex, ey), ez, out=out[i].reshape(self.grid.shape))
+        return out
+
+    def _v_times(self, coeffs: np.ndarray) -> np.ndarray:
+        """``V^T coeffs`` for coeffs of shape (n,) or (n, k) -> (G,) or (G, k)... as (k, G) products."""
+        n = self._n
+        b = self.block_rows
+        one = coeffs.ndim == 1
+        c = coeffs[:, None] if one else coeffs
+        ct = np.ascontiguousarray(c.T, dtype=self.grid_dtype)  # (k, n)
+        out = None
+        for j, block in enumerate(self._blocks):
+            lo = j * b
+            hi = min(lo + b, n)
+            if hi <= lo:
+                break
+            part = ct[:, lo:hi] @ block[: hi - lo]
+            if out is None:
+                out = part if part.dtype == np.float64 else part.astype(np.float64)
+            else:
+                out += part
+        if out is None:
+            out = np.zeros((c.shape[1], self.grid.size))
+        return out[0] if one else out
+
+    def _store_rows(self, rows: np.ndarray, start: int) -> None:
+        b = self.block_rows
+        for i, row in enumerate(rows):
+            r = start + i
+            j, off = divmod(r, b)
+            if j == len(self._blocks):
+                self._blocks.append(np.empty((b, self.grid.size), dtype=self.grid_dtype))
+                self._tail_owned = True
+            elif j == len(self._blocks) - 1 and not self._tail_owned:
+                self._blocks[j] = self._blocks[j].copy()
+                self._tail_owned = True
+            self._blocks[j][off] = row
+
+    def _append(
+        self,
+        pts: np.ndarray,
+        vals: np.ndarray,
+        noise: np.ndarray,
+        new_prior: PriorMean | None = None,
+    ) -> None:
+        n = self._n
+        k = pts.shape[0]
+        self._ensure_capacity(n + k)
+        kern = self.kernel
+        if new_prior is not None:
+            self._prior = new_prior
+            if n:
+                r_old = self._y[:n] - new_prior(self._x[:n])
+                self._w[:n] = scipy.linalg.solve_triangular(
+                    self._chol[:n, :n], r_old, lower=True, check_finite=False
+                )
+        k22 = kern.cross(pts, pts)
+        k22[np.diag_indices(k)] += noise
+        if n:
+            l11 = self._chol[:n, :n]
+            # K(X, P) as an F-ordered (n, k) array: solve_triangular is much faster that way.
+            k12 = kern.cross(pts, self._x[:n]).T
+            a = scipy.linalg.solve_triangular(l11, k12, lower=True, check_finite=False)
+            s = k22 - a.T @ a
+            resid_w = self._w[:n]
+        else:
+            a = np.zeros((0, k))
+            s = k22
+            resid_w = np.zeros(0)
+        s = 0.5 * (s + s.T)
+        l22, jit = robust_cholesky(s, scale=kern.signal_var)
+        r = vals - self._prior(pts)
+        w_new = scipy.linalg.solve_triangular(l22, r - a.T @ resid_w, lower=True, check_finite=False)
+
+        if self.grid is not None:
+            rhs = self._grid_kernel_rows(pts)
+            if new_prior is not None:
+                # One pass over V for both the new rows and the refitted mean.
+                mean = new_prior(self._grid_points).astype(np.float64)
+                if n:
+                    prod = self._v_times(np.column_stack([a, self._w[:n]]))
+                    rhs -= prod[:k]
+                    mean += prod[k]
+                self._mean = mean
+            elif n:
+                rhs -= self._v_times(a)
+            if k == 1:
+                v_new = rhs / l22[0, 0]
+            else:
+                l22_inv = scipy.linalg.solve_triangular(l22, np.eye(k), lower=True, check_finite=False)
+                v_new = l22_inv @ rhs
+            self._mean += w_new @ v_new
+            self._var -= np.einsum("ij,ij->j", v_new, v_new)
+            self._store_rows(v_new, n)
+
+        self._x[n : n + k] = pts
+        self._y[n : n + k] = vals
+        self._noise[n : n + k] = noise
+        self._jitter[n : n + k] = jit
+        self._chol[n : n + k, :n] = a.T
+        self._chol[n : n + k, n : n + k] = l22
+        self._w[n : n + k] = w_new
+        self._n = n + k
+        self._alpha = None
+
+    def _alpha_vec(self) -> np.ndarray:
+        """``Sigma_XX^-1 (Y - m(X)) = L^-T w`` (cached until the next update)."""
+        self._flush()
+        if self._alpha is None:
+            n = self._n
+            self._alpha = scipy.linalg.solve_triangular(
+                self._chol[:n, :n], self._w[:n], lower=True, trans="T", check_finite=False
+            )
+        return self._alpha
+
+    def _require_grid(self) -> RegularGrid:
+        self._flush()
+        if self.grid is None:
+            raise ValueError("this posterior was built with grid=None; use predict(points)")
+        return self.grid
+
+    # ------------------------------------------------------------------ queries
+    def mean_grid(self) -> np.ndarray:
+        """Posterior mean (Eq. 3.7) on the grid, shape ``grid.shape`` (a fresh float64 array)."""
+        grid = self._require_grid()
+        return self._mean.reshape(grid.shape).copy()
+
+    def variance_grid(self) -> np.ndarray:
+        """Posterior variance of ``f`` (Eq. 3.8) on the grid, shape ``grid.shape``, clipped at 0."""
+        grid = self._require_grid()
+        return np.maximum(self._var, 0.0).reshape(grid.shape)
+
+    def mean_variance(self) -> float:
+        """``nu_n = tr(V(X | X_sn)) / N`` over the grid points (Eq. 3.22)."""
+        self._require_grid()
+        return float(np.mean(np.maximum(self._var, 0.0)))
+
+    def predict(
+        self, points: np.ndarray, *, return_var: bool = True, chunk_size: int = 8192
+    ) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
+        """Posterior mean (Eq. 3.7) and, by default, latent variance (Eq. 3.8) at arbitrary points.
+
+        Evaluated ``chunk_size`` points at a time, so memory stays O(n * chunk_size).
+        """
+        pts = points_array(points, "points")
+        chunk_size = positive_int(chunk_size, "chunk_size")
+        self._flush()
+        p = pts.shape[0]
+        mean = self._prior(pts).astype(np.float64)
+        var = np.full(p, self.kernel.signal_var)
+        n = self._n
+        if n and p:
+            alpha = self._alpha_vec()
+            l11 = self._chol[:n, :n]
+            for lo in range(0, p, chunk_size):
+                sl = slice(lo, min(lo + chunk_size, p))
+                kpx = self.kernel.cross(pts[sl], self._x[:n])
+                mean[sl] += kpx @ alpha
+                if return_var:
+                    b = scipy.linalg.solve_triangular(l11, kpx.T, lower=True, check_finite=False)
+                    var[sl] -= np.einsum("ij,ij->j", b, b)
+        if not return_var:
+            return mean
+        return mean, np.maximum(var, 0.0)
+
+    def predict_gradient(self, points: np.ndarray, *, chunk_size: int = 8192) -> np.ndarray:
+        """Gradient of the posterior mean, ``grad m(x) + sum_j alpha_j grad k(x, x_j)`` (p, 3).
+
+        Normalised, it is the outward surface normal on the zero level set (f < 0 inside).
+        """
+        pts = points_array(points, "points")
+        chunk_size = positive_int(chunk_size, "chunk_size")
+        self._flush()
+        grad = self._prior.gradient(pts).astype(np.float64)
+        n = self._n
+        if n and len(pts):
+            alpha = self._alpha_vec()
+            xs = self._x[:n]
+            inv_l2 = 1.0 / self.kernel.sigma_l**2
+            for lo in range(0, len(pts), chunk_size):
+                sl = slice(lo, min(lo + chunk_size, len(pts)))
+                ka = self.kernel.cross(pts[sl], xs) * alpha[None, :]
+                grad[sl] -= inv_l2 * (pts[sl] * ka.sum(axis=1)[:, None] - ka @ xs)
+        return grad
+
+    # ------------------------------------------------------------------ copies
+    def copy(self) -> GPISPosterior:
+        """An independent posterior with the same state.
+
+        O(n^2 + G): the immutable full blocks of ``V`` are shared (copy-on-write for the partly
+        filled last block), the factor, the observations and the grid mean/variance are copied.
+        """
+        self._flush()
+        new = object.__new__(GPISPosterior)
+        new.__dict__.update(self.__dict__)
+        n = self._n
+        cap = max(n, 1) + 16
+        new._x = np.empty((cap, 3))
+        new._x[:n] = self._x[:n]
+        new._chol = np.zeros((cap, cap))
+        new._chol[:n, :n] = self._chol[:n, :n]
+        for name in ("_y", "_noise", "_jitter", "_w"):
+            arr = np.zeros(cap)
+            arr[:n] = getattr(self, name)[:n]
+            setattr(new, name, arr)
+        new._alpha = None
+        new._pending = []
+        new._n_pending = 0
+        new._blocks = list(self._blocks)
+        if self._mean is not None:
+            new._mean = self._mean.copy()
+            new._var = self._var.copy()
+        self._tail_owned = False
+        new._tail_owned = False
+        return new
+
+    __copy__ = copy
+
+    def __deepcopy__(self, memo: dict) -> GPISPosterior:
+        new = self.copy()
+        new._blocks = [b.copy() for b in self._blocks]
+        new._tail_owned = True
+        return new
+
+    def __getstate__(self) -> dict:
+        self._flush()
+        state = self.__dict__.copy()
+        n = self._n
+        for name in ("_x", "_y", "_noise", "_jitter", "_w"):
+            state[name] = getattr(self, name)[:n].copy()
+        state["_chol"] = self._chol[:n, :n].copy()
+        state["_grid_points"] = None
+        state["_alpha"] = None
+        used = -(-n // self.block_rows) if self.grid is not None else 0
+        state["_blocks"] = [b.copy() for b in self._blocks[:used]]
+        state["_tail_owned"] = True
+        return state
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(state)
+        n = self._n
+        cap = max(n, 1) + 16
+        x = np.empty((cap, 3))
+        x[:n] = state["_x"]
+        chol = np.zeros((cap, cap))
+        chol[:n, :n] = state["_chol"]
+        self._x, self._chol = x, chol
+        for name in ("_y", "_noise", "_jitter", "_w"):
+            arr = np.zeros(cap)
+            arr[:n] = state[name]
+            setattr(self, name, arr)
+        self._grid_points = self.grid.points if self.grid is not None else None
+
+    def __repr__(self) -> str:
+        return (
+            f"GPISPosterior(n_observations={self.n_observations}, kernel={self.kernel!r}, grid={self.grid!r}, "
+            f"prior_mean={self._prior!r})"
+        )

@@ -1,0 +1,150 @@
+"""Pictures of shape estimates (matplotlib, headless): estimated surface beside the ground truth."""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from collections.abc import Sequence
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+if TYPE_CHECKING:
+    from tactile_envs.estimation import ShapeEstimator
+
+__all__ = ["atomic_savefig", "plot_error_curves", "plot_estimate", "save_reconstruction_png"]
+
+
+def atomic_savefig(fig, path: str | os.PathLike, **kwargs) -> str:
+    """``fig.savefig`` to a temporary file in the target folder, then an atomic rename."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(
+        prefix=f".{path.stem}-", suffix=path.suffix or ".png", dir=path.parent
+    )
+    os.close(fd)
+    try:
+        fig.savefig(tmp, **kwargs)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+    return str(path)
+
+
+def _equal_axes(ax, pts: np.ndarray) -> None:
+    lo, hi = pts.min(axis=0), pts.max(axis=0)
+    c, r = 0.5 * (lo + hi), 0.5 * float(np.max(hi - lo))
+    ax.set_xlim(c[0] - r, c[0] + r)
+    ax.set_ylim(c[1] - r, c[1] + r)
+    ax.set_zlim(c[2] - r, c[2] + r)
+    ax.set_box_aspect((1, 1, 1))
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_zlabel("z [m]")
+
+
+def plot_estimate(
+    ax,
+    estimator: ShapeEstimator,
+    *,
+    touches: bool = True,
+    color: str = "tab:orange",
+    view: tuple[float, float] = (20.0, -60.0),
+    limits_from: np.ndarray | None = None,
+) -> None:
+    """Draw the estimated surface (Eq. 3.9) of ``estimator`` on a 3-D axis, contacts in red."""
+    surf = estimator.surface
+    pts = estimator.surface_points
+    if not surf.is_empty and len(surf.faces):
+        ax.plot_trisurf(
+            pts[:, 0],
+            pts[:, 1],
+            pts[:, 2],
+            triangles=surf.faces,
+            color=color,
+            alpha=0.85,
+            linewidth=0.0,
+            antialiased=True,
+            shade=True,
+        )
+    if touches and estimator.n_touches:
+        t = estimator.touches
+        ax.scatter(t[:, 0], t[:, 1], t[:, 2], c="red", s=14, depthshade=False, label="contacts")
+    ax.view_init(*view)
+    ref = limits_from if limits_from is not None else (pts if len(pts) else estimator.touches)
+    if len(ref):
+        _equal_axes(ax, ref)
+
+
+def save_reconstruction_png(
+    path: str | os.PathLike,
+    estimator: ShapeEstimator,
+    reference_points: np.ndarray,
+    *,
+    title: str = "",
+    views: Sequence[tuple[float, float]] = ((20.0, -60.0), (20.0, 120.0)),
+    dpi: int = 110,
+) -> str:
+    """Save a PNG: the ground-truth surface points, then the estimate from each of ``views``."""
+    import matplotlib
+
+    matplotlib.use("Agg", force=False)
+    import matplotlib.pyplot as plt
+
+    ref = np.asarray(reference_points, dtype=np.float64)
+    n = 1 + len(views)
+    fig = plt.figure(figsize=(4.2 * n, 4.4))
+    ax = fig.add_subplot(1, n, 1, projection="3d")
+    ax.scatter(ref[:, 0], ref[:, 1], ref[:, 2], s=0.6, c=ref[:, 2], cmap="viridis")
+    ax.set_title("ground truth")
+    ax.view_init(*views[0])
+    _equal_axes(ax, ref)
+    for i, view in enumerate(views):
+        ax = fig.add_subplot(1, n, i + 2, projection="3d")
+        plot_estimate(ax, estimator, view=view, limits_from=ref)
+        ax.set_title(f"estimate (view {i + 1})")
+    if title:
+        fig.suptitle(title)
+    fig.tight_layout()
+    try:
+        return atomic_savefig(fig, path, dpi=dpi)
+    finally:
+        plt.close(fig)
+
+
+def plot_error_curves(
+    path: str | os.PathLike,
+    curves: dict[str, np.ndarray],
+    *,
+    x: np.ndarray | None = None,
+    ylabel: str = "error",
+    title: str = "",
+    dpi: int = 110,
+) -> str:
+    """Save mean +- std curves: ``curves[name]`` is (runs, steps); ``x`` the touch counts."""
+    import matplotlib
+
+    matplotlib.use("Agg", force=False)
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6.0, 4.0))
+    for name, values in curves.items():
+        v = np.atleast_2d(np.asarray(values, dtype=np.float64))
+        xs = np.arange(v.shape[1]) if x is None else np.asarray(x)
+        m, s = np.nanmean(v, axis=0), np.nanstd(v, axis=0)
+        ax.plot(xs, m, label=name)
+        ax.fill_between(xs, m - s, m + s, alpha=0.2)
+    ax.set_xlabel("touches")
+    ax.set_ylabel(ylabel)
+    if title:
+        ax.set_title(title)
+    ax.grid(alpha=0.3)
+    ax.legend()
+    fig.tight_layout()
+    try:
+        return atomic_savefig(fig, path, dpi=dpi)
+    finally:
+        plt.close(fig)
