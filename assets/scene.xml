@@ -1,7 +1,7 @@
 <mujoco model="tactile_scene">
-  <!-- Workcell: floor, robot pedestal, table, lights, cameras. The WAM is attached at the site
-       robot_mount (its base frame 0, at the shoulder), the object at its pose on the table
-       (tactile_envs/sim/scene.py). Table top at z = 0.70 m; shoulder at z = 0.86 m. -->
+  <!-- Workcell: floor, robot pedestal, lights, cameras. tactile_envs/sim/scene.py attaches the WAM
+       at robot_mount (its base frame 0, at the shoulder), the table (table.xml) at table_mount and
+       the object at its pose on the table. Table top at z = 0.70 m; shoulder at z = 0.86 m. -->
   <compiler angle="radian" autolimits="true"/>
   <option timestep="0.002" integrator="implicitfast" cone="pyramidal"/>
   <visual>
@@ -16,7 +16,6 @@
     <texture name="floor" type="2d" builtin="checker" rgb1="0.55 0.57 0.6" rgb2="0.45 0.47 0.5"
              width="512" height="512"/>
     <material name="floor" texture="floor" texrepeat="8 8" reflectance="0.05"/>
-    <material name="table" rgba="0.62 0.5 0.38 1" specular="0.2"/>
     <material name="pedestal" rgba="0.3 0.32 0.36 1"/>
   </asset>
   <default>
@@ -33,19 +32,8 @@
     <geom name="pedestal" class="env" type="box" size="0.16 0.16 0.257" pos="0 0 0.257"
           material="pedestal"/>
     <site name="robot_mount" pos="0 0 0.86" size="0.01" group="4"/>
-    <body name="table" pos="0.62 0 0">
-      <geom name="table_top" class="env" type="box" size="0.36 0.45 0.02" pos="0 0 0.68"
-            material="table"/>
-      <geom name="table_leg1" class="env" type="box" size="0.025 0.025 0.33" pos="0.32 0.41 0.33"
-            material="table"/>
-      <geom name="table_leg2" class="env" type="box" size="0.025 0.025 0.33" pos="0.32 -0.41 0.33"
-            material="table"/>
-      <geom name="table_leg3" class="env" type="box" size="0.025 0.025 0.33" pos="-0.32 0.41 0.33"
-            material="table"/>
-      <geom name="table_leg4" class="env" type="box" size="0.025 0.025 0.33" pos="-0.32 -0.41 0.33"
-            material="table"/>
-    </body>
-    <camera name="overview" pos="1.75 -1.25 1.55" xyaxes="0.58 0.81 0 -0.33 0.24 0.91" fovy="45"/>
-    <camera name="closeup" pos="0.95 -0.62 1.05" xyaxes="0.6 0.8 0 -0.3 0.23 0.93" fovy="45"/>
+    <site name="table_mount" pos="0.62 0 0" size="0.01" group="4"/>
+    <camera name="overview" pos="1.9 -1.35 1.55" xyaxes="0.657 0.754 0 -0.243 0.212 0.947" fovy="40"/>
+    <camera name="closeup" pos="1.0 -0.6 1.02" xyaxes="0.768 0.64 0 -0.188 0.226 0.956" fovy="45"/>
   </worldbody>
 </mujoco>

@@ -2,7 +2,7 @@
 
 Run from the repository root::
 
-    python scripts/bench_gpis.py [--json results.json] [--seed 0]
+    python scripts/bench_gpis.py [--json results.json] [--seed 0] [--blas-threads 1]
 
 Prints, for n in {10, 50, 100, 300} observations and 41^3 / 51^3 grids, the time of one incremental
 update plus grid mean/variance read-out of :class:`GPISPosterior` beside a scikit-learn
@@ -126,8 +126,8 @@ def bench_sequence(rng: np.random.Generator) -> dict:
         post = gp.GPISPosterior(KERNEL, grid, **kwargs)
         for p in touches:
             post.add_surface_point(p)
-        post.mean_grid()
-        post.variance_grid()
+            post.mean_grid()  # read the grid after every touch, as an env step does
+            post.variance_grid()
         out[label] = time.perf_counter() - t0
     return out
 
@@ -165,7 +165,7 @@ def bench_mi(rng: np.random.Generator) -> list[dict]:
 
 
 def bench_env_step(rng: np.random.Generator, steps: int = 40) -> dict:
-    """An env-like step at R = 32: 1 touch + 3 free-space points, level set, 256-candidate MI + gamma."""
+    """One env-like step at R = 32: touch + 3 free-space points, level set, MI + gamma on 256."""
     grid = gp.RegularGrid([-1, -1, -1], [1, 1, 1], 32)
     post = gp.GPISPosterior(KERNEL, grid)
     touches = sphere_touches(rng, steps + 6)
@@ -210,14 +210,38 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seed", type=int, default=0, help="numpy Generator seed")
     parser.add_argument("--json", type=Path, default=None, help="also write the results here")
+    parser.add_argument(
+        "--blas-threads",
+        type=int,
+        default=1,
+        help=(
+            "BLAS threads for both sides (threadpoolctl; default 1: on a shared, oversubscribed "
+            "machine threaded BLAS ran 10-30x slower); 0 = leave as configured"
+        ),
+    )
     args = parser.parse_args(argv)
+    if args.blas_threads > 0:
+        from threadpoolctl import threadpool_limits
+
+        threadpool_limits(args.blas_threads, user_api="blas")
+    try:
+        from threadpoolctl import threadpool_info
+
+        blas = [f"{i['internal_api']}:{i['num_threads']}" for i in threadpool_info()]
+    except ImportError:  # pragma: no cover
+        blas = ["unknown"]
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    print(f"BLAS threads {', '.join(blas)}; {os.cpu_count()} CPUs; load average {load:.1f}")
     rng = np.random.default_rng(args.seed)
     t_start = time.perf_counter()
 
     print("Per-observation update + grid mean/variance (ours) vs scikit-learn refit + predict:")
     update = bench_update(rng)
     print()
-    print("| grid | n | ours (ms) | ours f32 (ms) | sklearn refit (ms) | ratio | max|d mean| | max|d std| | max|d mean| f32 |")
+    print(
+        "| grid | n | ours (ms) | ours f32 (ms) | sklearn refit (ms) | ratio "
+        "| max|d mean| | max|d std| | max|d mean| f32 |"
+    )
     print("|---|---|---|---|---|---|---|---|---|")
     for r in update:
         print(
@@ -228,7 +252,10 @@ def main(argv: list[str] | None = None) -> int:
 
     seq = bench_sequence(rng)
     print()
-    print("Whole 300-touch sequence on 41^3 (26 + 1 anchors + 300 touches, grid read-out at the end):")
+    print(
+        "Whole 300-touch sequence on 41^3 (27 anchors + 300 touches, grid mean/variance read "
+        "after each):"
+    )
     print("| configuration | time (s) |")
     print("|---|---|")
     for label, t in seq.items():
@@ -236,7 +263,10 @@ def main(argv: list[str] | None = None) -> int:
 
     mi = bench_mi(rng)
     print()
-    print("MI denominators V(x_i | other candidates) = 1/(K^-1)_ii (Eq. 3.14) vs per-candidate solves:")
+    print(
+        "MI denominators V(x_i | other candidates) = 1/(K^-1)_ii (Eq. 3.14) vs per-candidate "
+        "solves:"
+    )
     print("| m | ours (ms) | naive (s, extrapolated) | ratio | max rel. diff |")
     print("|---|---|---|---|---|")
     for r in mi:
@@ -255,9 +285,19 @@ def main(argv: list[str] | None = None) -> int:
 
     total = time.perf_counter() - t_start
     print(f"\nTotal benchmark time: {total:.0f} s")
-    results = {"update": update, "sequence_s": seq, "mi": mi, "env_step": env, "total_s": total}
+    results = {
+        "update": update,
+        "sequence_s": seq,
+        "mi": mi,
+        "env_step": env,
+        "total_s": total,
+        "blas": blas,
+        "load_average": load,
+    }
     targets = {
-        "n100_41_ratio>=50": next(r for r in update if r["grid"] == "41^3" and r["n"] == 100)["ratio"]
+        "n100_41_ratio>=50": next(r for r in update if r["grid"] == "41^3" and r["n"] == 100)[
+            "ratio"
+        ]
         >= 50,
         "n100_41_dmean<=1e-6": next(r for r in update if r["grid"] == "41^3" and r["n"] == 100)[
             "max_dmean"

@@ -41,10 +41,10 @@ def main(argv: list[str] | None = None) -> None:
     scene.set_markers([res.point], radius=0.004, rgba=(0.95, 0.1, 0.1, 1.0))
     cam = mujoco.MjvCamera()
     cam.type = mujoco.mjtCamera.mjCAMERA_FREE
-    cam.lookat[:] = res.point + [0.0, -0.06, 0.16]
-    cam.distance = 1.0
-    cam.azimuth = 150.0
-    cam.elevation = -12.0
+    cam.lookat[:] = res.point + [0.0, -0.04, 0.11]
+    cam.distance = 0.78
+    cam.azimuth = 140.0
+    cam.elevation = -16.0
     img = scene.render(args.width, args.height, camera=cam)
     scene.close()
     out = Path(args.out)

@@ -19,6 +19,8 @@ from typing import Literal
 
 import numpy as np
 
+from scipy.spatial import cKDTree
+
 from .gpis import (
     EstimatedSurface,
     GPISPosterior,
@@ -26,12 +28,15 @@ from .gpis import (
     SquaredExponentialKernel,
     estimate_surface,
     mi_denominators,
+    bounding_box_diagonal,
+    featured_mask,
     multi_fidelity_weight,
     shape_metrics,
     surface_variation,
+    voxel_iou,
 )
 
-__all__ = ["EstimatorConfig", "ShapeEstimator", "farthest_point_sampling"]
+__all__ = ["EstimatorConfig", "ReferenceSurface", "ShapeEstimator", "farthest_point_sampling"]
 
 
 @dataclass(frozen=True)
@@ -92,11 +97,80 @@ def farthest_point_sampling(points: np.ndarray, k: int, *, start: int = 0) -> np
     k = min(int(k), n)
     chosen = np.empty(k, dtype=np.int64)
     chosen[0] = int(start) % n
-    dist = np.sum((pts - pts[chosen[0]]) ** 2, axis=1)
+    # ||x - c||^2 = ||x||^2 - 2 x.c + ||c||^2: one mat-vec per pick instead of an (n, 3) temporary.
+    sq = np.einsum("ij,ij->i", pts, pts)
+    dist = sq - 2.0 * (pts @ pts[chosen[0]]) + sq[chosen[0]]
+    new = np.empty(n)
     for i in range(1, k):
-        chosen[i] = int(np.argmax(dist))
-        np.minimum(dist, np.sum((pts - pts[chosen[i]]) ** 2, axis=1), out=dist)
+        c = int(np.argmax(dist))
+        chosen[i] = c
+        np.matmul(pts, pts[c], out=new)
+        new *= -2.0
+        new += sq
+        new += sq[c]
+        np.minimum(dist, new, out=dist)
     return chosen
+
+
+class ReferenceSurface:
+    """Ground-truth surface points with everything the metrics need precomputed.
+
+    Gives the same values as :func:`tactile_envs.gpis.shape_metrics` (Hausdorff Eq. 3.35, Chamfer,
+    directed featured-area Hausdorff over the top ``featured_share`` of points by surface variation
+    Eq. 3.18, F-score at 2% of the bounding-box diagonal, IoU), but keeps the reference KD-tree and
+    the featured mask, and computes the two directed nearest-distance arrays once per call: an env
+    evaluates the estimate after every touch.
+    """
+
+    def __init__(
+        self,
+        points: np.ndarray,
+        *,
+        k: int = 16,
+        featured_share: float = 0.2,
+        fscore_threshold: float | None = None,
+    ) -> None:
+        pts = np.asarray(points, dtype=np.float64)
+        if pts.ndim != 2 or pts.shape[1] != 3 or len(pts) < k + 1 or not np.all(np.isfinite(pts)):
+            raise ValueError(
+                f"reference points must be a finite (N, 3) array with N > {k}, got shape "
+                f"{pts.shape}"
+            )
+        self.points = pts
+        self.tree = cKDTree(pts)
+        self.gamma = np.asarray(surface_variation(pts, k))
+        self.featured = featured_mask(pts, share=featured_share, gamma=self.gamma)
+        self.featured_share = float(featured_share)
+        self.diagonal = bounding_box_diagonal(pts)
+        self.threshold = 0.02 * self.diagonal if fscore_threshold is None else fscore_threshold
+
+    def metrics(
+        self, estimate: np.ndarray, occupancy: tuple[np.ndarray, np.ndarray] | None = None
+    ) -> dict[str, float]:
+        """Metrics of ``estimate`` (M, 3) points; ``occupancy = (true_mask, posterior_mean)``."""
+        est = np.asarray(estimate, dtype=np.float64).reshape(-1, 3)
+        diag, t = self.diagonal, self.threshold
+        out: dict[str, float] = {"bbox_diagonal": diag, "n_estimate": float(len(est))}
+        if len(est) == 0:
+            inf = float("inf")
+            out.update(hausdorff=inf, chamfer=inf, featured_hausdorff=inf)
+            out.update(fscore=0.0, precision=0.0, recall=0.0)
+        else:
+            d_ref, _ = cKDTree(est).query(self.points, k=1)  # reference -> estimate
+            d_est, _ = self.tree.query(est, k=1)  # estimate -> reference
+            out["hausdorff"] = float(max(d_ref.max(), d_est.max()))
+            out["chamfer"] = 0.5 * (float(d_ref.mean()) + float(d_est.mean()))
+            out["featured_hausdorff"] = float(d_ref[self.featured].max())
+            precision = float(np.mean(d_est <= t))
+            recall = float(np.mean(d_ref <= t))
+            f = 0.0 if precision + recall == 0 else 2 * precision * recall / (precision + recall)
+            out.update(fscore=f, precision=precision, recall=recall)
+        for key in ("hausdorff", "chamfer", "featured_hausdorff"):
+            out[f"{key}_norm"] = out[key] / diag
+        out.update(fscore_threshold=t, fscore_threshold_norm=t / diag)
+        if occupancy is not None:
+            out["iou"] = voxel_iou(occupancy[0], occupancy[1])
+        return out
 
 
 @dataclass
@@ -277,7 +351,7 @@ class ShapeEstimator:
     # ------------------------------------------------------------------ evaluation
     def metrics(
         self,
-        reference_points: np.ndarray,
+        reference_points: np.ndarray | ReferenceSurface,
         *,
         reference_gamma: np.ndarray | None = None,
         reference_occupancy: np.ndarray | None = None,
@@ -285,10 +359,14 @@ class ShapeEstimator:
     ) -> dict[str, float]:
         """Reconstruction error against the true surface (Hausdorff Eq. 3.35, Chamfer, featured
         Hausdorff, F-score, and IoU when ``reference_occupancy`` (the true inside-mask on this
-        estimator's grid) is given); distances in metres and normalised by the bbox diagonal."""
+        estimator's grid) is given); distances in metres and normalised by the bbox diagonal.
+
+        Pass a :class:`ReferenceSurface` to reuse its precomputed tree and featured mask."""
         occ = None
         if reference_occupancy is not None:
             occ = (np.asarray(reference_occupancy, bool), self.mean_grid() < 0.0)
+        if isinstance(reference_points, ReferenceSurface):
+            return reference_points.metrics(self.surface_points, occ)
         return shape_metrics(
             reference_points,
             self.surface_points,

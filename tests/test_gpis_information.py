@@ -1,4 +1,4 @@
-"""MI gain (Eq. 3.14), its denominators via the precision diagonal, alpha (Eq. 3.22), Eq. 3.19/3.20."""
+"""MI gain (Eq. 3.14), its denominators via the precision diagonal, alpha (Eq. 3.22), Eq. 3.19."""
 
 from __future__ import annotations
 

@@ -47,7 +47,9 @@ def check_against_batch(post, atol=1e-8, prior=None):
     x, y = post.observations
     mean, var = batch_posterior(post.kernel, x, y, post.noise_variances, post.grid.points, prior)
     np.testing.assert_allclose(post.mean_grid().reshape(-1), mean, atol=atol, rtol=0)
-    np.testing.assert_allclose(post.variance_grid().reshape(-1), np.maximum(var, 0), atol=atol, rtol=0)
+    np.testing.assert_allclose(
+        post.variance_grid().reshape(-1), np.maximum(var, 0), atol=atol, rtol=0
+    )
 
 
 def test_incremental_equals_batch_after_every_append_with_duplicates(grid):
@@ -114,8 +116,10 @@ def test_prior_mean_sphere_equals_batch_with_mean_and_refits(grid):
     rng = np.random.default_rng(4)
     post = GPISPosterior(KERNEL, grid)  # default: auto-fitted sphere prior
     pts = sphere_points(rng, 15, r=0.5, centre=(0.1, 0.0, -0.1))
-    for p in pts:
+    for i, p in enumerate(pts):
         post.add_surface_point(p)
+        if i % 4 == 3:  # refits happen at these flushes, fused with the append pass
+            check_against_batch(post, prior=post.prior_mean)
     assert isinstance(post.prior_mean, SphereMean)
     expected = fit_sphere(pts, radius_scale=0.8)
     np.testing.assert_allclose(post.prior_mean.centre, expected.centre, atol=0.01)
@@ -134,13 +138,15 @@ def test_gradient_matches_finite_differences(grid):
     for j in range(3):
         e = np.zeros(3)
         e[j] = eps
-        fd = (post.predict(q + e, return_var=False) - post.predict(q - e, return_var=False)) / (2 * eps)
+        fd = (post.predict(q + e, return_var=False) - post.predict(q - e, return_var=False)) / (
+            2 * eps
+        )
         np.testing.assert_allclose(g[:, j], fd, atol=1e-6)
 
 
 def test_copy_is_independent_and_pickle_roundtrips(grid):
     rng = np.random.default_rng(6)
-    post = GPISPosterior(KERNEL, grid, block_rows=8)
+    post = GPISPosterior(KERNEL, grid)
     post.add_surface_points(sphere_points(rng, 13))
     before = post.mean_grid()
     c = post.copy()
@@ -225,7 +231,9 @@ def test_region_normalises_isotropically():
     field = np.arange(grid.size).reshape(grid.shape)
     # C order: points[i] is the point of field.reshape(-1)[i].
     i, j, k = 2, 3, 4
-    np.testing.assert_allclose(grid.points[field[i, j, k]], [g[v] for g, v in zip(grid.axes, (i, j, k))])
+    np.testing.assert_allclose(
+        grid.points[field[i, j, k]], [g[v] for g, v in zip(grid.axes, (i, j, k))]
+    )
     assert len(grid.boundary_points(3)) == 26
     assert len(grid.boundary_points(2)) == 8
 

@@ -43,8 +43,12 @@ def test_field_input_gives_same_vertices_and_outward_normals():
     post = GPISPosterior(SquaredExponentialKernel(), GRID)
     post.add_surface_points(fibonacci_sphere(30))
     a = estimate_surface(post)
-    b = estimate_surface(post.mean_grid(), GRID, interior_points=post.interior_points,
-                         surface_points=post.surface_points)
+    b = estimate_surface(
+        post.mean_grid(),
+        GRID,
+        interior_points=post.interior_points,
+        surface_points=post.surface_points,
+    )
     np.testing.assert_allclose(a.vertices, b.vertices)
     assert np.mean(np.sum(a.normals * b.normals, axis=1)) > 0.99
 
@@ -74,11 +78,13 @@ def test_keep_modes_drop_or_keep_the_far_piece():
     largest = estimate_surface(field, GRID, keep="largest")
     np.testing.assert_allclose(largest.vertices, kept.vertices)
     touch_on_blob = np.array([[0.8, 0.8, 0.8 + 0.12]])
-    sup = estimate_surface(field, GRID, keep="supported", interior_points=centre,
-                           surface_points=touch_on_blob)
+    sup = estimate_surface(
+        field, GRID, keep="supported", interior_points=centre, surface_points=touch_on_blob
+    )
     assert sup.n_points == full.n_points
-    sup_none = estimate_surface(field, GRID, keep="supported", interior_points=centre,
-                                surface_points=np.zeros((0, 3)))
+    sup_none = estimate_surface(
+        field, GRID, keep="supported", interior_points=centre, surface_points=np.zeros((0, 3))
+    )
     assert sup_none.n_points == kept.n_points
 
 

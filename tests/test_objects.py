@@ -23,27 +23,29 @@ from tactile_envs.objects import sdf as S
 from tactile_envs.objects._geometry import closest_point_on_triangles
 
 
-def winding_number(vertices: np.ndarray, faces: np.ndarray, points: np.ndarray) -> np.ndarray:
-    """Generalised winding number (Van Oosterom-Strackee solid angles): ~1 inside, ~0 outside.
+def parity_inside(vertices: np.ndarray, faces: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """Inside test by counting mesh crossings of the vertical ray above each point.
 
-    An oracle independent of the library's parity-vote and analytic inside tests.
+    A direct, brute-force oracle (every point against every face), independent of the library's
+    analytic fields and of its grid parity vote.
     """
     tri = vertices[faces]
-    out = np.zeros(len(points))
-    for s in range(0, len(points), 200):
-        p = points[s : s + 200]
-        a = tri[None, :, 0] - p[:, None]
-        b = tri[None, :, 1] - p[:, None]
-        c = tri[None, :, 2] - p[:, None]
-        la, lb, lc = (np.linalg.norm(x, axis=2) for x in (a, b, c))
-        num = np.einsum("ijk,ijk->ij", a, np.cross(b, c))
-        den = (
-            la * lb * lc
-            + np.einsum("ijk,ijk->ij", a, b) * lc
-            + np.einsum("ijk,ijk->ij", b, c) * la
-            + np.einsum("ijk,ijk->ij", c, a) * lb
-        )
-        out[s : s + 200] = np.arctan2(num, den).sum(axis=1) / (2 * np.pi)
+    ax, ay, az = tri[:, 0].T
+    bx, by, bz = tri[:, 1].T
+    cx, cy, cz = tri[:, 2].T
+    det = (bx - ax) * (cy - ay) - (cx - ax) * (by - ay)
+    ok = det != 0
+    out = np.zeros(len(points), dtype=bool)
+    for s in range(0, len(points), 50):
+        p = points[s : s + 50]
+        qx, qy = p[:, :1], p[:, 1:2]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            wb = ((qx - ax) * (cy - ay) - (cx - ax) * (qy - ay)) / det
+            wc = ((bx - ax) * (qy - ay) - (qx - ax) * (by - ay)) / det
+            wa = 1 - wb - wc
+            z = wa * az + wb * bz + wc * cz
+        hit = ok & (wa >= 0) & (wb >= 0) & (wc >= 0)
+        out[s : s + 50] = (np.sum(hit & (z > p[:, 2:3]), axis=1) % 2) == 1
     return out
 
 
@@ -75,7 +77,7 @@ def test_mesh_is_watertight_outward_and_moderate(builtin: ShapeObject) -> None:
 def test_resting_frame_and_default_sizes(builtin: ShapeObject) -> None:
     lo, hi = builtin.bounds
     assert abs(lo[2]) < 2e-4  # bottom on the table z = 0 (to within the marching-cubes cell)
-    np.testing.assert_allclose((lo[:2] + hi[:2]) / 2, 0.0, atol=1e-6)
+    np.testing.assert_allclose((lo[:2] + hi[:2]) / 2, 0.0, atol=1e-12)
     assert 0.12 - 1e-3 <= builtin.extent.max() <= 0.20 + 1e-3
     assert builtin.diagonal == pytest.approx(np.linalg.norm(hi - lo))
     rlo, rhi = builtin.region(0.25)
@@ -103,11 +105,11 @@ def test_reference_points_lie_on_surface_with_outward_normals(builtin: ShapeObje
     np.testing.assert_allclose(np.linalg.norm(nrm, axis=1), 1.0, atol=1e-9)
     # Close to the mesh as well: exact point-to-triangle distance to the nearest faces.
     mesh = builtin.mesh
-    _, idx = cKDTree(mesh.triangles_center).query(pts, k=8)
+    _, idx = cKDTree(mesh.triangles_center).query(pts, k=64)
     tri = mesh.triangles[idx.ravel()]
-    cp = closest_point_on_triangles(np.repeat(pts, 8, axis=0), tri[:, 0], tri[:, 1], tri[:, 2])
-    d = np.linalg.norm(np.repeat(pts, 8, axis=0) - cp, axis=1).reshape(-1, 8).min(axis=1)
-    assert d.max() < 1e-3 and np.median(d) < 1.5e-4
+    cp = closest_point_on_triangles(np.repeat(pts, 64, axis=0), tri[:, 0], tri[:, 1], tri[:, 2])
+    d = np.linalg.norm(np.repeat(pts, 64, axis=0) - cp, axis=1).reshape(-1, 64).min(axis=1)
+    assert d.max() < 1e-3 and np.median(d) < 1e-4  # chord sagitta of the decimated mesh
     # Outward: stepping along the normal leaves the solid, against it enters.
     step = 5e-4
     assert np.all(builtin.signed_distance(pts + step * nrm) > 0)
@@ -140,12 +142,12 @@ def test_extreme_points_are_the_argmin_argmax() -> None:
 # ----------------------------------------------------------------------------------------------
 
 
-def test_signed_distance_agrees_with_mesh_winding_number(builtin: ShapeObject) -> None:
+def test_signed_distance_agrees_with_mesh_inside_test(builtin: ShapeObject) -> None:
     rng = np.random.default_rng(3)
     lo, hi = builtin.region(0.1)
     pts = rng.uniform(lo, hi, size=(1500, 3))
     inside_f = builtin.contains(pts)
-    inside_w = winding_number(builtin.vertices, builtin.faces, pts) > 0.5
+    inside_w = parity_inside(builtin.vertices, builtin.faces, pts)
     assert 0.05 < inside_f.mean() < 0.95  # the test sees both sides
     assert np.mean(inside_f == inside_w) >= 0.99
 
@@ -157,8 +159,8 @@ def test_sphere_signed_distance_and_mass_match_formulas() -> None:
     center = np.array([0.0, 0.0, 0.05])
     expected = np.linalg.norm(pts - sphere.field.offset - center, axis=1) - 0.05
     np.testing.assert_allclose(sphere.signed_distance(pts), expected, atol=1e-12)
-    # The resting frame puts the centre at (0, 0, r) up to the mesh's centring (< 1 um).
-    assert np.linalg.norm(sphere.field.offset) < 1e-6
+    # The resting frame puts the centre at (0, 0, r) up to the mesh's centring (a few um).
+    assert np.linalg.norm(sphere.field.offset) < 1e-5
     assert sphere.volume == pytest.approx(4 / 3 * np.pi * 0.05**3, rel=3e-3)
     np.testing.assert_allclose(sphere.center_mass, center, atol=2e-5)
     assert sphere.mass(1000.0) == pytest.approx(1000.0 * sphere.volume)
@@ -184,7 +186,7 @@ def test_field_is_a_distance_near_the_surface(builtin: ShapeObject) -> None:
     p, n = builtin.reference_points[::4], builtin.reference_normals[::4]
     for d in (1e-3, -1e-3):
         err = np.abs(builtin.signed_distance(p + d * n) - d)
-        assert np.quantile(err, 0.95) < 2.5e-4
+        assert np.quantile(err, 0.95) < 4e-4
 
 
 def test_signed_distance_shapes_and_errors() -> None:

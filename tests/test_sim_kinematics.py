@@ -52,8 +52,7 @@ def test_dh_known_configuration():
     # q = 0: the arm points straight up; flange at z = 0.55 + 0.30 + 0.06, x = 0.045 - 0.045.
     t = dh_forward_kinematics(np.zeros(7))
     np.testing.assert_allclose(t[:3, 3], [0.0, 0.0, 0.91], atol=1e-12)
-    # J4 = pi/2 folds the forearm forward: x = a3 + d5 + d7, z = d3 - a4 (the elbow offset turns
-    # up).
+    # J4 = pi/2 folds the forearm forward: x = a3 + d5 + d7, z = d3 - a4 (elbow offset turns up)
     q = np.zeros(7)
     q[3] = np.pi / 2
     t = dh_forward_kinematics(q)

@@ -79,8 +79,6 @@ def test_bad_arguments():
 
 
 def test_touch_sensors_read_a_pressed_cell(scene):
-    import mujoco
-
     from tactile_envs.sim import TouchExecutor
 
     scene.reset()
@@ -93,4 +91,32 @@ def test_touch_sensors_read_a_pressed_cell(scene):
     # pressing the tip loads the distal joint: the strain gauge of F3 reads a torque
     sg = scene.strain_gauges()
     assert abs(sg[2]) > 1e-4 and abs(sg[2]) > abs(sg[0])
-    mujoco.mj_forward(scene.model, scene.data)
+
+
+def test_set_object_pose_moves_object_for_rays_without_recompiling():
+    from tactile_envs.sim import TouchExecutor
+
+    sc = build_scene(
+        trimesh.creation.box(extents=(0.06, 0.06, 0.06)).apply_translation([0, 0, 0.03])
+    )
+    touch = TouchExecutor(sc, mode="ray")
+    top = DEFAULT_OBJECT_POSITION + np.array([0.0, 0.0, 0.06])
+    hit = touch.touch(top + [0.0, 0.0, 0.01], np.array([0.0, 0.0, -1.0]))
+    assert hit.status == "contact" and abs(hit.point[2] - top[2]) < 1e-6
+    # Move the box 10 cm along +y and yaw it by 45 deg: the old line now misses, the new one hits.
+    c, s = np.cos(np.pi / 4), np.sin(np.pi / 4)
+    pose = np.eye(4)
+    pose[:3, :3] = [[c, -s, 0], [s, c, 0], [0, 0, 1]]
+    pose[:3, 3] = DEFAULT_OBJECT_POSITION + [0.0, 0.10, 0.0]
+    model_before = sc.model
+    sc.set_object_pose(pose)
+    assert sc.model is model_before
+    assert touch.touch(top + [0.0, 0.0, 0.01], np.array([0.0, 0.0, -1.0])).status == "miss"
+    # A side ray at the yawed box's corner direction meets it at half the diagonal, 0.03 * sqrt(2).
+    centre = pose[:3, 3] + [0.0, 0.0, 0.03]
+    side = touch.touch(
+        centre + [0.2, 0.0, 0.0], np.array([-1.0, 0.0, 0.0]), standoff=0.01, max_travel=0.5
+    )
+    assert side.status == "contact"
+    assert side.point[0] - centre[0] == pytest.approx(0.03 * np.sqrt(2), abs=1e-6)
+    np.testing.assert_allclose(sc.object_to_world([0.0, 0.0, 0.03]), centre, atol=1e-12)

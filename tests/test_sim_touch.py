@@ -147,7 +147,9 @@ def test_inside_on_outside_targets_touch_the_surface(sphere_scene, mode):
         assert along == pytest.approx(offset, abs=SURFACE_TOL)
         travels.append(res.travel)
     # travel from the standoff: d - 0.02, d, d + 0.03
-    np.testing.assert_allclose(travels, ex.standoff + np.array([-0.02, 0.0, 0.03]), atol=SURFACE_TOL)
+    np.testing.assert_allclose(
+        travels, ex.standoff + np.array([-0.02, 0.0, 0.03]), atol=SURFACE_TOL
+    )
 
 
 @pytest.mark.parametrize("mode", ["ray", "physics"])

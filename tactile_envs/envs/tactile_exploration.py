@@ -12,8 +12,8 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from tactile_envs.estimation import EstimatorConfig, ShapeEstimator
-from tactile_envs.gpis import Region, surface_variation
+from tactile_envs.estimation import EstimatorConfig, ReferenceSurface, ShapeEstimator
+from tactile_envs.gpis import Region
 from tactile_envs.objects import ShapeObject, make_object
 
 __all__ = ["CANDIDATE_FEATURES", "TactileExplorationEnv"]
@@ -41,8 +41,7 @@ class _Episode:
     pose: np.ndarray  # (4, 4) world pose of the object's resting frame
     region: Region
     estimator: ShapeEstimator
-    reference: np.ndarray  # world reference surface points
-    reference_gamma: np.ndarray
+    reference: ReferenceSurface  # world reference surface points, metrics precomputed
     occupancy: np.ndarray  # true inside-mask on the estimator's grid
     metrics: dict[str, float]
     touches_taken: int = 0
@@ -101,9 +100,10 @@ class TactileExplorationEnv(gym.Env):
     | candidate_mask | (K,) | 1 for a distinct candidate, 0 for padding |
 
     The candidate features are: position (3), outward normal (3), posterior variance (Eq. 3.8),
-    MI gain phi (Eq. 3.14) and surface variation gamma (Eq. 3.18). Candidates are the K points of the estimated surface (marching-cubes vertices of the
-    posterior mean's zero level set) chosen by farthest-point sampling, started at the surface
-    point of highest posterior variance: evenly spread and deterministic.
+    MI gain phi (Eq. 3.14) and surface variation gamma (Eq. 3.18). Candidates are K points of the
+    estimated surface (marching-cubes vertices of the posterior mean's zero level set) chosen by
+    farthest-point sampling, started at the surface point of highest posterior variance: evenly
+    spread and deterministic.
 
     ## Rewards
     ``reward = reward_error + reward_travel`` with ``reward_error`` the decrease of the
@@ -315,8 +315,7 @@ class TactileExplorationEnv(gym.Env):
         set_object_pose(scene, pose)
         self._executor = executor
 
-        reference = _transform(obj.reference_points, pose)
-        ref_gamma = surface_variation(reference, 16)
+        reference = ReferenceSurface(_transform(obj.reference_points, pose))
         lo, hi = _world_bounds(obj, pose)
         margin = self.region_margin * float(np.max(hi - lo))
         region = Region(lo - margin, hi + margin)
@@ -331,7 +330,6 @@ class TactileExplorationEnv(gym.Env):
             region=region,
             estimator=estimator,
             reference=reference,
-            reference_gamma=ref_gamma,
             occupancy=occupancy,
             metrics={},
         )
@@ -427,7 +425,7 @@ class TactileExplorationEnv(gym.Env):
         """Ground-truth surface points of the current object in world coordinates."""
         if self._ep is None:
             raise RuntimeError("call reset() first")
-        return self._ep.reference
+        return self._ep.reference.points
 
     @property
     def current_object(self) -> ShapeObject:
@@ -448,9 +446,7 @@ class TactileExplorationEnv(gym.Env):
         ep = self._ep
         if ep is None:
             raise RuntimeError("call reset() first")
-        return estimator.metrics(
-            ep.reference, reference_gamma=ep.reference_gamma, reference_occupancy=ep.occupancy
-        )
+        return estimator.metrics(ep.reference, reference_occupancy=ep.occupancy)
 
     def simulate_touch(self, target: np.ndarray, direction: np.ndarray) -> dict[str, Any]:
         """The contact a touch would give (ray model, no state change): for look-ahead oracles."""
@@ -466,7 +462,7 @@ class TactileExplorationEnv(gym.Env):
         return save_reconstruction_png(
             path,
             ep.estimator,
-            ep.reference,
+            ep.reference.points,
             title=f"{ep.obj.name}: {ep.estimator.n_touches} contacts, "
             f"Hausdorff {ep.metrics['hausdorff_norm']:.3f} (norm.)",
         )
@@ -532,8 +528,9 @@ class TactileExplorationEnv(gym.Env):
 
             executor = TouchExecutor(executor.scene, mode="ray")
         # Every approach starts on the region boundary: free space by construction.
-        executor.standoff, executor.max_travel = standoff, max_travel
-        res = executor.touch(target, u, rng=self.np_random)
+        res = executor.touch(
+            target, u, rng=self.np_random, standoff=standoff, max_travel=max_travel
+        )
         start = target - standoff * u
         return {
             "status": res.status,
@@ -753,15 +750,4 @@ def executor_default_position(scene: Any) -> np.ndarray:
 
 def set_object_pose(scene: Any, pose: np.ndarray) -> None:
     """Move the scene's (static) object to ``pose`` without recompiling."""
-    if hasattr(scene, "set_object_pose"):
-        scene.set_object_pose(pose)
-        return
-    import mujoco
-
-    quat = np.empty(4)
-    mujoco.mju_mat2Quat(quat, np.ascontiguousarray(pose[:3, :3]).ravel())
-    scene.model.body_pos[scene.object_body_id] = pose[:3, 3]
-    scene.model.body_quat[scene.object_body_id] = quat
-    scene.object_pose = np.array(pose, dtype=np.float64)
-    mujoco.mj_kinematics(scene.model, scene.data)
-    mujoco.mj_kinematics(scene.model, scene.kin_data)
+    scene.set_object_pose(pose)

@@ -1,4 +1,4 @@
-"""Input checks shared by the GPIS core: clear errors naming the bad value, never a crash deep in NumPy."""
+"""Input checks of the GPIS core: clear errors naming the bad value, not a crash deep in NumPy."""
 
 from __future__ import annotations
 
@@ -39,8 +39,10 @@ def positive_int(value: object, name: str, *, minimum: int = 1) -> int:
     return v
 
 
-def points_array(points: object, name: str, *, dim: int = 3, allow_empty: bool = True) -> np.ndarray:
-    """``points`` as a C-contiguous float64 array of shape (n, dim); a single point (dim,) -> (1, dim)."""
+def points_array(
+    points: object, name: str, *, dim: int = 3, allow_empty: bool = True
+) -> np.ndarray:
+    """``points`` as a C-contiguous float64 (n, dim) array; one point (dim,) becomes (1, dim)."""
     try:
         arr = np.asarray(points, dtype=np.float64)
     except (TypeError, ValueError) as exc:
@@ -63,7 +65,9 @@ def point_array(point: object, name: str, *, dim: int = 3) -> np.ndarray:
     """One finite point of shape (dim,)."""
     arr = points_array(point, name, dim=dim)
     if arr.shape[0] != 1:
-        raise ValueError(f"{name} must be a single point of shape ({dim},), got {arr.shape[0]} points")
+        raise ValueError(
+            f"{name} must be a single point of shape ({dim},), got {arr.shape[0]} points"
+        )
     return arr[0]
 
 

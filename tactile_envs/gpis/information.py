@@ -1,9 +1,9 @@
-"""Sampling criteria: MI gain ``phi`` (Eq. 3.14), posterior variance, ``alpha`` (Eq. 3.22), Eq. 3.19/3.20.
+"""Sampling criteria: MI gain (Eq. 3.14), posterior variance, alpha (Eq. 3.22), Eq. 3.19/3.20.
 
 Policies compose the thesis objective from these: ``T = alpha Phi + (1 - alpha) Gamma`` (Eq. 3.21)
-maximised over candidates with ``Phi >= 0.5`` (Eq. 3.23), where ``Phi = normalise_criterion(phi)``,
-``Gamma = normalise_criterion(gamma)`` and ``alpha = multi_fidelity_weight(posterior.mean_variance(),
-kernel.sigma_0)``.
+maximised over candidates with ``Phi >= 0.5`` (Eq. 3.23), where
+``Phi = normalise_criterion(phi)``, ``Gamma = normalise_criterion(gamma)`` and
+``alpha = multi_fidelity_weight(posterior.mean_variance(), kernel.sigma_0)``.
 """
 
 from __future__ import annotations
@@ -35,9 +35,10 @@ def mi_denominators(
 
     ``X_bar`` = the *other* candidates, with their *prior* covariance (Krause's ``H(y | A_bar)``;
     DESIGN.md's reading of Eq. 3.14), not the touches. With ``K = K(C, C) + noise_var I`` (the
-    Kronecker-delta noise of Eq. 3.4 on the diagonal), ``V(x_i | X_bar) = K_ii - K_i,-i K_-i,-i^-1
-    K_-i,i = 1 / (K^-1)_ii`` (GPML Section 5.4.2): one Cholesky ``K = L L^T`` and the column norms of
-    ``L^-1`` give all m values in O(m^3 / 1.5) instead of m solves of size m - 1. Jitter is added
+    Kronecker-delta noise of Eq. 3.4 on the diagonal),
+    ``V(x_i | X_bar) = K_ii - K_i,-i K_-i,-i^-1 K_-i,i = 1 / (K^-1)_ii`` (GPML Section 5.4.2): one
+    Cholesky ``K = L L^T`` and the column norms of ``L^-1`` give all m values in O(m^3 / 1.5)
+    instead of m solves of size m - 1. Jitter is added
     only if the factorisation fails (e.g. duplicate candidates with a tiny ``noise_var``).
     """
     c = points_array(candidates, "candidates")
@@ -91,7 +92,7 @@ def mutual_information_gain(
 
 
 def posterior_variance_criterion(posterior: GPISPosterior, candidates: np.ndarray) -> np.ndarray:
-    """The plain "highest uncertainty" criterion: posterior latent variance (Eq. 3.8) per candidate."""
+    """The plain "highest uncertainty" criterion: posterior latent variance (Eq. 3.8)."""
     c = points_array(candidates, "candidates")
     _, var = posterior.predict(c)
     return var

@@ -91,7 +91,9 @@ class SquaredExponentialKernel:
         params = {"sigma_0": self.sigma_0, "sigma_l": self.sigma_l, "noise_var": self.noise_var}
         unknown = set(changes) - set(params)
         if unknown:
-            raise ValueError(f"unknown kernel parameter(s) {sorted(unknown)}; allowed: {sorted(params)}")
+            raise ValueError(
+                f"unknown kernel parameter(s) {sorted(unknown)}; allowed: {sorted(params)}"
+            )
         params.update(changes)
         return SquaredExponentialKernel(**params)
 
@@ -106,14 +108,14 @@ class SquaredExponentialKernel:
         return self.signal_var * np.exp(-self._inv_two_l2 * squared_distances(a, b))
 
     def gram(self, x: np.ndarray, noise_var: float | np.ndarray | None = None) -> np.ndarray:
-        """Covariance of noisy observations at ``x``: ``K(x, x) + diag(noise_var)`` (Eq. 3.4 with delta)."""
+        """Covariance of noisy observations, ``K(x, x) + diag(noise_var)`` (Eq. 3.4 with delta)."""
         k = self(x)
         nv = self.noise_var if noise_var is None else noise_var
         k[np.diag_indices_from(k)] += nv
         return k
 
     def axis_factors(self, axis: np.ndarray, coordinate: float) -> np.ndarray:
-        """1-D factor ``exp(-(axis - c)^2 / (2 sigma_l^2))`` of the separable kernel on a regular grid."""
+        """1-D factor ``exp(-(axis - c)^2 / (2 sigma_l^2))`` of the separable kernel on a grid."""
         d = axis - coordinate
         return np.exp(-self._inv_two_l2 * d * d)
 
@@ -225,7 +227,11 @@ def fit_hyperparameters(
         theta = theta0.copy()
         theta[free] = z
         lml, grad = log_marginal_likelihood(
-            SquaredExponentialKernel.from_theta(theta), x, y, prior_mean=prior_mean, return_gradient=True
+            SquaredExponentialKernel.from_theta(theta),
+            x,
+            y,
+            prior_mean=prior_mean,
+            return_gradient=True,
         )
         if not np.isfinite(lml):
             return 1e300, np.zeros(len(free))

@@ -31,7 +31,7 @@ __all__ = [
 
 
 def nearest_distances(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """For each point of ``a`` the distance to its nearest point of ``b`` (``inf`` if ``b`` is empty)."""
+    """Distance from each point of ``a`` to its nearest point of ``b`` (``inf`` if ``b`` empty)."""
     a = points_array(a, "a")
     b = points_array(b, "b")
     if len(a) == 0:
@@ -100,7 +100,7 @@ def featured_hausdorff(
     gamma: np.ndarray | None = None,
     symmetric: bool = False,
 ) -> float:
-    """Hausdorff distance restricted to the featured areas (Tables 3.4/3.5; the thesis leaves it undefined).
+    """Hausdorff distance at the featured areas (Tables 3.4/3.5, which leave them undefined).
 
     Definition used here: ``F`` = the featured reference points (:func:`featured_mask`, top 20% by
     surface variation ``gamma`` of Eq. 3.18 by default). The default, directed form is
@@ -140,7 +140,9 @@ def voxel_iou(
     else:
         occ_ref = np.asarray(reference)
         if occ_ref.dtype != bool:
-            raise TypeError(f"reference occupancy must be a boolean array, got dtype {occ_ref.dtype}")
+            raise TypeError(
+                f"reference occupancy must be a boolean array, got dtype {occ_ref.dtype}"
+            )
     est = np.asarray(estimate)
     occ_est = est if est.dtype == bool else est < 0
     if occ_ref.shape != occ_est.shape:
@@ -192,15 +194,20 @@ def shape_metrics(
     :func:`featured_hausdorff`), each with a ``*_norm`` twin (divided by ``bbox_diagonal``);
     ``fscore``, ``precision``, ``recall`` at ``fscore_threshold`` (default 2% of the diagonal;
     the threshold used is ``fscore_threshold`` and ``fscore_threshold_norm``), ``bbox_diagonal``,
-    ``n_estimate``, and ``iou`` when ``occupancy = (reference_occupancy, estimate_occupancy_or_mean)``
-    is given. An empty estimate gives ``inf`` distances and zero F-score.
+    ``n_estimate``, and ``iou`` when
+    ``occupancy = (reference_occupancy, estimate_occupancy_or_mean)`` is given. An empty estimate
+    gives ``inf`` distances and zero F-score.
     """
     ref = points_array(reference, "reference", allow_empty=False)
     est = points_array(estimate, "estimate")
     diag = bounding_box_diagonal(ref)
     if diag <= 0:
         raise ValueError("reference points must not all coincide (zero bounding-box diagonal)")
-    t = 0.02 * diag if fscore_threshold is None else positive_float(fscore_threshold, "fscore_threshold")
+    t = (
+        0.02 * diag
+        if fscore_threshold is None
+        else positive_float(fscore_threshold, "fscore_threshold")
+    )
     out: dict[str, float] = {"bbox_diagonal": diag, "n_estimate": float(len(est))}
     out["hausdorff"] = hausdorff(ref, est)
     out["chamfer"] = chamfer(ref, est)

@@ -4,20 +4,26 @@ State, after ``n`` observations ``X`` with values ``Y`` (Eq. 3.3) and prior mean
 
 * ``L``: lower Cholesky factor of ``Sigma_XX = K(X, X) + diag(sigma_eps^2)`` (Eq. 3.4);
 * ``w = L^-1 (Y - m(X))``;
-* ``V = L^-1 K(X, grid)`` (n x G), kept in fixed-size row blocks;
-* the grid mean ``mu = m(grid) + V^T w`` (Eq. 3.7) and variance ``sigma_0^2 - sum_i V_i^2`` (Eq. 3.8).
+* the grid mean ``mu = m(grid) + K(grid, X) Sigma_XX^-1 (Y - m(X))`` (Eq. 3.7) and variance
+  ``sigma_0^2 - diag(K(grid, X) Sigma_XX^-1 K(X, grid))`` (Eq. 3.8), as two float64 arrays of G;
+* per observation, the 1-D factors of its kernel row on the grid: the SE kernel is separable per
+  axis, ``k(x_j, grid) = sigma_0^2 e_x(j) (x) e_y(j) (x) e_z(j)``, stored as ``E_xy`` (n x Rx Ry)
+  and ``E_z`` (n x Rz) -- O(n R^2) memory instead of the O(n R^3) of ``L^-1 K(X, grid)``.
 
-Appending k observations adds k rows to ``L`` (O(n^2 k)), k entries to ``w`` and k rows to ``V``
-(one pass over ``V``: O(n G k)), and updates ``mu`` and the variance by the new rows only. This is
-the efficient form of the thesis's sequential GPR (Eq. 3.26, 3.29; :mod:`.sequential`): the new row
-of ``V`` is exactly ``Sigma(grid, x_n | X_{n-1}) / sqrt(V(x_n | X_{n-1}))``, so
-``variance -= row^2`` *is* Eq. (3.29) and ``mean += row * w_n`` is Eq. (3.26). A touch therefore
-costs O(n^2 + nG) instead of the O(n^3 + n^2 G) of a refit. On a regular grid the SE kernel is
-separable per axis, so ``K(x_new, grid)`` costs three 1-D exponentials and an outer product.
+Appending k observations ``P`` (Eq. 3.26, 3.29 in their efficient form; :mod:`.sequential`):
 
-Rows once written are never changed, so :meth:`GPISPosterior.copy` shares all full blocks of ``V``
-with the original (copy-on-write for the partly filled last one): cheap enough for one-step
-look-ahead policies.
+1. ``A = L^-1 K(X, P)``, ``S = K(P, P) + noise - A^T A``, ``L22 = chol(S)`` (O(n^2 k));
+   ``L`` gains the rows ``[A^T, L22]``, ``w`` gains ``L22^-1 (Y_P - m(P) - A^T w)``.
+2. The conditional cross-covariance of the grid with the new points,
+   ``C = K(P, grid) - B^T K(X, grid)`` with ``B = Sigma_XX^-1 K(X, P) = L^-T A``, is a weighted sum
+   of n + k separable kernel rows: one GEMM ``E_xy^T @ (coefficients * E_z)`` of
+   ``2 (n + k) k G`` flops (compute-bound, no n x G matrix is ever formed or read).
+3. ``U = L22^-1 C`` (k x G) are the new rows of ``L^-1 K(X, grid)``; then
+   ``mean += U^T w_new`` (Eq. 3.26) and ``variance -= sum(U^2)`` (Eq. 3.29).
+
+A touch therefore costs O(n^2 + nG) instead of the O(n^3 + n^2 G) of a refit. Adds are queued and
+applied together at the next query, so a touch plus its free-space points is one update.
+:meth:`GPISPosterior.copy` copies O(n^2 + n R^2 + G) numbers: cheap enough for look-ahead.
 """
 
 from __future__ import annotations
@@ -39,6 +45,7 @@ DEFAULT_ANCHORS = "williams-fitzgibbon"
 """Default anchors: interior y = -1 at the grid centre, exterior y = +1 on the box boundary."""
 
 _JITTER_FLOOR = 1e-10  # relative to sigma_0^2
+_MAX_BATCH = 32  # observations per block append
 
 
 def robust_cholesky(
@@ -69,7 +76,8 @@ def robust_cholesky(
         if np.min(np.diag(chol)) ** 2 >= 0.5 * floor:
             return chol, jitter
     raise np.linalg.LinAlgError(
-        f"matrix not positive definite even with jitter {jitter:.3g} (diag min {np.min(np.diag(a))!r})"
+        f"matrix not positive definite even with jitter {jitter:.3g} "
+        f"(diagonal min {np.min(np.diag(a))!r})"
     )
 
 
@@ -103,10 +111,8 @@ class GPISPosterior:
         anchors ``y = +1`` at the boundary points of a ``boundary_per_axis^3`` lattice over the
         grid box (3: 26 points, corners + edge midpoints + face centres). ``None`` adds nothing.
     grid_dtype:
-        ``np.float64`` or ``np.float32`` storage of ``V`` (the grid mean/variance accumulate in
-        float64 either way; float32 halves memory and the per-touch memory traffic).
-    block_rows:
-        Rows of ``V`` per storage block (memory is allocated one block at a time).
+        ``np.float64`` (default) or ``np.float32``: precision of the stored per-axis kernel
+        factors and of the grid GEMM (the grid mean/variance accumulate in float64 either way).
 
     Defaults, chosen by measurement (bunny scaled to 1.5 units in [-1, 1]^3, 41^3 grid,
     kernel (1, 0.25, 0.05), the six true extreme points + random surface touches, each touch also
@@ -128,7 +134,6 @@ class GPISPosterior:
         interior_anchor: np.ndarray | None = None,
         boundary_per_axis: int = 3,
         grid_dtype: type | np.dtype = np.float64,
-        block_rows: int = 32,
         sphere_radius_scale: float = 0.8,
         sphere_refit_tol: float = 0.01,
         region: Region | None = None,
@@ -136,7 +141,9 @@ class GPISPosterior:
         if kernel is None:
             kernel = SquaredExponentialKernel()
         if not isinstance(kernel, SquaredExponentialKernel):
-            raise TypeError(f"kernel must be a SquaredExponentialKernel, got {type(kernel).__name__}")
+            raise TypeError(
+                f"kernel must be a SquaredExponentialKernel, got {type(kernel).__name__}"
+            )
         if grid is not None and not isinstance(grid, RegularGrid):
             raise TypeError(f"grid must be a RegularGrid or None, got {type(grid).__name__}")
         if region is not None and not isinstance(region, Region):
@@ -150,9 +157,10 @@ class GPISPosterior:
         self.grid = grid
         self.region = region
         self.grid_dtype = dtype
-        self.block_rows = positive_int(block_rows, "block_rows")
         self.sphere_radius_scale = positive_float(sphere_radius_scale, "sphere_radius_scale")
-        self.sphere_refit_tol = positive_float(sphere_refit_tol, "sphere_refit_tol", allow_zero=True)
+        self.sphere_refit_tol = positive_float(
+            sphere_refit_tol, "sphere_refit_tol", allow_zero=True
+        )
         self._auto_sphere = False
         if isinstance(prior_mean, str):
             if prior_mean != "sphere":
@@ -178,8 +186,12 @@ class GPISPosterior:
         self._chol = np.zeros((cap, cap))
         self._w = np.empty(cap)
         self._alpha: np.ndarray | None = None
-        self._blocks: list[np.ndarray] = []
-        self._tail_owned = True
+        if grid is not None:
+            rx, ry, rz = grid.shape
+            self._exy = np.empty((cap, rx * ry), dtype=dtype)
+            self._ez = np.empty((cap, rz), dtype=dtype)
+        else:
+            self._exy = self._ez = None
         self._pending: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
         self._n_pending = 0
         if grid is not None:
@@ -193,7 +205,9 @@ class GPISPosterior:
 
         if anchors == DEFAULT_ANCHORS:
             if grid is None:
-                raise ValueError("anchors='williams-fitzgibbon' needs a grid (it uses the grid's box)")
+                raise ValueError(
+                    "anchors='williams-fitzgibbon' needs a grid (it uses the grid's box)"
+                )
             centre = grid.centre if interior_anchor is None else interior_anchor
             self.add_interior_point(centre)
             self.add_exterior_points(grid.boundary_points(boundary_per_axis))
@@ -207,7 +221,7 @@ class GPISPosterior:
         kernel: SquaredExponentialKernel | None = None,
         **kwargs: object,
     ) -> GPISPosterior:
-        """A posterior on ``region.grid(resolution)``, i.e. in the region's normalised coordinates."""
+        """A posterior on ``region.grid(resolution)``: in the region's normalised coordinates."""
         if not isinstance(region, Region):
             raise TypeError(f"region must be a Region, got {type(region).__name__}")
         return cls(kernel, region.grid(resolution), region=region, **kwargs)  # type: ignore[arg-type]
@@ -291,7 +305,7 @@ class GPISPosterior:
     def add_exterior_point(
         self, x: np.ndarray, value: float = 1.0, *, noise_var: float | None = None
     ) -> None:
-        """An exterior point, ``f(x) = value > 0`` (boundary anchor or free space on an approach)."""
+        """An exterior point, ``f(x) = value > 0`` (boundary anchor, free space on an approach)."""
         if not value > 0:
             raise ValueError(f"exterior value must be > 0, got {value!r}")
         self.add_observation(x, value, noise_var=noise_var)
@@ -352,10 +366,13 @@ class GPISPosterior:
                     > self.sphere_refit_tol
                 ):
                     new_prior = fitted
-        self._append(pts, vals, noise, new_prior)
+        # Chunks bound the (k, G) temporaries of a large batch (e.g. many queued anchors).
+        for lo in range(0, len(pts), _MAX_BATCH):
+            sl = slice(lo, lo + _MAX_BATCH)
+            self._append(pts[sl], vals[sl], noise[sl], new_prior if lo == 0 else None)
 
     def set_prior_mean(self, prior_mean: PriorMean | float) -> None:
-        """Replace ``m(x)``: recomputes ``w`` (O(n^2)) and the grid mean (O(nG)); variance unchanged."""
+        """Replace ``m(x)``: recomputes ``w`` (O(n^2)) and the grid mean (O(nG))."""
         if isinstance(prior_mean, numbers.Real) and not isinstance(prior_mean, bool):
             prior_mean = ConstantMean(float(prior_mean))
         if not isinstance(prior_mean, PriorMean):
@@ -372,7 +389,7 @@ class GPISPosterior:
         if self.grid is not None:
             mean = prior_mean(self._grid_points).astype(np.float64)
             if n:
-                mean += self._v_times(self._w[:n])
+                mean += self._grid_combination(self._alpha_vec()[:, None], n)[0]
             self._mean = mean
 
     # ------------------------------------------------------------------ internals
@@ -394,53 +411,36 @@ class GPISPosterior:
         self._x, self._chol = x, chol
         for name, arr in grow.items():
             setattr(self, name, arr)
+        if self._exy is not None:
+            exy = np.empty((new_cap, self._exy.shape[1]), dtype=self.grid_dtype)
+            exy[:n] = self._exy[:n]
+            ez = np.empty((new_cap, self._ez.shape[1]), dtype=self.grid_dtype)
+            ez[:n] = self._ez[:n]
+            self._exy, self._ez = exy, ez
 
-    def _grid_kernel_rows(self, pts: np.ndarray) -> np.ndarray:
-        """``K(pts, grid)`` (k, G) from the separable per-axis factors."""
+    def _axis_factors(self, pts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Per-axis factors of ``k(p, grid)``: ``E_xy`` (k, Rx Ry), ``sigma_0^2 E_z`` (k, Rz)."""
         ax, ay, az = self.grid.axes
-        k = self.kernel
-        out = np.empty((pts.shape[0], self.grid.size))
-        for i, p in enumerate(pts):
-            ex = k.axis_factors(ax, p[0]) * k.signal_var
-            ey = k.axis_factors(ay, p[1])
-            ez = k.axis_factors(az, p[2])
-            np.multiply.outer(np.multiply.outer(ex, ey), ez, out=out[i].reshape(self.grid.shape))
-        return out
+        inv = self.kernel._inv_two_l2
+        ex = np.exp(-inv * (pts[:, 0:1] - ax[None, :]) ** 2)
+        ey = np.exp(-inv * (pts[:, 1:2] - ay[None, :]) ** 2)
+        ez = self.kernel.signal_var * np.exp(-inv * (pts[:, 2:3] - az[None, :]) ** 2)
+        exy = (ex[:, :, None] * ey[:, None, :]).reshape(len(pts), -1)
+        return exy, ez
 
-    def _v_times(self, coeffs: np.ndarray) -> np.ndarray:
-        """``V^T coeffs`` for coeffs of shape (n,) or (n, k) -> (G,) or (G, k)... as (k, G) products."""
-        n = self._n
-        b = self.block_rows
-        one = coeffs.ndim == 1
-        c = coeffs[:, None] if one else coeffs
-        ct = np.ascontiguousarray(c.T, dtype=self.grid_dtype)  # (k, n)
-        out = None
-        for j, block in enumerate(self._blocks):
-            lo = j * b
-            hi = min(lo + b, n)
-            if hi <= lo:
-                break
-            part = ct[:, lo:hi] @ block[: hi - lo]
-            if out is None:
-                out = part if part.dtype == np.float64 else part.astype(np.float64)
-            else:
-                out += part
-        if out is None:
-            out = np.zeros((c.shape[1], self.grid.size))
-        return out[0] if one else out
+    def _grid_combination(self, coeffs: np.ndarray, stop: int) -> np.ndarray:
+        """``sum_j coeffs[j, i] k(x_j, grid)`` over the first ``stop`` stored rows -> (k, G).
 
-    def _store_rows(self, rows: np.ndarray, start: int) -> None:
-        b = self.block_rows
-        for i, row in enumerate(rows):
-            r = start + i
-            j, off = divmod(r, b)
-            if j == len(self._blocks):
-                self._blocks.append(np.empty((b, self.grid.size), dtype=self.grid_dtype))
-                self._tail_owned = True
-            elif j == len(self._blocks) - 1 and not self._tail_owned:
-                self._blocks[j] = self._blocks[j].copy()
-                self._tail_owned = True
-            self._blocks[j][off] = row
+        One GEMM ``E_xy^T (RxRy x stop) @ (coeffs[:, i] * E_z)`` (stop x k Rz).
+        """
+        k = coeffs.shape[1]
+        rz = self._ez.shape[1]
+        right = (coeffs.astype(self.grid_dtype)[:, :, None] * self._ez[:stop, None, :]).reshape(
+            stop, k * rz
+        )
+        prod = self._exy[:stop].T @ right  # (RxRy, k Rz)
+        out = prod.reshape(-1, k, rz).transpose(1, 0, 2).reshape(k, -1)
+        return out.astype(np.float64, copy=False)
 
     def _append(
         self,
@@ -476,30 +476,45 @@ class GPISPosterior:
         s = 0.5 * (s + s.T)
         l22, jit = robust_cholesky(s, scale=kern.signal_var)
         r = vals - self._prior(pts)
-        w_new = scipy.linalg.solve_triangular(l22, r - a.T @ resid_w, lower=True, check_finite=False)
-
-        if self.grid is not None:
-            rhs = self._grid_kernel_rows(pts)
-            if new_prior is not None:
-                # One pass over V for both the new rows and the refitted mean.
-                mean = new_prior(self._grid_points).astype(np.float64)
-                if n:
-                    prod = self._v_times(np.column_stack([a, self._w[:n]]))
-                    rhs -= prod[:k]
-                    mean += prod[k]
-                self._mean = mean
-            elif n:
-                rhs -= self._v_times(a)
-            if k == 1:
-                v_new = rhs / l22[0, 0]
-            else:
-                l22_inv = scipy.linalg.solve_triangular(l22, np.eye(k), lower=True, check_finite=False)
-                v_new = l22_inv @ rhs
-            self._mean += w_new @ v_new
-            self._var -= np.einsum("ij,ij->j", v_new, v_new)
-            self._store_rows(v_new, n)
+        w_new = scipy.linalg.solve_triangular(
+            l22, r - a.T @ resid_w, lower=True, check_finite=False
+        )
 
         self._x[n : n + k] = pts
+        if self.grid is not None:
+            exy, ez = self._axis_factors(pts)
+            self._exy[n : n + k] = exy
+            self._ez[n : n + k] = ez
+            if n:
+                b = scipy.linalg.solve_triangular(
+                    self._chol[:n, :n], a, lower=True, trans="T", check_finite=False
+                )
+                coeffs = np.vstack([-b, np.eye(k)])
+            else:
+                coeffs = np.eye(k)
+            refit_mean = new_prior is not None and n > 0
+            if refit_mean:
+                # The refitted prior changes Sigma^-1 (Y - m): same GEMM, one more column.
+                alpha_old = scipy.linalg.solve_triangular(
+                    self._chol[:n, :n], self._w[:n], lower=True, trans="T", check_finite=False
+                )
+                coeffs = np.column_stack([coeffs, np.concatenate([alpha_old, np.zeros(k)])])
+            combo = self._grid_combination(coeffs, n + k)
+            cross = combo[:k]  # Sigma(P, grid | X), (k, G)
+            if k == 1:
+                u = cross / l22[0, 0]
+            else:
+                l22_inv = scipy.linalg.solve_triangular(
+                    l22, np.eye(k), lower=True, check_finite=False
+                )
+                u = l22_inv @ cross
+            if new_prior is not None:
+                self._mean = new_prior(self._grid_points).astype(np.float64)
+                if refit_mean:
+                    self._mean += combo[k]
+            self._mean += w_new @ u
+            self._var -= np.einsum("ij,ij->j", u, u)
+
         self._y[n : n + k] = vals
         self._noise[n : n + k] = noise
         self._jitter[n : n + k] = jit
@@ -590,75 +605,61 @@ class GPISPosterior:
         return grad
 
     # ------------------------------------------------------------------ copies
-    def copy(self) -> GPISPosterior:
-        """An independent posterior with the same state.
+    _PER_OBS = ("_x", "_y", "_noise", "_jitter", "_w", "_exy", "_ez")
 
-        O(n^2 + G): the immutable full blocks of ``V`` are shared (copy-on-write for the partly
-        filled last block), the factor, the observations and the grid mean/variance are copied.
-        """
+    def _trimmed_state(self, spare: int) -> dict:
+        """Copies of the state arrays with capacity ``n + spare``."""
+        n = self._n
+        cap = n + spare
+        out = {}
+        for name in self._PER_OBS:
+            arr = getattr(self, name)
+            if arr is None:
+                out[name] = None
+                continue
+            new = np.zeros((cap, *arr.shape[1:]), dtype=arr.dtype)
+            new[:n] = arr[:n]
+            out[name] = new
+        chol = np.zeros((cap, cap))
+        chol[:n, :n] = self._chol[:n, :n]
+        out["_chol"] = chol
+        return out
+
+    def copy(self) -> GPISPosterior:
+        """An independent posterior with the same state: O(n^2 + n R^2 + G) copying."""
         self._flush()
         new = object.__new__(GPISPosterior)
         new.__dict__.update(self.__dict__)
-        n = self._n
-        cap = max(n, 1) + 16
-        new._x = np.empty((cap, 3))
-        new._x[:n] = self._x[:n]
-        new._chol = np.zeros((cap, cap))
-        new._chol[:n, :n] = self._chol[:n, :n]
-        for name in ("_y", "_noise", "_jitter", "_w"):
-            arr = np.zeros(cap)
-            arr[:n] = getattr(self, name)[:n]
-            setattr(new, name, arr)
-        new._alpha = None
+        new.__dict__.update(self._trimmed_state(16))
+        new._alpha = None if self._alpha is None else self._alpha.copy()
         new._pending = []
         new._n_pending = 0
-        new._blocks = list(self._blocks)
         if self._mean is not None:
             new._mean = self._mean.copy()
             new._var = self._var.copy()
-        self._tail_owned = False
-        new._tail_owned = False
         return new
 
     __copy__ = copy
 
     def __deepcopy__(self, memo: dict) -> GPISPosterior:
-        new = self.copy()
-        new._blocks = [b.copy() for b in self._blocks]
-        new._tail_owned = True
-        return new
+        return self.copy()
 
     def __getstate__(self) -> dict:
         self._flush()
         state = self.__dict__.copy()
-        n = self._n
-        for name in ("_x", "_y", "_noise", "_jitter", "_w"):
-            state[name] = getattr(self, name)[:n].copy()
-        state["_chol"] = self._chol[:n, :n].copy()
+        state.update(self._trimmed_state(0))
         state["_grid_points"] = None
         state["_alpha"] = None
-        used = -(-n // self.block_rows) if self.grid is not None else 0
-        state["_blocks"] = [b.copy() for b in self._blocks[:used]]
-        state["_tail_owned"] = True
+        state["_pending"] = []
         return state
 
     def __setstate__(self, state: dict) -> None:
         self.__dict__.update(state)
-        n = self._n
-        cap = max(n, 1) + 16
-        x = np.empty((cap, 3))
-        x[:n] = state["_x"]
-        chol = np.zeros((cap, cap))
-        chol[:n, :n] = state["_chol"]
-        self._x, self._chol = x, chol
-        for name in ("_y", "_noise", "_jitter", "_w"):
-            arr = np.zeros(cap)
-            arr[:n] = state[name]
-            setattr(self, name, arr)
+        self.__dict__.update(self._trimmed_state(16))
         self._grid_points = self.grid.points if self.grid is not None else None
 
     def __repr__(self) -> str:
         return (
-            f"GPISPosterior(n_observations={self.n_observations}, kernel={self.kernel!r}, grid={self.grid!r}, "
-            f"prior_mean={self._prior!r})"
+            f"GPISPosterior(n_observations={self.n_observations}, kernel={self.kernel!r}, "
+            f"grid={self.grid!r}, prior_mean={self._prior!r})"
         )

@@ -76,9 +76,7 @@ class SphereMean(PriorMean):
         return d / np.maximum(r, 1e-12)[:, None]
 
 
-def fit_sphere(
-    points: np.ndarray, *, method: str = "lsq", radius_scale: float = 1.0
-) -> SphereMean:
+def fit_sphere(points: np.ndarray, *, method: str = "lsq", radius_scale: float = 1.0) -> SphereMean:
     """Sphere through surface points, as a :class:`SphereMean` prior.
 
     ``method="lsq"``: algebraic least squares (Kasa fit: ``|x|^2 = 2 c.x + (r^2 - |c|^2)``), which

@@ -1,4 +1,4 @@
-"""The region of interest ``Upsilon`` (Section 3.2.1), its normalised coordinates, and regular grids."""
+"""The region of interest ``Upsilon`` (Section 3.2.1), its normalised coordinates, regular grids."""
 
 from __future__ import annotations
 
@@ -19,7 +19,9 @@ def _box(lo: object, hi: object, what: str) -> tuple[np.ndarray, np.ndarray]:
         raise ValueError(f"{what} lo and hi must be single 3-vectors, got {lo!r} and {hi!r}")
     lo_a, hi_a = lo_a[0], hi_a[0]
     if not np.all(hi_a > lo_a):
-        raise ValueError(f"{what} needs hi > lo on every axis, got lo={lo_a.tolist()}, hi={hi_a.tolist()}")
+        raise ValueError(
+            f"{what} needs hi > lo on every axis, got lo={lo_a.tolist()}, hi={hi_a.tolist()}"
+        )
     return lo_a, hi_a
 
 
@@ -27,10 +29,11 @@ def _box(lo: object, hi: object, what: str) -> tuple[np.ndarray, np.ndarray]:
 class Region:
     """Axis-aligned region of interest ``Upsilon = [lo, hi]`` in world units (metres).
 
-    The normalised coordinates ``u = (x - centre) * scale`` use one isotropic ``scale = 2 / max(hi - lo)``:
-    the region's longest side spans 2 normalised units, centred at 0. Being isotropic, the map keeps
-    angles, so normals and the SE kernel's isotropy carry over unchanged; lengths scale by ``scale``
-    (use :meth:`length_to_world` for distances such as the Hausdorff metric).
+    The normalised coordinates ``u = (x - centre) * scale`` use one isotropic
+    ``scale = 2 / max(hi - lo)``: the region's longest side spans 2 normalised units, centred
+    at 0. Being isotropic, the map keeps angles, so normals and the SE kernel's isotropy carry
+    over unchanged; lengths scale by ``scale`` (use :meth:`length_to_world` for distances such as
+    the Hausdorff metric).
     """
 
     lo: np.ndarray
@@ -150,7 +153,8 @@ class RegularGrid:
         object.__setattr__(self, "axes", axes)
 
     def __repr__(self) -> str:
-        return f"RegularGrid(lo={self.lo.tolist()}, hi={self.hi.tolist()}, resolution={self.resolution})"
+        lo, hi = self.lo.tolist(), self.hi.tolist()
+        return f"RegularGrid(lo={lo}, hi={hi}, resolution={self.resolution})"
 
     def __eq__(self, other: object) -> bool:
         if not isinstance(other, RegularGrid):

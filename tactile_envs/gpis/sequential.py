@@ -34,19 +34,19 @@ __all__ = ["SequentialGPR", "sequential_mean_update", "sequential_variance_updat
 def sequential_mean_update(
     mean_prev: np.ndarray, cov_new: np.ndarray, var_new: float, residual: float
 ) -> np.ndarray:
-    """Eq. (3.26): ``mu(q | X_n) = mu(q | X_{n-1}) + Sigma(q, x_n | X_{n-1}) r_n / V(x_n | X_{n-1})``."""
+    """Eq. (3.26): ``mu(q|X_n) = mu(q|X_{n-1}) + Sigma(q, x_n|X_{n-1}) r_n / V(x_n|X_{n-1})``."""
     return mean_prev + cov_new * (residual / var_new)
 
 
 def sequential_variance_update(
     var_prev: np.ndarray, cov_new: np.ndarray, var_new: float
 ) -> np.ndarray:
-    """Eq. (3.29): ``V(q | X_n) = V(q | X_{n-1}) - Sigma(q, x_n | X_{n-1})^2 / V(x_n | X_{n-1})``."""
+    """Eq. (3.29): ``V(q|X_n) = V(q|X_{n-1}) - Sigma(q, x_n|X_{n-1})^2 / V(x_n|X_{n-1})``."""
     return var_prev - cov_new * cov_new / var_new
 
 
 class SequentialGPR:
-    """Sequential GPR (Section 3.4) at a fixed set of query points, zero prior mean as in Eq. (3.24).
+    """Sequential GPR (Section 3.4) at fixed query points, zero prior mean as in Eq. (3.24).
 
     ``add(x, y)`` conditions on one noisy measurement (Eq. 3.3) and updates :attr:`mean` and
     :attr:`variance` (latent, Eq. 3.8) at ``query_points`` by Eq. (3.26) and (3.29); the inverse
@@ -55,7 +55,9 @@ class SequentialGPR:
 
     def __init__(self, kernel: SquaredExponentialKernel, query_points: np.ndarray) -> None:
         if not isinstance(kernel, SquaredExponentialKernel):
-            raise TypeError(f"kernel must be a SquaredExponentialKernel, got {type(kernel).__name__}")
+            raise TypeError(
+                f"kernel must be a SquaredExponentialKernel, got {type(kernel).__name__}"
+            )
         self.kernel = kernel
         self.query_points = points_array(query_points, "query_points")
         m = len(self.query_points)
@@ -73,7 +75,7 @@ class SequentialGPR:
         return len(self.y)
 
     def conditional(self, x: np.ndarray) -> tuple[float, float]:
-        """``mu(x | X_n)`` and ``V(x | X_n)`` of the noisy measurement's latent value (Eq. 3.24/3.25)."""
+        """Conditional mean and latent variance at ``x`` given the samples (Eq. 3.24/3.25)."""
         x = point_array(x, "x")[None, :]
         k_xx = self.kernel(x, self.x)[0]
         mu = float(k_xx @ (self.k_inv @ self.y))
@@ -81,7 +83,7 @@ class SequentialGPR:
         return mu, var
 
     def add(self, x: np.ndarray, y: float) -> None:
-        """Condition on ``y = f(x) + eps``: Eq. (3.26), (3.29), and the Eq. (3.30) inverse update."""
+        """Condition on ``y = f(x) + eps``: Eq. (3.26), (3.29) and the Eq. (3.30) inverse update."""
         x = point_array(x, "x")
         y = finite_float(y, "y")
         kern = self.kernel

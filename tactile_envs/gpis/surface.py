@@ -1,4 +1,4 @@
-"""Estimated surface (Eq. 3.9) by marching cubes, and surface variation ``gamma`` (Eq. 3.15-3.18)."""
+"""Estimated surface (Eq. 3.9) by marching cubes; surface variation ``gamma`` (Eq. 3.15-3.18)."""
 
 from __future__ import annotations
 
@@ -52,10 +52,12 @@ class EstimatedSurface:
 
         Normals are unchanged: the normalised map is an isotropic scaling plus a translation.
         """
-        return EstimatedSurface(region.to_world(self.vertices), self.normals, self.faces, self.level)
+        return EstimatedSurface(
+            region.to_world(self.vertices), self.normals, self.faces, self.level
+        )
 
     def subsample(self, max_points: int, rng: np.random.Generator | None = None) -> np.ndarray:
-        """Indices of at most ``max_points`` vertices: evenly strided, or uniformly drawn from ``rng``."""
+        """Indices of at most ``max_points`` vertices: evenly strided, or drawn from ``rng``."""
         max_points = positive_int(max_points, "max_points")
         n = self.n_points
         if n <= max_points:
@@ -64,7 +66,7 @@ class EstimatedSurface:
             return np.linspace(0, n - 1, max_points).round().astype(np.int64)
         return np.sort(rng.choice(n, size=max_points, replace=False))
 
-    def to_trimesh(self):  # noqa: ANN201 - optional dependency type
+    def to_trimesh(self):  # -> trimesh.Trimesh (optional dependency)
         """A ``trimesh.Trimesh`` of the surface (vertex normals attached)."""
         import trimesh
 
@@ -160,9 +162,7 @@ def estimate_surface(
     level = finite_float(level, "level")
     step_size = positive_int(step_size, "step_size")
     if keep not in ("all", "supported", "enclosing", "largest"):
-        raise ValueError(
-            f"keep must be 'all', 'supported', 'enclosing' or 'largest', got {keep!r}"
-        )
+        raise ValueError(f"keep must be 'all', 'supported', 'enclosing' or 'largest', got {keep!r}")
     posterior = source if isinstance(source, GPISPosterior) else None
     if posterior is not None:
         if posterior.grid is None:
@@ -184,7 +184,9 @@ def estimate_surface(
     if not (field.min() < level < field.max()):
         return EstimatedSurface.empty(level)
     if keep in ("enclosing", "supported"):
-        seeds = None if interior_points is None else points_array(interior_points, "interior_points")
+        seeds = (
+            None if interior_points is None else points_array(interior_points, "interior_points")
+        )
         if seeds is None or len(seeds) == 0:
             seeds = grid.points[np.argmin(field)][None, :]
         touches = None
@@ -211,7 +213,8 @@ def estimate_surface(
         coords = ((verts - grid.lo) / grid.spacing).T
         grads = np.gradient(field, *grid.spacing)
         grad = np.stack(
-            [scipy.ndimage.map_coordinates(g, coords, order=1, mode="nearest") for g in grads], axis=1
+            [scipy.ndimage.map_coordinates(g, coords, order=1, mode="nearest") for g in grads],
+            axis=1,
         )
     norm = np.linalg.norm(grad, axis=1)
     ok = norm > 1e-12
@@ -236,9 +239,9 @@ def surface_variation(
     neighbours), the ``k`` nearest neighbours ``x'_oj`` among ``points`` (``cKDTree``) give the
     covariance ``C = 1/k sum_j (x'_oj - x_o)(x'_oj - x_o)^T`` of Eq. (3.15), centred on ``x_o``
     itself as the thesis writes (``centre="point"``); ``centre="centroid"`` centres on the
-    neighbours' mean instead (3x the classic PCA surface variation). Both lie in [0, 1]. Eigenvalues by a
-    batched ``np.linalg.eigh``/``eigvalsh`` (Eq. 3.16). ``gamma`` is 0 on a plane and grows with
-    curvature; a degenerate neighbourhood (all neighbours at ``x_o``) gives 0.
+    neighbours' mean instead (3x the classic PCA surface variation). Both lie in [0, 1].
+    Eigenvalues by a batched ``np.linalg.eigh``/``eigvalsh`` (Eq. 3.16). ``gamma`` is 0 on a
+    plane and grows with curvature; a degenerate neighbourhood (all neighbours at ``x_o``) gives 0.
 
     With ``return_normals`` also returns the unit eigenvector of ``lambda_min`` (the normal estimate
     of Section 3.3.2; its sign is arbitrary).

@@ -72,18 +72,25 @@ def build_analytic_object(
     v, f = mesh_from_field(canonical, lo, hi, h)
     b0, b1 = v.min(axis=0), v.max(axis=0)
     scale = 1.0 if size is None else float(size) / float(np.max(b1 - b0))
-    # Bottom at z = 0 holds by construction of each canonical field (exact, not a mesh estimate).
     offset = np.array([-0.5 * (b0[0] + b1[0]) * scale, -0.5 * (b0[1] + b1[1]) * scale, 0.0])
-    field: SDF = (
-        canonical if scale == 1.0 and not offset.any() else Transformed(canonical, scale, offset)
-    )
     v = v * scale + offset
     raw_faces = len(f)
     b0, b1 = v.min(axis=0), v.max(axis=0)
     v, f, note = decimate(v, f, max_faces)
-    # Decimation may push a vertex a fraction of a cell past the marching-cubes bounds (which never
-    # exceed the true surface's): clip, so the bounds, the bottom at z = 0 and the dims stay exact.
-    v = np.clip(v, b0, b1)
+    # Decimation moves vertices off the surface by up to ~half a cell; two Newton steps put them
+    # back on the exact zero set (moves far below the edge length, so no face flips). The clip
+    # keeps the bounds within the marching-cubes ones (which never exceed the true surface's).
+    first = Transformed(canonical, scale, offset)
+    v = np.clip(project_to_zero_set(first, v, iterations=2), b0, b1)
+    # Re-centre on the final mesh's bounding box. Bottom at z = 0 holds by construction of each
+    # canonical field (exact, not a mesh estimate), so z is not shifted.
+    lo_f, hi_f = v.min(axis=0), v.max(axis=0)
+    shift = np.array([-0.5 * (lo_f[0] + hi_f[0]), -0.5 * (lo_f[1] + hi_f[1]), 0.0])
+    v = v + shift
+    offset = offset + shift
+    field: SDF = (
+        canonical if scale == 1.0 and not offset.any() else Transformed(canonical, scale, offset)
+    )
     pts, _ = sample_surface_even(v, f, n_points, seed)
     pts = project_to_zero_set(field, pts)
     normals = field.normal(pts)

@@ -109,8 +109,7 @@ def _attempt(scene, sid, target, u, xref, q0, q_rest, max_iters, pos_tol, ori_to
         step = float(np.linalg.norm(e))
         if step > 0.05:
             e = e * (0.05 / step)
-        # Damping and the null-space pull fade out near the target so they leave no steady-state
-        # bias.
+        # damping and the null-space pull fade out near the target: no steady-state bias
         lam2 = damping**2 * min(1.0, step / 0.01)
         x = np.linalg.solve(j @ j.T + lam2 * np.eye(j.shape[0]), j)  # (J J^T + l^2 I)^-1 J
         dq = x.T @ e

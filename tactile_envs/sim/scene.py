@@ -1,7 +1,8 @@
 """Scene assembly: WAM + BarrettHand + table + object, composed with :mod:`dm_control.mjcf`.
 
 The arm (``assets/wam7.xml``) is attached at the workcell's ``robot_mount`` site, the hand
-(``assets/bhand.xml``) at the arm's ``flange`` site, and the object (a mesh from the object library)
+(``assets/bhand.xml``) at the arm's ``flange`` site, the table (``assets/table.xml``) at
+``table_mount``, and the object (a mesh from the object library)
 at its pose on the table; dm_control prefixes every name with its model's name (``wam/j1``,
 ``wam/bhand/f3_tip``: the hand is attached inside the arm, ``object/visual``).
 
@@ -12,8 +13,8 @@ Object collision (the concave-object question)
     (no plugin) against primitives and meshes without convexifying. With ``collision="auto"``
     (default) an object whose mesh fills its convex hull (volume ratio >= 0.995) collides as a
     convex mesh (exact and fastest), any other as an SDF geom. Limits: the SDF is an interpolated
-    octree (contacts up to ~3 mm off the exact triangles on the mug, checked by the physics-vs-ray
-    tests) and its
+    octree (on the mug its contacts lie within 0.3 mm of the true surface, but their force-weighted
+    mean can sit up to ~3 mm along the surface from the ray point; tests/test_sim_touch.py) and its
     narrow phase is gradient descent from a few seeds, so it is slower (~0.1-0.5 ms per colliding
     pair per step) and meant for the fingertip's light touches, not for stacking. Every object also
     has a non-colliding visual mesh geom in geom group 1 (``object_geom_id``): rendering and
@@ -50,20 +51,17 @@ __all__ = [
 ]
 
 TABLE_TOP_Z = 0.70
-#  Default object position (bottom centre, world frame): on the table, in front of the WAM's
-# shoulder,
-#: chosen so that F3's tip reaches the object's top and all four sides (tests/test_sim_ik.py).
+#: Default object position (bottom centre, world frame): on the table in front of the shoulder,
+#: chosen so that F3's tip reaches the object's top and all four sides (test_sim_kinematics.py).
 DEFAULT_OBJECT_POSITION = np.array([0.50, 0.0, TABLE_TOP_Z])
 #: A ready posture above the table (elbow up, hand pointing down).
 HOME_ARM_Q = np.array([0.0, 0.6, 0.0, 2.0, 0.0, 0.55, 0.0])
-#: Hand posture for touching ("hooked F3"): F3's proximal joint at 67.5 deg, so with the 1/3 distal
-#  coupling its distal link is at 90 deg to the palm normal and its rounded tip points across the
-# palm
-#  (+y of the hand) at 111 mm from the flange; F1 and F2 (spread 0) curl 1.2 rad towards F3 and
-# pass on
-#: either side of it. The tip then leads everything else of the hand along +y_hand by >= 10 mm, so a
-#: convex object can be touched anywhere its tangent plane is reachable, and the hand stays within
-#: 10 mm below the tip when the palm points down (low side touches clear the table).
+#: Hand posture for touching ("hooked F3"): F3's proximal joint at 67.5 deg, so with the 1/3
+#: distal coupling its distal link is at 90 deg to the palm normal and its rounded tip points across
+#: the palm (+y of the hand) at 111 mm from the flange; F1 and F2 (spread 0) curl 1.2 rad towards F3
+#: and pass on either side of it. The tip then leads everything else of the hand along +y_hand by
+#: >= 10 mm, so a convex object can be touched anywhere its tangent plane is reachable, and the hand
+#: stays within 10 mm below the tip when the palm points down (low side touches clear the table).
 TOUCH_HAND_Q = {"spread": 0.0, "f1": 1.2, "f2": 1.2, "f3": 3 * np.pi / 8}
 #: Short site names accepted by :meth:`Scene.site_id` and the IK.
 SITE_ALIASES = {
@@ -281,6 +279,21 @@ class Scene:
         p = np.asarray(points, dtype=float)
         return (p - self.object_pose[:3, 3]) @ self.object_pose[:3, :3]
 
+    def set_object_pose(self, pose: np.ndarray) -> None:
+        """Move the (static) object to ``pose`` (a position (3,) or a (4, 4) transform) in place.
+
+        Edits the compiled model's body pose, so no recompilation is needed (the exploration env
+        randomises the object's yaw and position per episode this way).
+        """
+        t = _as_pose(pose)
+        quat = np.empty(4)
+        mujoco.mju_mat2Quat(quat, np.ascontiguousarray(t[:3, :3]).ravel())
+        self.model.body_pos[self.object_body_id] = t[:3, 3]
+        self.model.body_quat[self.object_body_id] = quat
+        self.object_pose = t
+        mujoco.mj_kinematics(self.model, self.data)
+        mujoco.mj_kinematics(self.model, self.kin_data)
+
     @property
     def object_centre(self) -> np.ndarray:
         """World position of the centre of the object's bounding box."""
@@ -440,6 +453,7 @@ def build_scene(
     hand = mjcf.from_path(str(adir / "bhand.xml"))
     wam.find("site", "flange").attach(hand)
     root.find("site", "robot_mount").attach(wam)
+    root.find("site", "table_mount").attach(mjcf.from_path(str(adir / "table.xml")))
     frame = root.worldbody.attach(_object_mjcf(mesh, collision))
     frame.pos = pose[:3, 3]
     quat = np.empty(4)

@@ -114,7 +114,9 @@ class TouchExecutor:
         force_threshold: pad force (N) that counts as a touch (physics mode).
         noise_std: standard deviation (m) of isotropic Gaussian noise added to contact points; needs
             an ``rng`` in :meth:`touch` when > 0.
-        speed: approach speed (m/s, physics mode).
+        speed: approach speed (m/s, physics mode). The force at detection is dominated by the
+            impact and grows with it (about 70 N per m/s on the sphere: 7 N at 0.1 m/s, 1.4 N at
+            0.02 m/s); the contact point does not change measurably.
         check_reach: in ray mode, also solve the IK for the standoff pose and report unreachable
             targets as physics mode does (slower).
     """
@@ -173,9 +175,36 @@ class TouchExecutor:
 
     # ------------------------------------------------------------------ public
     def touch(
-        self, p: np.ndarray, u: np.ndarray, rng: np.random.Generator | None = None
+        self,
+        p: np.ndarray,
+        u: np.ndarray,
+        rng: np.random.Generator | None = None,
+        *,
+        standoff: float | None = None,
+        max_travel: float | None = None,
     ) -> TouchResult:
-        """Touch along the line through ``p`` with direction ``u`` (normalised here)."""
+        """Touch along the line through ``p`` with direction ``u`` (normalised here).
+
+        ``standoff`` and ``max_travel`` override the executor's values for this touch only (the
+        exploration env starts every approach on the boundary of its region of interest).
+        """
+        if standoff is None and max_travel is None:
+            return self._touch(p, u, rng)
+        d = self.standoff if standoff is None else float(standoff)
+        t = self.max_travel if max_travel is None else float(max_travel)
+        if not (np.isfinite(d) and d > 0 and np.isfinite(t) and t > d):
+            raise ValueError(
+                f"need 0 < standoff < max_travel (finite), got standoff={standoff!r}, "
+                f"max_travel={max_travel!r}"
+            )
+        saved = self.standoff, self.max_travel
+        self.standoff, self.max_travel = d, t
+        try:
+            return self._touch(p, u, rng)
+        finally:
+            self.standoff, self.max_travel = saved
+
+    def _touch(self, p: np.ndarray, u: np.ndarray, rng: np.random.Generator | None) -> TouchResult:
         p = _vec3(p, "p")
         u = _vec3(u, "u")
         n = np.linalg.norm(u)

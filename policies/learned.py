@@ -1,0 +1,268 @@
+"""Learned touch-selection policies: a saved stable-baselines3 model behind the :class:`Policy` API.
+
+:class:`LearnedPolicy` wraps a PPO / A2C / MaskablePPO / DQN / SAC / TD3 model trained by
+``scripts/train.py`` so that ``scripts/evaluate.py`` and :func:`policies.run_episode` compare it
+with the hand-coded thesis policies on the same objects and seeds (``"learned:PATH"`` in
+:func:`policies.make_policy`). The algorithm is read from the manifest that ``train.py`` writes
+next to the model (``NAME.json`` beside ``NAME.zip``); without a manifest each known algorithm is
+tried in turn.
+
+Actions are deterministic by default (argmax of the logits or Q-values; the mean action of a
+continuous policy) and invalid candidates (``obs["candidate_mask"] == 0``) are never chosen,
+whatever the algorithm: the logits are masked here, not only inside the network.
+
+Models built on :class:`policies.extractors.CandidateSetExtractor` are size-agnostic: the shared
+per-candidate scorer and the adaptive grid pooling accept any K and R, so a model trained at
+K=32, R=16 can be run on an env with K=64, R=24 (``size_agnostic`` is then True). Any other
+model must see exactly the observation space it was trained on, else :meth:`LearnedPolicy.load`
+raises ``ValueError`` naming the mismatch.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from gymnasium import spaces
+
+from .exploration import Policy
+
+__all__ = ["LearnedPolicy", "load_sb3_model", "read_manifest"]
+
+
+def _algos() -> dict[str, type]:
+    from stable_baselines3 import A2C, DQN, PPO, SAC, TD3
+
+    algos: dict[str, type] = {"ppo": PPO, "a2c": A2C, "dqn": DQN, "sac": SAC, "td3": TD3}
+    try:
+        from sb3_contrib import MaskablePPO
+
+        algos["maskable_ppo"] = MaskablePPO
+    except ImportError:  # pragma: no cover - optional dependency
+        pass
+    return algos
+
+
+def _model_paths(path: str | os.PathLike) -> tuple[Path, Path]:
+    p = Path(path)
+    if p.suffix == ".json":
+        return p.with_suffix(".zip"), p
+    if p.suffix != ".zip":
+        p = p.with_name(p.name + ".zip")
+    return p, p.with_suffix(".json")
+
+
+def read_manifest(path: str | os.PathLike) -> dict[str, Any] | None:
+    """The manifest beside a model (``NAME.json`` for ``NAME.zip``), or None if there is none."""
+    _, mpath = _model_paths(path)
+    if not mpath.is_file():
+        return None
+    with open(mpath) as f:
+        data = json.load(f)
+    if not isinstance(data, dict):
+        raise ValueError(f"manifest {str(mpath)!r} must be a JSON object")
+    return data
+
+
+def load_sb3_model(
+    path: str | os.PathLike, *, algo: str | None = None, device: str = "cpu"
+) -> tuple[Any, dict[str, Any] | None]:
+    """Load a saved SB3 model; the algorithm comes from ``algo``, the manifest, or by trying."""
+    zpath, _ = _model_paths(path)
+    if not zpath.is_file():
+        raise ValueError(f"no saved model at {str(zpath)!r}")
+    manifest = read_manifest(zpath)
+    algos = _algos()
+    name = algo or (manifest or {}).get("algo")
+    if name is not None:
+        if name not in algos:
+            raise ValueError(f"algo must be one of {sorted(algos)}, got {name!r}")
+        return algos[name].load(zpath, device=device), manifest
+    errors = []
+    for key, cls in algos.items():
+        try:
+            return cls.load(zpath, device=device), manifest
+        except Exception as e:  # noqa: BLE001 - try the next algorithm
+            errors.append(f"{key}: {type(e).__name__}")
+    raise ValueError(f"could not load {str(zpath)!r} with any of {sorted(algos)} ({errors})")
+
+
+class LearnedPolicy(Policy):
+    """A trained SB3 model as a :class:`Policy` (``act(obs) -> action``).
+
+    Parameters
+    ----------
+    model:
+        A stable-baselines3 (or sb3-contrib) model.
+    action_space:
+        The env's action space (checked against the model's).
+    seed:
+        Seed of the generator used when ``deterministic=False`` (sampling from the logits).
+    deterministic:
+        Greedy actions (default) or sampled ones.
+    manifest:
+        The training manifest, kept for reference (``self.manifest``).
+    """
+
+    name = "learned"
+
+    def __init__(
+        self,
+        model: Any,
+        action_space: spaces.Space | None = None,
+        seed: int | None = None,
+        *,
+        deterministic: bool = True,
+        manifest: dict[str, Any] | None = None,
+    ) -> None:
+        super().__init__(action_space if action_space is not None else model.action_space, seed)
+        self.model = model
+        self.deterministic = bool(deterministic)
+        self.manifest = manifest
+        self._candidate_net = _has_candidate_extractor(model)
+        model_space = model.action_space
+        if isinstance(model_space, spaces.Discrete) != isinstance(self.action_space, spaces.Discrete):
+            raise ValueError(
+                f"model action space {model_space} does not match the env's {self.action_space} "
+                "(candidate models need action_type='candidate', point models 'point')"
+            )
+        if isinstance(model_space, spaces.Box) and model_space.shape != self.action_space.shape:
+            raise ValueError(
+                f"model action shape {model_space.shape} != env action shape "
+                f"{self.action_space.shape}"
+            )
+
+    # -- construction ---------------------------------------------------------------------
+    @classmethod
+    def load(
+        cls,
+        path: str | os.PathLike,
+        env: Any = None,
+        seed: int | None = None,
+        *,
+        algo: str | None = None,
+        deterministic: bool = True,
+        device: str = "cpu",
+        torch_threads: int | None = 1,
+    ) -> LearnedPolicy:
+        """Load ``path`` (``NAME.zip`` or its manifest ``NAME.json``) for ``env`` (optional).
+
+        With ``env`` the observation and action spaces are checked. ``torch_threads=1`` (like
+        the env's ``blas_threads=1``) keeps inference from fighting parallel episodes for cores;
+        ``None`` leaves torch's setting alone.
+        """
+        if torch_threads is not None:
+            import torch
+
+            torch.set_num_threads(int(torch_threads))
+        model, manifest = load_sb3_model(path, algo=algo, device=device)
+        action_space = env.action_space if env is not None else None
+        policy = cls(
+            model, action_space, seed, deterministic=deterministic, manifest=manifest
+        )
+        if env is not None:
+            policy.check_observation_space(env.observation_space)
+        return policy
+
+    @classmethod
+    def for_env(  # type: ignore[override]
+        cls, env: Any, seed: int | None = None, *, path: str | os.PathLike, **kwargs: Any
+    ) -> LearnedPolicy:
+        """:meth:`load` ``path`` for ``env`` (the :class:`Policy` factory signature)."""
+        return cls.load(path, env=env, seed=seed, **kwargs)
+
+    @property
+    def size_agnostic(self) -> bool:
+        """True when the model accepts any K and R (a CandidateSetExtractor model)."""
+        return self._candidate_net
+
+    def check_observation_space(self, space: spaces.Space) -> None:
+        """Raise ``ValueError`` if observations of ``space`` cannot be fed to the model."""
+        ms = self.model.observation_space
+        if not isinstance(space, spaces.Dict) or not isinstance(ms, spaces.Dict):
+            if space != ms:
+                raise ValueError(f"env observation space {space} != model's {ms}")
+            return
+        missing = sorted(set(ms.spaces) - set(space.spaces))
+        if missing:
+            raise ValueError(f"env observations lack key(s) {missing} that the model needs")
+        if self._candidate_net and isinstance(self.model.action_space, spaces.Discrete):
+            return  # any K and R
+        for key, sub in ms.spaces.items():
+            if space[key].shape != sub.shape:
+                raise ValueError(
+                    f"obs[{key!r}] has shape {space[key].shape} but the model was trained on "
+                    f"{sub.shape} (only CandidateSetExtractor models accept other K and R)"
+                )
+
+    # -- acting ---------------------------------------------------------------------------
+    def act(self, obs: dict[str, np.ndarray]) -> Any:
+        """The model's action for one env observation (masked candidates never chosen)."""
+        if isinstance(self.model.action_space, spaces.Box):
+            action, _ = self.model.predict(obs, deterministic=self.deterministic)
+            a = np.asarray(action, dtype=np.float32).reshape(self.action_space.shape)
+            return np.clip(a, self.action_space.low, self.action_space.high)
+        logits = self.logits(obs)
+        mask = np.asarray(obs["candidate_mask"]).astype(bool).reshape(-1)
+        if len(mask) != len(logits):
+            raise ValueError(
+                f"obs['candidate_mask'] has {len(mask)} entries but the model scored "
+                f"{len(logits)} candidates"
+            )
+        if not mask.any():
+            mask = np.ones_like(mask)
+        z = np.where(mask, logits, -np.inf)
+        if self.deterministic:
+            return int(np.argmax(z))
+        p = np.exp(z - z.max())
+        return int(self.rng.choice(len(z), p=p / p.sum()))
+
+    def logits(self, obs: dict[str, np.ndarray]) -> np.ndarray:
+        """Unmasked-by-this-wrapper logits (PPO family) or Q-values (DQN) of the K candidates."""
+        import torch
+
+        policy = self.model.policy
+        if self._candidate_net:
+            from .extractors import candidate_logits
+
+            return candidate_logits(policy, obs)[0].cpu().numpy().astype(np.float64)
+        self.check_observation_space_of(obs)
+        obs_t, _ = policy.obs_to_tensor(obs)
+        with torch.no_grad():
+            if hasattr(policy, "q_net"):
+                out = policy.q_net(obs_t)
+            else:
+                out = policy.get_distribution(obs_t).distribution.logits
+        return out[0].cpu().numpy().astype(np.float64)
+
+    def check_observation_space_of(self, obs: dict[str, np.ndarray]) -> None:
+        ms = self.model.observation_space
+        for key, sub in ms.spaces.items():
+            if key not in obs:
+                raise ValueError(f"observation lacks key {key!r} that the model needs")
+            if np.shape(obs[key]) != sub.shape:
+                raise ValueError(
+                    f"obs[{key!r}] has shape {np.shape(obs[key])}, the model expects {sub.shape}"
+                )
+
+    def choose(self, **_: Any) -> int:
+        raise NotImplementedError(
+            "LearnedPolicy needs the env observation (grids, touches); use act(obs)"
+        )
+
+    def __repr__(self) -> str:
+        algo = (self.manifest or {}).get("algo", type(self.model).__name__)
+        return f"LearnedPolicy(algo={algo!r}, deterministic={self.deterministic})"
+
+
+def _has_candidate_extractor(model: Any) -> bool:
+    from .extractors import CandidateSetExtractor
+
+    policy = model.policy
+    fe = policy.q_net.features_extractor if hasattr(policy, "q_net") else getattr(
+        policy, "features_extractor", None
+    )
+    return isinstance(fe, CandidateSetExtractor) and fe.include_scores

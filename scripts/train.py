@@ -1,0 +1,679 @@
+"""Train a stable-baselines3 agent on a tactile-envs environment from a YAML config (issue #7).
+
+The config follows rl-baselines3-zoo's hyperparameter files: one mapping per env id with
+``n_timesteps``, ``policy``, ``n_envs``, ``env_kwargs``, ``policy_kwargs`` and the algorithm's
+own hyperparameters at the same level, plus ``algo`` (one file per experiment here, not per
+algorithm) and a few training-loop keys. Every key is checked: a misspelt key is rejected with
+its name and the allowed ones, before anything is built.
+
+    python scripts/train.py --config scripts/configs/exploration_smoke.yaml --seed 0
+    python scripts/train.py --config scripts/configs/exploration_full.yaml \\
+        --out assets/checkpoints --name exploration_ppo --n-timesteps 20000
+
+Outputs: ``OUT/NAME.zip`` (the SB3 model) and ``OUT/NAME.json`` (the manifest: command, seed,
+config, package versions, wall time, final evaluation against a random policy), both written
+atomically; TensorBoard logs, periodic checkpoints and the EvalCallback's best model and
+``evaluations.npz`` under ``--log-dir``.
+
+Config keys (besides the algorithm's constructor arguments, e.g. ``learning_rate``, ``n_steps``,
+``batch_size``, ``gamma``, ``buffer_size``):
+
+| key | default | meaning |
+|---|---|---|
+| algo | (required) | ppo, a2c, dqn, sac, td3, maskable_ppo (sb3-contrib) |
+| n_timesteps | (required) | environment steps to train |
+| policy | MultiInputPolicy | an SB3 policy name or one of ``policies.extractors.POLICY_CLASSES`` |
+| policy_kwargs | {} | e.g. ``features_extractor_kwargs``, ``vf_arch``, ``net_arch``, ``activation_fn`` |
+| n_envs | 1 | parallel training envs |
+| vec_env | dummy | dummy or subproc |
+| env_kwargs | {} | kwargs of ``gymnasium.make(env_id, ...)`` |
+| eval_env_kwargs | {} | overrides of env_kwargs for the evaluation env (e.g. another object) |
+| reward_scale | 1.0 | multiplies the training reward (the env's reward is a small error decrease) |
+| eval_freq | 0 | timesteps between EvalCallback runs (0: none) |
+| n_eval_episodes | 5 | episodes per EvalCallback run |
+| save_freq | 0 | timesteps between checkpoints (0: none) |
+| final_eval_episodes | 5 | seeded episodes of the final learned-vs-random comparison (0: none) |
+
+``learning_rate`` (and ``clip_range``) may be ``lin_<value>`` for a linear decay to 0 (the zoo's
+convention).
+"""
+
+from __future__ import annotations
+
+import argparse
+import functools
+import hashlib
+import inspect
+import json
+import os
+import platform
+import shlex
+import sys
+import tempfile
+import time
+from collections.abc import Callable
+from datetime import UTC, datetime
+from importlib import metadata
+from pathlib import Path
+from typing import Any
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+import gymnasium as gym
+import numpy as np
+import yaml
+
+__all__ = [
+    "ALGOS",
+    "CONFIG_KEYS",
+    "ConfigError",
+    "TrainResult",
+    "load_config",
+    "main",
+    "train",
+]
+
+#: Training-loop keys of a config (all other keys are algorithm hyperparameters).
+CONFIG_KEYS: dict[str, Any] = {
+    "algo": None,
+    "n_timesteps": None,
+    "policy": "MultiInputPolicy",
+    "policy_kwargs": {},
+    "n_envs": 1,
+    "vec_env": "dummy",
+    "env_kwargs": {},
+    "eval_env_kwargs": {},
+    "reward_scale": 1.0,
+    "eval_freq": 0,
+    "n_eval_episodes": 5,
+    "save_freq": 0,
+    "final_eval_episodes": 5,
+}
+_SET_BY_SCRIPT = ("env", "seed", "tensorboard_log", "verbose", "device", "policy_kwargs")
+
+
+class ConfigError(ValueError):
+    """A malformed training config; the message names the bad key and what is allowed."""
+
+
+def _algos() -> dict[str, type]:
+    from stable_baselines3 import A2C, DQN, PPO, SAC, TD3
+
+    algos: dict[str, type] = {"ppo": PPO, "a2c": A2C, "dqn": DQN, "sac": SAC, "td3": TD3}
+    try:
+        from sb3_contrib import MaskablePPO
+
+        algos["maskable_ppo"] = MaskablePPO
+    except ImportError:  # pragma: no cover - sb3-contrib is optional
+        pass
+    return algos
+
+
+ALGOS: dict[str, type] = _algos()
+
+
+# ---------------------------------------------------------------------- config
+def load_config(path: str | os.PathLike, env_id: str | None = None) -> tuple[str, dict[str, Any]]:
+    """Read and validate a YAML config; returns ``(env_id, config)`` with defaults filled in.
+
+    Raises :class:`ConfigError` (a ``ValueError``) naming the bad key or value.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise ConfigError(f"config file {str(path)!r} does not exist")
+    with open(path) as f:
+        try:
+            data = yaml.safe_load(f)
+        except yaml.YAMLError as e:
+            raise ConfigError(f"config {str(path)!r} is not valid YAML: {e}") from None
+    if not isinstance(data, dict) or not data:
+        raise ConfigError(f"config {str(path)!r} must map env ids to settings, got {data!r}")
+    if env_id is None:
+        if len(data) != 1:
+            raise ConfigError(
+                f"config {str(path)!r} has several env ids {sorted(data)}; choose one with --env"
+            )
+        env_id = next(iter(data))
+    if env_id not in data:
+        raise ConfigError(f"env id {env_id!r} not in config {str(path)!r}; it has {sorted(data)}")
+    return env_id, validate_config(env_id, data[env_id], where=f"{path}:{env_id}")
+
+
+def validate_config(env_id: str, raw: Any, where: str = "config") -> dict[str, Any]:
+    """Check every key of one env's settings and fill in the defaults of :data:`CONFIG_KEYS`."""
+    import tactile_envs  # noqa: F401 - registers the env ids
+
+    if not isinstance(raw, dict):
+        raise ConfigError(f"{where}: settings must be a mapping, got {raw!r}")
+    for key in raw:
+        if not isinstance(key, str):
+            raise ConfigError(f"{where}: keys must be strings, got {key!r}")
+    try:
+        spec = gym.spec(env_id)
+    except gym.error.Error:
+        raise ConfigError(
+            f"{where}: unknown env id {env_id!r}; registered tactile envs: "
+            f"{sorted(k for k in gym.registry if 'Tactile' in k or 'Grasp' in k)}"
+        ) from None
+    cfg = {k: (dict(v) if isinstance(v, dict) else v) for k, v in CONFIG_KEYS.items()}
+    cfg.update(raw)
+    algo = cfg["algo"]
+    if algo not in ALGOS:
+        raise ConfigError(f"{where}: key 'algo' must be one of {sorted(ALGOS)}, got {algo!r}")
+    algo_cls = ALGOS[algo]
+    allowed_hp = _constructor_args(algo_cls)
+    hyper = {k: v for k, v in raw.items() if k not in CONFIG_KEYS}
+    for key in hyper:
+        if key in _SET_BY_SCRIPT:
+            raise ConfigError(f"{where}: key {key!r} is set by train.py, not by the config")
+        if key not in allowed_hp:
+            raise ConfigError(
+                f"{where}: unknown key {key!r} for algo {algo!r}; allowed: training keys "
+                f"{sorted(CONFIG_KEYS)} and {algo_cls.__name__} hyperparameters "
+                f"{sorted(allowed_hp)}"
+            )
+    n = cfg["n_timesteps"]
+    if isinstance(n, float) and n.is_integer():
+        n = int(n)
+    if isinstance(n, bool) or not isinstance(n, int) or n < 1:
+        raise ConfigError(f"{where}: key 'n_timesteps' must be an integer >= 1, got {n!r}")
+    cfg["n_timesteps"] = n
+    for key in ("n_envs", "n_eval_episodes"):
+        v = cfg[key]
+        if isinstance(v, bool) or not isinstance(v, int) or v < 1:
+            raise ConfigError(f"{where}: key {key!r} must be an integer >= 1, got {v!r}")
+    for key in ("eval_freq", "save_freq", "final_eval_episodes"):
+        v = cfg[key]
+        if isinstance(v, bool) or not isinstance(v, int) or v < 0:
+            raise ConfigError(f"{where}: key {key!r} must be an integer >= 0, got {v!r}")
+    if cfg["vec_env"] not in ("dummy", "subproc"):
+        raise ConfigError(f"{where}: key 'vec_env' must be 'dummy' or 'subproc', got {cfg['vec_env']!r}")
+    rs = cfg["reward_scale"]
+    if isinstance(rs, bool) or not isinstance(rs, int | float) or not np.isfinite(rs) or rs <= 0:
+        raise ConfigError(f"{where}: key 'reward_scale' must be a number > 0, got {rs!r}")
+    for key in ("env_kwargs", "eval_env_kwargs", "policy_kwargs"):
+        if cfg[key] is None:
+            cfg[key] = {}
+        if not isinstance(cfg[key], dict):
+            raise ConfigError(f"{where}: key {key!r} must be a mapping, got {cfg[key]!r}")
+    env_args = _env_kwargs_allowed(spec)
+    if env_args is not None:
+        for key in ("env_kwargs", "eval_env_kwargs"):
+            for k in cfg[key]:
+                if k not in env_args:
+                    raise ConfigError(
+                        f"{where}: unknown key {key}.{k} for {env_id}; allowed: {sorted(env_args)}"
+                    )
+    _policy(cfg["policy"], where)
+    _policy_kwargs(cfg["policy_kwargs"], where)
+    for key in ("learning_rate", "clip_range"):
+        if key in hyper:
+            _schedule(hyper[key], f"{where}: key {key!r}")
+    return cfg
+
+
+def _constructor_args(cls: type) -> set[str]:
+    params = inspect.signature(cls.__init__).parameters
+    return {k for k, p in params.items() if k != "self" and p.kind is not p.VAR_KEYWORD}
+
+
+def _env_kwargs_allowed(spec: Any) -> set[str] | None:
+    entry = spec.entry_point
+    try:
+        if isinstance(entry, str):
+            mod, name = entry.split(":")
+            entry = getattr(__import__(mod, fromlist=[name]), name)
+        params = inspect.signature(entry).parameters
+    except (ImportError, AttributeError, ValueError, TypeError):
+        return None
+    if any(p.kind is p.VAR_KEYWORD for p in params.values()):
+        return None
+    # gymnasium.make's own kwargs
+    return set(params) - {"self"} | {"max_episode_steps", "disable_env_checker"}
+
+
+def _policy(name: Any, where: str) -> Any:
+    from policies.extractors import POLICY_CLASSES
+
+    sb3_names = ("MlpPolicy", "MultiInputPolicy", "CnnPolicy")
+    if name in sb3_names:
+        return name
+    if isinstance(name, str) and POLICY_CLASSES.get(name) is not None:
+        return POLICY_CLASSES[name]
+    known = [*sb3_names, *(k for k, v in POLICY_CLASSES.items() if v is not None)]
+    raise ConfigError(f"{where}: key 'policy' must be one of {known}, got {name!r}")
+
+
+_ACTIVATIONS = ("relu", "tanh", "elu", "leaky_relu")
+
+
+def _policy_kwargs(raw: dict[str, Any], where: str) -> dict[str, Any]:
+    """YAML policy_kwargs -> SB3 policy_kwargs (names of classes resolved)."""
+    from torch import nn
+
+    from policies import extractors
+
+    out = dict(raw)
+    if "activation_fn" in out:
+        act = out["activation_fn"]
+        table = {"relu": nn.ReLU, "tanh": nn.Tanh, "elu": nn.ELU, "leaky_relu": nn.LeakyReLU}
+        if act not in table:
+            raise ConfigError(
+                f"{where}: key policy_kwargs.activation_fn must be one of {_ACTIVATIONS}, "
+                f"got {act!r}"
+            )
+        out["activation_fn"] = table[act]
+    if "features_extractor_class" in out:
+        name = out["features_extractor_class"]
+        if name != "CandidateSetExtractor":
+            raise ConfigError(
+                f"{where}: key policy_kwargs.features_extractor_class must be "
+                f"'CandidateSetExtractor', got {name!r}"
+            )
+        out["features_extractor_class"] = extractors.CandidateSetExtractor
+    fe_kwargs = out.get("features_extractor_kwargs", {})
+    if not isinstance(fe_kwargs, dict):
+        raise ConfigError(f"{where}: key policy_kwargs.features_extractor_kwargs must be a mapping")
+    allowed = _constructor_args(extractors.CandidateSetExtractor) - {"observation_space"}
+    for k in fe_kwargs:
+        if k not in allowed:
+            raise ConfigError(
+                f"{where}: unknown key policy_kwargs.features_extractor_kwargs.{k}; "
+                f"allowed: {sorted(allowed)}"
+            )
+    return out
+
+
+def _schedule(value: Any, what: str) -> float | Callable[[float], float]:
+    if isinstance(value, str) and value.startswith("lin_"):
+        try:
+            v0 = float(value[4:])
+        except ValueError:
+            raise ConfigError(f"{what} must be a number or 'lin_<number>', got {value!r}") from None
+        return functools.partial(_linear, v0)
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise ConfigError(f"{what} must be a number or 'lin_<number>', got {value!r}")
+    return float(value)
+
+
+def _linear(v0: float, progress_remaining: float) -> float:
+    return progress_remaining * v0
+
+
+# ---------------------------------------------------------------------- envs
+class ScaleReward(gym.RewardWrapper):
+    """Multiply the reward by a constant (the error decrease per touch is ~1e-3)."""
+
+    def __init__(self, env: gym.Env, scale: float) -> None:
+        super().__init__(env)
+        self.scale = float(scale)
+
+    def reward(self, reward: float) -> float:
+        return float(reward) * self.scale
+
+    def action_masks(self) -> np.ndarray:
+        return np.asarray(self.env.unwrapped.action_masks(), dtype=bool)
+
+
+def _make_env(env_id: str, **kwargs: Any) -> gym.Env:
+    import torch
+
+    import tactile_envs  # noqa: F401
+
+    torch.set_num_threads(1)  # workers (SubprocVecEnv) share 2 cores with the learner
+    return gym.make(env_id, **kwargs)
+
+
+def make_env(
+    env_id: str,
+    env_kwargs: dict[str, Any],
+    *,
+    n_envs: int = 1,
+    seed: int = 0,
+    reward_scale: float = 1.0,
+    vec_env: str = "dummy",
+    monitor_dir: str | None = None,
+) -> Any:
+    """A monitored, seeded SB3 ``VecEnv`` (``make_vec_env``) with the reward scaled."""
+    from stable_baselines3.common.env_util import make_vec_env
+    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
+
+    cls = SubprocVecEnv if vec_env == "subproc" else DummyVecEnv
+    return make_vec_env(
+        functools.partial(_make_env, env_id),
+        n_envs=n_envs,
+        seed=seed,
+        env_kwargs=env_kwargs,
+        monitor_dir=monitor_dir,
+        wrapper_class=ScaleReward,
+        wrapper_kwargs={"scale": reward_scale},
+        vec_env_cls=cls,
+    )
+
+
+# ---------------------------------------------------------------------- callbacks
+def _progress_callback(total: int) -> Any:
+    from stable_baselines3.common.callbacks import BaseCallback
+    from tqdm import tqdm
+
+    class TqdmProgress(BaseCallback):
+        """A plain tqdm bar (SB3's own needs the ``rich`` package)."""
+
+        def _on_training_start(self) -> None:
+            self.bar = tqdm(total=total, desc="timesteps", unit="step", dynamic_ncols=True)
+
+        def _on_step(self) -> bool:
+            self.bar.update(self.training_env.num_envs)
+            return True
+
+        def _on_training_end(self) -> None:
+            self.bar.close()
+
+    return TqdmProgress()
+
+
+# ---------------------------------------------------------------------- training
+class TrainResult(dict):
+    """The manifest written next to the model (a dict), with ``model_path``/``manifest_path``."""
+
+    @property
+    def model_path(self) -> Path:
+        return Path(self["model_path"])
+
+    @property
+    def manifest_path(self) -> Path:
+        return Path(self["manifest_path"])
+
+
+def train(
+    config_path: str | os.PathLike,
+    *,
+    env_id: str | None = None,
+    seed: int = 0,
+    n_timesteps: int | None = None,
+    out: str | os.PathLike | None = None,
+    name: str | None = None,
+    log_dir: str | os.PathLike | None = None,
+    progress: bool = True,
+    device: str = "cpu",
+    verbose: int = 0,
+    command: str | None = None,
+) -> TrainResult:
+    """Train from a config; returns the manifest (also written to ``OUT/NAME.json``)."""
+    import torch
+
+    env_id, cfg = load_config(config_path, env_id)
+    if n_timesteps is not None:
+        if isinstance(n_timesteps, bool) or not isinstance(n_timesteps, int) or n_timesteps < 1:
+            raise ValueError(f"n_timesteps must be an integer >= 1, got {n_timesteps!r}")
+        cfg["n_timesteps"] = n_timesteps
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise ValueError(f"seed must be an integer >= 0, got {seed!r}")
+    stem = Path(config_path).stem
+    name = name or stem
+    out = Path(out) if out is not None else Path("outputs/train") / name
+    log_dir = Path(log_dir) if log_dir is not None else Path("outputs/train") / name / "logs"
+    out.mkdir(parents=True, exist_ok=True)
+    log_dir.mkdir(parents=True, exist_ok=True)
+    torch.set_num_threads(1)
+
+    algo_cls = ALGOS[cfg["algo"]]
+    hyper = {k: v for k, v in cfg.items() if k not in CONFIG_KEYS}
+    for key in ("learning_rate", "clip_range"):
+        if key in hyper:
+            hyper[key] = _schedule(hyper[key], key)
+    env_kwargs = dict(cfg["env_kwargs"])
+    eval_kwargs = {**env_kwargs, **cfg["eval_env_kwargs"]}
+    env = make_env(
+        env_id,
+        env_kwargs,
+        n_envs=cfg["n_envs"],
+        seed=seed,
+        reward_scale=cfg["reward_scale"],
+        vec_env=cfg["vec_env"],
+        monitor_dir=str(log_dir / "monitor"),
+    )
+    eval_env = None
+    try:
+        model = algo_cls(
+            _policy(cfg["policy"], "config"),
+            env,
+            seed=seed,
+            device=device,
+            verbose=verbose,
+            tensorboard_log=str(log_dir / "tb"),
+            policy_kwargs=_policy_kwargs(cfg["policy_kwargs"], "config"),
+            **hyper,
+        )
+        callbacks = []
+        if progress:
+            callbacks.append(_progress_callback(cfg["n_timesteps"]))
+        if cfg["save_freq"]:
+            from stable_baselines3.common.callbacks import CheckpointCallback
+
+            callbacks.append(
+                CheckpointCallback(
+                    max(cfg["save_freq"] // cfg["n_envs"], 1),
+                    str(log_dir / "checkpoints"),
+                    name_prefix=name,
+                )
+            )
+        if cfg["eval_freq"]:
+            eval_env = make_env(
+                env_id, eval_kwargs, seed=seed + 10_000, reward_scale=cfg["reward_scale"]
+            )
+            if cfg["algo"] == "maskable_ppo":
+                from sb3_contrib.common.maskable.callbacks import MaskableEvalCallback as Eval
+            else:
+                from stable_baselines3.common.callbacks import EvalCallback as Eval
+            callbacks.append(
+                Eval(
+                    eval_env,
+                    n_eval_episodes=cfg["n_eval_episodes"],
+                    eval_freq=max(cfg["eval_freq"] // cfg["n_envs"], 1),
+                    best_model_save_path=str(log_dir / "best"),
+                    log_path=str(log_dir / "eval"),
+                    deterministic=True,
+                    verbose=verbose,
+                )
+            )
+        t0 = time.perf_counter()
+        model.learn(cfg["n_timesteps"], callback=callbacks, tb_log_name=name)
+        wall = time.perf_counter() - t0
+    finally:
+        env.close()
+        if eval_env is not None:
+            eval_env.close()
+
+    model_path = out / f"{name}.zip"
+    _atomic_model_save(model, model_path)
+    final_eval = None
+    if cfg["final_eval_episodes"]:
+        final_eval = evaluate_against_random(
+            model, env_id, eval_kwargs, seeds=range(cfg["final_eval_episodes"])
+        )
+    manifest = TrainResult(
+        format="tactile-envs/sb3-model",
+        format_version=1,
+        algo=cfg["algo"],
+        algo_class=f"{algo_cls.__module__}.{algo_cls.__name__}",
+        env_id=env_id,
+        env_kwargs=env_kwargs,
+        eval_env_kwargs=eval_kwargs,
+        seed=seed,
+        n_timesteps=cfg["n_timesteps"],
+        num_timesteps_done=int(model.num_timesteps),
+        wall_time_s=round(wall, 1),
+        command=command or _command_line(),
+        config_path=str(config_path),
+        config=_jsonable(cfg),
+        versions=_versions(),
+        created_utc=datetime.now(UTC).isoformat(timespec="seconds"),
+        model_file=model_path.name,
+        model_sha256=_sha256(model_path),
+        model_bytes=model_path.stat().st_size,
+        log_dir=str(log_dir),
+        final_eval=final_eval,
+    )
+    manifest_path = out / f"{name}.json"
+    _atomic_json(manifest_path, dict(manifest))
+    manifest["model_path"] = str(model_path)
+    manifest["manifest_path"] = str(manifest_path)
+    return manifest
+
+
+def evaluate_against_random(
+    model: Any, env_id: str, env_kwargs: dict[str, Any], seeds: Any
+) -> dict[str, Any]:
+    """Seeded episodes of the trained model and of :class:`policies.RandomTouch` (same seeds).
+
+    Reports the env's unscaled metrics: mean final normalised Chamfer and Hausdorff distance,
+    mean return (sum of error decreases), and the learned-minus-random differences.
+    """
+    from policies import RandomTouch, run_episode
+    from policies.learned import LearnedPolicy
+
+    env = _make_env(env_id, **env_kwargs)
+    seeds = [int(s) for s in seeds]
+    out: dict[str, Any] = {"seeds": seeds}
+    try:
+        for label, pol in (
+            ("learned", LearnedPolicy(model, action_space=env.action_space)),
+            ("random", RandomTouch.for_env(env)),
+        ):
+            finals, returns, hd = [], [], []
+            for s in seeds:
+                rows = run_episode(env, pol, seed=s)
+                finals.append(rows[-1]["chamfer_norm"])
+                hd.append(rows[-1]["hausdorff_norm"])
+                returns.append(sum(r.get("reward", 0.0) for r in rows))
+            out[label] = {
+                "final_chamfer_norm": float(np.mean(finals)),
+                "final_hausdorff_norm": float(np.mean(hd)),
+                "return": float(np.mean(returns)),
+                "per_seed_final_chamfer_norm": [float(v) for v in finals],
+            }
+    finally:
+        env.close()
+    out["chamfer_norm_learned_minus_random"] = (
+        out["learned"]["final_chamfer_norm"] - out["random"]["final_chamfer_norm"]
+    )
+    return out
+
+
+# ---------------------------------------------------------------------- files
+def _atomic_model_save(model: Any, path: Path) -> None:
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}-", suffix=".zip", dir=path.parent)
+    os.close(fd)
+    try:
+        model.save(tmp)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def _atomic_json(path: Path, data: dict[str, Any]) -> None:
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}-", dir=path.parent)
+    try:
+        with os.fdopen(fd, "w") as f:
+            json.dump(data, f, indent=1)
+            f.write("\n")
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def _sha256(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def _jsonable(v: Any) -> Any:
+    if isinstance(v, dict):
+        return {str(k): _jsonable(x) for k, x in v.items()}
+    if isinstance(v, list | tuple):
+        return [_jsonable(x) for x in v]
+    if isinstance(v, str | int | float | bool) or v is None:
+        return v
+    return repr(v)
+
+
+def _versions() -> dict[str, str]:
+    out = {"python": platform.python_version()}
+    for pkg in (
+        "tactile-envs",
+        "stable-baselines3",
+        "sb3-contrib",
+        "torch",
+        "gymnasium",
+        "numpy",
+        "mujoco",
+    ):
+        try:
+            out[pkg] = metadata.version(pkg)
+        except metadata.PackageNotFoundError:
+            out[pkg] = "not installed"
+    return out
+
+
+def _command_line() -> str:
+    argv = [Path(sys.argv[0]).as_posix(), *sys.argv[1:]]
+    if argv[0].endswith("train.py"):
+        argv[0] = "scripts/train.py"
+    return shlex.join(["python", *argv])
+
+
+# ---------------------------------------------------------------------- CLI
+def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--config", required=True, help="YAML hyperparameter file")
+    p.add_argument("--env", default=None, help="env id in the config (if it has several)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--n-timesteps", type=int, default=None, help="override n_timesteps")
+    p.add_argument("--out", default=None, help="folder of NAME.zip and NAME.json")
+    p.add_argument("--name", default=None, help="model name (default: the config's stem)")
+    p.add_argument("--log-dir", default=None, help="TensorBoard, checkpoints, eval logs")
+    p.add_argument("--device", default="cpu")
+    p.add_argument("--no-progress", action="store_true")
+    p.add_argument("--verbose", type=int, default=0)
+    return p.parse_args(argv)
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parse_args(argv)
+    command = (
+        _command_line()
+        if argv is None
+        else shlex.join(["python", "scripts/train.py", *[str(a) for a in argv]])
+    )
+    result = train(
+        args.config,
+        env_id=args.env,
+        seed=args.seed,
+        n_timesteps=args.n_timesteps,
+        out=args.out,
+        name=args.name,
+        log_dir=args.log_dir,
+        progress=not args.no_progress,
+        device=args.device,
+        verbose=args.verbose,
+        command=command,
+    )
+    fe = result["final_eval"]
+    print(f"model: {result.model_path} ({result['model_bytes'] / 1024:.0f} KiB)")
+    print(f"manifest: {result.manifest_path}; trained {result['n_timesteps']} steps in "
+          f"{result['wall_time_s']:.0f} s")
+    if fe:
+        print(
+            f"final normalised Chamfer over seeds {fe['seeds']}: learned "
+            f"{fe['learned']['final_chamfer_norm']:.4f}, random "
+            f"{fe['random']['final_chamfer_norm']:.4f}"
+        )
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,489 @@
+"""Grasp workcell: a free-floating BarrettHand, the table and a FREE (dynamic) mug.
+
+Why a separate builder
+    :func:`tactile_envs.sim.scene.build_scene` composes the WAM + BarrettHand with a *fixed* object
+    for tactile exploration. Grasping (thesis Chapter 4) needs an object that can be lifted: a body
+    with a free joint, mass and inertia, colliding with the table and the fingers. This module
+    reuses the same assets (``assets/scene.xml`` for the workcell, ``assets/bhand.xml`` for the
+    hand) and the same :mod:`dm_control.mjcf` attach pattern, and differs in two ways:
+
+    * **Wrist as a mocap body.** The hand is attached to a mocap body (``hand_mount``) instead of
+      the WAM flange. A grasp trial moves the wrist along its approach and lift path directly, so a
+      trial is a few thousand fast steps (about 1 s wall time) with no IK failures; the 576
+      demonstrations of Section 4.7.3 and hundreds of evaluation trials then take minutes. The
+      BarrettHand itself (joints, couplings, position actuators with their torque limits, touch pads
+      and strain gauges) is the unchanged model. What is lost is the arm's own compliance and reach
+      limits; approach directions, positions and orientations are still expressed in the WAM base
+      frame (the world axes: the WAM is mounted upright at ``robot_mount``), as Table 4.6 asks.
+    * **Mug collision from primitives.** A mug is concave; MuJoCo would collide its mesh through the
+      convex hull (closing the cup mouth and the handle opening) and SDF collision is too slow for
+      a 5 s grasp trial with a dozen contacts. For a :class:`~tactile_envs.objects.MugObject` the
+      collision model is rebuilt from its analytic parameters: the wall as ``n_wall`` boxes
+      tangent to the outer ellipse (outer face on the true surface, <= 0.5 mm chord error at 24
+      segments), a bottom plate, and the C-shaped handle as capsules along its centre curve
+      (radius = tube radius). The exact mesh is the visual geom (group 1). Any other object falls
+      back to its convex hull. Mass and inertia come from the watertight mesh at ``density``.
+
+Frames
+    The *palm frame* is the hand frame of ``bhand.xml`` moved to the palm centre (the
+    ``palm_centre`` site, 84 mm above the wrist flange): ``z`` = palm normal (the hand's pointing
+    direction), F3 (the thumb) at ``-y``, F1/F2 at ``+y`` (spread 0). Hand poses in this project are
+    palm-frame poses.
+
+Contacts: hand geoms ``contype=1, conaffinity=2`` (as in bhand.xml), workcell ``2/1`` (scene.xml),
+mug foot ``3/3`` (touches the hand and the table), mug wall and handle ``2/0`` (touch the hand
+only: the foot carries the mug on the table with 4 contacts instead of ~100 box corners).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import mujoco
+import numpy as np
+from dm_control import mjcf
+
+from tactile_envs._paths import assets_dir
+from tactile_envs.sim.model_gen import PALM_HEIGHT
+from tactile_envs.sim.scene import DEFAULT_OBJECT_POSITION, PADS, TABLE_TOP_Z, _as_mesh
+
+__all__ = [
+    "CERAMIC_DENSITY",
+    "GRASP_OBJECT_POSITION",
+    "HAND_JOINTS",
+    "GraspScene",
+    "build_grasp_scene",
+]
+
+#: Stoneware mug density (kg/m^3): an 8 x 8 x 11.6 cm mug weighs ~0.28 kg.
+CERAMIC_DENSITY = 2000.0
+#: Where the mug's body axis stands on the table (world frame, the exploration scene's default).
+GRASP_OBJECT_POSITION = np.array(DEFAULT_OBJECT_POSITION, dtype=float)
+#: Hand joint names in the bhand model (dm_control prefix ``bhand/``).
+HAND_JOINTS = (
+    "f1_spread",
+    "f2_spread",
+    "f1_prox",
+    "f1_dist",
+    "f2_prox",
+    "f2_dist",
+    "f3_prox",
+    "f3_dist",
+)
+_MUG_CONTYPE = 3
+_HAND_BODY_PREFIX = "bhand/"
+
+
+def _yaw_quat(yaw: float) -> np.ndarray:
+    return np.array([np.cos(0.5 * yaw), 0.0, 0.0, np.sin(0.5 * yaw)])
+
+
+def _mug_collision_geoms(body: Any, obj: Any, n_wall: int) -> dict[str, list[str]]:
+    """Primitive collision geoms of a MugObject in its resting frame; names by part."""
+    f, sc = obj.field, 1.0
+    while hasattr(f, "child"):  # objects.sdf.Transformed: uniform scale + offset (= body_center)
+        sc *= float(f.scale)
+        f = f.child
+    off = np.asarray(obj.body_center, dtype=float)
+    a, b, t, tb, h = (sc * v for v in (f.a, f.b, f.wall, f.bottom, f.height))
+    hx, hr, hh, hz, rad = (
+        sc * v for v in (f.handle_x, f.handle_reach, f.handle_half_height, f.handle_z, f.handle_radius)
+    )
+    common = {
+        "contype": _MUG_CONTYPE,
+        "conaffinity": _MUG_CONTYPE,
+        "condim": 4,
+        "friction": (1.0, 0.01, 0.0001),
+        "group": 3,
+        "rgba": (0.4, 0.6, 0.9, 0.3),
+        "mass": 0.0,
+    }
+    # walls and handle touch the hand only (contype 2 & hand conaffinity 2): the foot alone rests
+    # on the table, 4 contacts instead of ~100 box corners
+    hand_only = {"contype": 2, "conaffinity": 0}
+    parts: dict[str, list[str]] = {"wall": [], "bottom": [], "handle": []}
+    phi = np.linspace(0.0, 2.0 * np.pi, n_wall, endpoint=False)
+    thick = min(2.0 * t, 0.4 * min(a, b))  # thicker inwards only: the outer face stays exact
+    for k, p in enumerate(phi):
+        outer = np.array([a * np.cos(p), b * np.sin(p)])
+        nrm = np.array([b * np.cos(p), a * np.sin(p)])
+        nrm /= np.linalg.norm(nrm)
+        tang = np.array([-nrm[1], nrm[0]])
+        nxt = np.array([a * np.cos(p + 2 * np.pi / n_wall), b * np.sin(p + 2 * np.pi / n_wall)])
+        prv = np.array([a * np.cos(p - 2 * np.pi / n_wall), b * np.sin(p - 2 * np.pi / n_wall)])
+        half_len = 0.55 * 0.5 * (np.linalg.norm(nxt - outer) + np.linalg.norm(prv - outer))
+        centre = outer - 0.5 * thick * nrm
+        ang = np.arctan2(tang[1], tang[0])
+        name = f"wall_{k:02d}"
+        body.add(
+            "geom",
+            name=name,
+            type="box",
+            size=(half_len, 0.5 * thick, 0.5 * h),
+            pos=(centre[0] + off[0], centre[1] + off[1], 0.5 * h + off[2]),
+            quat=_yaw_quat(ang),
+            **{**common, **hand_only},
+        )
+        parts["wall"].append(name)
+    body.add(  # the foot: a box inscribed in the base ellipse (4 stable contacts on the table)
+        "geom",
+        name="bottom",
+        type="box",
+        size=(a / np.sqrt(2.0), b / np.sqrt(2.0), 0.5 * tb),
+        pos=(off[0], off[1], 0.5 * tb + off[2]),
+        **common,
+    )
+    parts["bottom"].append("bottom")
+    # handle: outer half of the ellipse ((x - x_h)/reach)^2 + ((z - z_h)/half_h)^2 = 1, y = 0
+    ts = np.linspace(-0.5 * np.pi, 0.5 * np.pi, 9)
+    pts = np.stack(
+        [
+            hx + hr * np.cos(ts),
+            np.zeros_like(ts),
+            hz + hh * np.sin(ts),
+        ],
+        axis=1,
+    )
+    for k in range(len(ts) - 1):
+        name = f"handle_{k}"
+        body.add(
+            "geom",
+            name=name,
+            type="capsule",
+            size=(rad,),
+            fromto=np.concatenate([pts[k] + off, pts[k + 1] + off]),
+            **{**common, **hand_only},
+        )
+        parts["handle"].append(name)
+    return parts
+
+
+@dataclass
+class GraspScene:
+    """A compiled grasp workcell; build it with :func:`build_grasp_scene`.
+
+    Attributes:
+        model, data: MuJoCo model and state; ``obj`` the object (a MugObject for the grasp tasks).
+        mass: object mass (kg); ``rest_position`` the world position of the object's resting-frame
+            origin on the table; ``part_of_geom`` maps a collision geom id to its part name
+            (``"wall"``, ``"bottom"``, ``"handle"`` or ``"hull"``).
+    """
+
+    model: mujoco.MjModel
+    data: mujoco.MjData
+    obj: Any
+    mass: float
+    rest_position: np.ndarray
+    part_of_geom: dict[int, str]
+    object_body_id: int
+    object_qpos_adr: int
+    object_dof_adr: int
+    mocap_id: int
+    hand_actuator_ids: dict[str, int]
+    hand_qpos_adr: dict[str, int]
+    hand_geom_finger: dict[int, str] = field(default_factory=dict)
+    _strain_adr: np.ndarray = field(default_factory=lambda: np.zeros(3, dtype=int))
+    _pad_adr: dict[str, np.ndarray] = field(default_factory=dict)
+    _renderer: mujoco.Renderer | None = field(default=None, repr=False)
+
+    # ---------------------------------------------------------------- object state
+    def place_object(self, yaw: float, data: mujoco.MjData | None = None) -> None:
+        """Put the object upright at :attr:`rest_position` rotated by ``yaw`` about +z, at rest."""
+        d = self.data if data is None else data
+        a = self.object_qpos_adr
+        d.qpos[a : a + 3] = self.rest_position
+        d.qpos[a + 3 : a + 7] = _yaw_quat(float(yaw))
+        d.qvel[self.object_dof_adr : self.object_dof_adr + 6] = 0.0
+
+    def object_pose(self, data: mujoco.MjData | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """World position of the resting-frame origin and the (3, 3) rotation of the object."""
+        d = self.data if data is None else data
+        b = self.object_body_id
+        return d.xpos[b].copy(), d.xmat[b].reshape(3, 3).copy()
+
+    def object_centre(self, data: mujoco.MjData | None = None) -> np.ndarray:
+        """World position of the main body's centre (body axis, half height): Table 4.6's origin."""
+        p, r = self.object_pose(data)
+        return p + r @ self.body_centre_local
+
+    @property
+    def body_centre_local(self) -> np.ndarray:
+        """The main body's centre in the object's resting frame."""
+        obj = self.obj
+        if hasattr(obj, "body_center") and hasattr(obj, "dims"):
+            return np.asarray(obj.body_center, dtype=float) + np.array([0.0, 0.0, 0.5 * obj.dims[2]])
+        lo, hi = obj.bounds
+        return 0.5 * (np.asarray(lo) + np.asarray(hi))
+
+    # ---------------------------------------------------------------- hand state
+    def set_palm_pose(
+        self, position: np.ndarray, rotation: np.ndarray, data: mujoco.MjData | None = None
+    ) -> None:
+        """Move the mocap wrist so that the palm frame is at ``position`` with ``rotation``."""
+        d = self.data if data is None else data
+        r = np.asarray(rotation, dtype=float).reshape(3, 3)
+        q = np.empty(4)
+        mujoco.mju_mat2Quat(q, r.ravel())
+        d.mocap_pos[self.mocap_id] = np.asarray(position, dtype=float) - r[:, 2] * PALM_HEIGHT
+        d.mocap_quat[self.mocap_id] = q
+
+    def palm_pose(self, data: mujoco.MjData | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """Current palm-frame position and rotation (from the mocap wrist)."""
+        d = self.data if data is None else data
+        r = np.empty(9)
+        mujoco.mju_quat2Mat(r, d.mocap_quat[self.mocap_id])
+        r = r.reshape(3, 3)
+        return d.mocap_pos[self.mocap_id] + r[:, 2] * PALM_HEIGHT, r
+
+    def set_hand_joints(
+        self, spread: float, prox: tuple[float, float, float], data: mujoco.MjData | None = None
+    ) -> None:
+        """Set the hand joints (couplings applied: distal = proximal / 3) and their servo targets."""
+        d = self.data if data is None else data
+        d.qpos[self.hand_qpos_adr["f1_spread"]] = spread
+        d.qpos[self.hand_qpos_adr["f2_spread"]] = spread
+        for k, a in zip((1, 2, 3), prox):
+            d.qpos[self.hand_qpos_adr[f"f{k}_prox"]] = a
+            d.qpos[self.hand_qpos_adr[f"f{k}_dist"]] = a / 3.0
+        d.ctrl[self.hand_actuator_ids["spread"]] = spread
+        for k, a in zip((1, 2, 3), prox):
+            d.ctrl[self.hand_actuator_ids[f"f{k}"]] = a
+
+    def hand_joint_positions(self, data: mujoco.MjData | None = None) -> dict[str, float]:
+        """Current hand joint angles (rad) by joint name."""
+        d = self.data if data is None else data
+        return {k: float(d.qpos[a]) for k, a in self.hand_qpos_adr.items()}
+
+    def strain_gauges(self, data: mujoco.MjData | None = None) -> np.ndarray:
+        """Torque (N m) about each distal joint (F1, F2, F3), as :meth:`Scene.strain_gauges`."""
+        d = self.data if data is None else data
+        return np.array([-d.sensordata[a + 1] for a in self._strain_adr])
+
+    def pad_readings(self, data: mujoco.MjData | None = None) -> dict[str, np.ndarray]:
+        """Normal force (N) on every tactile cell, ``{"f1"|"f2"|"f3"|"palm": (24,)}``."""
+        d = self.data if data is None else data
+        return {p: d.sensordata[adr].copy() for p, adr in self._pad_adr.items()}
+
+    def site_position(self, name: str, data: mujoco.MjData | None = None) -> np.ndarray:
+        """World position of a hand site (``f1_tip`` ... or a full name)."""
+        d = self.data if data is None else data
+        full = name if "/" in name else _HAND_BODY_PREFIX + name
+        sid = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_SITE, full)
+        if sid < 0:
+            raise ValueError(f"unknown hand site {name!r}")
+        return d.site_xpos[sid].copy()
+
+    # ---------------------------------------------------------------- rendering
+    def render(
+        self,
+        width: int = 480,
+        height: int = 360,
+        camera: mujoco.MjvCamera | str | None = None,
+        data: mujoco.MjData | None = None,
+    ) -> np.ndarray:
+        """RGB image (height, width, 3) uint8; default camera: a close view of the object."""
+        d = self.data if data is None else data
+        if not (0 < width <= self.model.vis.global_.offwidth) or not (
+            0 < height <= self.model.vis.global_.offheight
+        ):
+            raise ValueError(f"render size {width}x{height} exceeds the offscreen buffer")
+        if self._renderer is None or (self._renderer.width, self._renderer.height) != (
+            width,
+            height,
+        ):
+            self.close()
+            self._renderer = mujoco.Renderer(self.model, height=height, width=width)
+        if camera is None:
+            camera = mujoco.MjvCamera()
+            camera.lookat[:] = self.object_centre(d)
+            camera.distance = 0.55
+            camera.azimuth = 210.0
+            camera.elevation = -25.0
+        elif isinstance(camera, str):
+            cid = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_CAMERA, camera)
+            if cid < 0:
+                raise ValueError(f"unknown camera {camera!r}")
+            camera = cid
+        self._renderer.update_scene(d, camera=camera)
+        return self._renderer.render().copy()
+
+    def close(self) -> None:
+        """Release the renderer's OpenGL context."""
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+
+    def __del__(self) -> None:
+        try:
+            self.close()
+        except Exception:
+            pass
+
+
+def build_grasp_scene(
+    obj: Any,
+    *,
+    position: Any = None,
+    density: float = CERAMIC_DENSITY,
+    n_wall: int = 24,
+    timestep: float = 0.002,
+) -> GraspScene:
+    """Compose table + free object + mocap BarrettHand and compile (module docstring).
+
+    Args:
+        obj: a :class:`~tactile_envs.objects.MugObject` (primitive collision), another ShapeObject,
+            a trimesh or an object name (convex-hull collision).
+        position: world position (3,) of the object's resting-frame origin; default on the table at
+            :data:`GRASP_OBJECT_POSITION` shifted so the mug's body axis stands there.
+        density: kg/m^3 for the mass and inertia from the mesh.
+        n_wall: wall boxes of a mug (>= 8).
+        timestep: physics step (s), in (0, 0.005].
+    """
+    if isinstance(obj, str):
+        from tactile_envs.objects import make_object
+
+        obj = make_object(obj)
+    mesh, name = _as_mesh(obj)
+    if not (isinstance(n_wall, int | np.integer) and n_wall >= 8):
+        raise ValueError(f"n_wall must be an integer >= 8, got {n_wall!r}")
+    if not (np.isfinite(density) and density > 0):
+        raise ValueError(f"density must be a positive number of kg/m^3, got {density!r}")
+    if not (0 < timestep <= 0.005):
+        raise ValueError(f"timestep must be in (0, 0.005] s, got {timestep!r}")
+    is_mug = all(hasattr(obj, k) for k in ("field", "body_center", "dims", "handle_direction"))
+    if position is None:
+        pos = GRASP_OBJECT_POSITION.copy()
+        if is_mug:
+            pos[:2] -= np.asarray(obj.body_center, dtype=float)[:2]
+        pos[2] = TABLE_TOP_Z
+    else:
+        pos = np.asarray(position, dtype=float).reshape(-1)
+        if pos.shape != (3,) or not np.all(np.isfinite(pos)):
+            raise ValueError(f"position must be 3 finite numbers, got {position!r}")
+
+    adir = assets_dir()
+    root = mjcf.from_path(str(adir / "scene.xml"))
+    root.option.timestep = timestep
+    root.option.cone = "elliptic"
+    root.option.impratio = 10
+    root.size.memory = "64M"
+    table_site = root.find("site", "table_mount")
+    if table_site is not None and (adir / "table.xml").is_file():  # the table as its own asset
+        table_site.attach(mjcf.from_path(str(adir / "table.xml")))
+    hand = mjcf.from_path(str(adir / "bhand.xml"))
+    mount = root.worldbody.add("body", name="hand_mount", mocap=True, pos=(0.5, 0.0, 1.2))
+    mount.add("site", name="hand_site", size=(0.001,), group=4).attach(hand)
+
+    body = root.worldbody.add("body", name="object", pos=pos)
+    body.add("freejoint", name="object_free")
+    mass = float(mesh.volume * density)
+    m2 = mesh.copy()
+    m2.density = density
+    inertia = np.asarray(m2.moment_inertia, dtype=float)
+    evals, evecs = np.linalg.eigh(inertia)
+    if np.linalg.det(evecs) < 0:
+        evecs[:, 0] *= -1
+    iq = np.empty(4)
+    mujoco.mju_mat2Quat(iq, evecs.ravel())
+    body.add(
+        "inertial",
+        pos=np.asarray(mesh.center_mass, dtype=float),
+        mass=mass,
+        diaginertia=np.maximum(evals, 1e-9),
+        quat=iq,
+    )
+    root.asset.add(
+        "mesh",
+        name="object_shape",
+        vertex=np.asarray(mesh.vertices, dtype=float).ravel(),
+        face=np.asarray(mesh.faces, dtype=int).ravel(),
+    )
+    body.add(
+        "geom",
+        name="visual",
+        type="mesh",
+        mesh="object_shape",
+        contype=0,
+        conaffinity=0,
+        group=1,
+        mass=0.0,
+        rgba=(0.93, 0.93, 0.95, 1.0),
+    )
+    if is_mug:
+        parts = _mug_collision_geoms(body, obj, int(n_wall))
+    else:
+        body.add(
+            "geom",
+            name="hull",
+            type="mesh",
+            mesh="object_shape",
+            contype=_MUG_CONTYPE,
+            conaffinity=_MUG_CONTYPE,
+            condim=4,
+            friction=(1.0, 0.01, 0.0001),
+            group=3,
+            mass=0.0,
+        )
+        parts = {"hull": ["hull"]}
+
+    model = mujoco.MjModel.from_xml_string(root.to_xml_string(), assets=root.get_assets())
+    data = mujoco.MjData(model)
+
+    def gid(n: str) -> int:
+        return mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, n)
+
+    part_of_geom = {gid(g): part for part, gs in parts.items() for g in gs}
+    bid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "object")
+    jid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, "object_free")
+    mocap_body = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "hand_mount")
+    act = {
+        k: mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, f"bhand/{k}")
+        for k in ("spread", "f1", "f2", "f3")
+    }
+    qadr = {
+        j: int(model.jnt_qposadr[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, f"bhand/{j}")])
+        for j in HAND_JOINTS
+    }
+    finger_of_geom: dict[int, str] = {}
+    for g in range(model.ngeom):
+        bname = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, model.geom_bodyid[g]) or ""
+        if not bname.startswith(_HAND_BODY_PREFIX):
+            continue
+        short = bname[len(_HAND_BODY_PREFIX) :]
+        finger_of_geom[g] = short.split("_")[0] if short[:1] == "f" else "palm"
+    strain = np.array(
+        [
+            model.sensor_adr[
+                mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SENSOR, f"bhand/f{k}_strain")
+            ]
+            for k in (1, 2, 3)
+        ]
+    )
+    pads = {}
+    for pad in PADS:
+        ids = [
+            mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SENSOR, f"bhand/{pad}_pad_{c:02d}")
+            for c in range(24)
+        ]
+        pads[pad] = np.array([model.sensor_adr[i] for i in ids])
+    scene = GraspScene(
+        model=model,
+        data=data,
+        obj=obj,
+        mass=mass,
+        rest_position=pos,
+        part_of_geom=part_of_geom,
+        object_body_id=bid,
+        object_qpos_adr=int(model.jnt_qposadr[jid]),
+        object_dof_adr=int(model.jnt_dofadr[jid]),
+        mocap_id=int(model.body_mocapid[mocap_body]),
+        hand_actuator_ids=act,
+        hand_qpos_adr=qadr,
+        hand_geom_finger=finger_of_geom,
+        _strain_adr=strain,
+        _pad_adr=pads,
+    )
+    scene.place_object(0.0)
+    mujoco.mj_forward(model, data)
+    return scene

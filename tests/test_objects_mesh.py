@@ -1,0 +1,218 @@
+"""Mesh-file objects: loading, framing, grid signed distance, ray casting and clear errors."""
+
+from __future__ import annotations
+
+import pickle
+from pathlib import Path
+
+import numpy as np
+import pytest
+import trimesh
+
+from tactile_envs.objects import (
+    MeshFileNotFoundError,
+    MeshLoadError,
+    ShapeObject,
+    load_mesh_object,
+    make_object,
+)
+
+
+def parity_inside(vertices: np.ndarray, faces: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """Brute-force inside test: crossings of the vertical ray above each point (odd = inside)."""
+    tri = vertices[faces]
+    ax, ay, az = tri[:, 0].T
+    bx, by, bz = tri[:, 1].T
+    cx, cy, cz = tri[:, 2].T
+    det = (bx - ax) * (cy - ay) - (cx - ax) * (by - ay)
+    out = np.zeros(len(points), dtype=bool)
+    for s in range(0, len(points), 50):
+        p = points[s : s + 50]
+        qx, qy = p[:, :1], p[:, 1:2]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            wb = ((qx - ax) * (cy - ay) - (cx - ax) * (qy - ay)) / det
+            wc = ((bx - ax) * (qy - ay) - (qx - ax) * (by - ay)) / det
+            wa = 1 - wb - wc
+            z = wa * az + wb * bz + wc * cz
+        hit = (det != 0) & (wa >= 0) & (wb >= 0) & (wc >= 0)
+        out[s : s + 50] = (np.sum(hit & (z > p[:, 2:3]), axis=1) % 2) == 1
+    return out
+
+
+@pytest.fixture(scope="module")
+def box_files(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
+    """A 2 x 1 x 0.5 box, off-centre, exported in three formats."""
+    folder = tmp_path_factory.mktemp("meshes")
+    box = trimesh.creation.box(extents=(2.0, 1.0, 0.5))
+    box.apply_translation((3.0, -1.0, 7.0))
+    out = {}
+    for ext in ("stl", "ply", "obj"):
+        path = folder / f"box.{ext}"
+        box.export(path)
+        out[ext] = path
+    return out
+
+
+@pytest.mark.parametrize("ext", ["stl", "ply", "obj"])
+def test_box_is_scaled_and_put_in_resting_frame(box_files: dict[str, Path], ext: str) -> None:
+    obj = load_mesh_object(box_files[ext], size=0.15, sdf_resolution=48, n_points=500)
+    assert obj.name == "box" and not obj.is_analytic
+    np.testing.assert_allclose(obj.extent, [0.15, 0.075, 0.0375], atol=1e-12)
+    np.testing.assert_allclose(
+        obj.bounds, [[-0.075, -0.0375, 0.0], [0.075, 0.0375, 0.0375]], atol=1e-12
+    )
+    assert obj.mesh.is_watertight and obj.volume == pytest.approx(0.15 * 0.075 * 0.0375)
+    # Inside a box the signed distance is piecewise linear, so the grid is exact away from the
+    # medial axis: at the centre of the top half it is minus the distance to the top face.
+    h = obj.info["sdf_grid_spacing"]
+    assert obj.signed_distance([0.03, 0.0, 0.028]) == pytest.approx(0.028 - 0.0375, abs=0.05 * h)
+    assert obj.signed_distance([0.075 + 0.01, 0.0, 0.02]) == pytest.approx(0.01, abs=0.05 * h)
+    assert np.abs(obj.signed_distance(obj.reference_points)).max() < 0.3 * h
+    # Ray casting against the triangles is exact.
+    hit = obj.ray_intersect([-0.3, 0.01, 0.02], [1.0, 0.0, 0.0])
+    assert hit.hit and hit.distance == pytest.approx(0.225, abs=1e-12)
+    np.testing.assert_allclose(hit.normal, [-1.0, 0.0, 0.0], atol=1e-12)
+    assert not obj.ray_intersect([-0.3, 0.01, 0.02], [-1.0, 0.0, 0.0]).hit
+    assert not obj.ray_intersect([-0.3, 0.01, 0.02], [1.0, 0.0, 0.0], max_dist=0.2).hit
+    inside = obj.ray_intersect([0.0, 0.0, 0.02], [1.0, 0.0, 0.0])
+    assert inside.hit and inside.distance == 0.0
+
+
+def test_up_axis_turns_y_up_files(box_files: dict[str, Path]) -> None:
+    obj = load_mesh_object(
+        box_files["stl"], size=0.15, up_axis="y", sdf_resolution=32, n_points=100
+    )
+    np.testing.assert_allclose(obj.extent, [0.15, 0.0375, 0.075], atol=1e-12)
+    with pytest.raises(ValueError, match="up_axis"):
+        load_mesh_object(box_files["stl"], up_axis="w")
+
+
+def test_bad_files_get_clear_errors(tmp_path: Path) -> None:
+    missing = tmp_path / "nope.obj"
+    with pytest.raises(MeshFileNotFoundError, match="nope.obj") as err:
+        load_mesh_object(missing)
+    assert isinstance(err.value, FileNotFoundError) and isinstance(err.value, ValueError)
+    empty = tmp_path / "empty.stl"
+    empty.write_bytes(b"")
+    with pytest.raises(MeshLoadError, match=r"empty\.stl: file is empty"):
+        load_mesh_object(empty)
+    garbage = tmp_path / "garbage.stl"
+    garbage.write_bytes(bytes(range(256)) * 3)
+    with pytest.raises(MeshLoadError, match="garbage.stl") as err:
+        load_mesh_object(garbage)
+    assert err.value.path == str(garbage)
+    text = tmp_path / "notes.txt"
+    text.write_text("hello")
+    with pytest.raises(MeshLoadError, match="unsupported file type '.txt'"):
+        load_mesh_object(text)
+    words = tmp_path / "words.obj"
+    words.write_text("this is not\nan obj file\n")
+    with pytest.raises(MeshLoadError, match="words.obj"):
+        load_mesh_object(words)
+    with pytest.raises(MeshLoadError, match="not a regular file"):
+        load_mesh_object(tmp_path)
+    with pytest.raises(ValueError, match="size"):
+        load_mesh_object(missing, size=0.0)
+
+
+def test_open_mesh_is_refused_then_repaired(tmp_path: Path) -> None:
+    box = trimesh.creation.box(extents=(1.0, 1.0, 1.0))
+    box.update_faces(np.arange(len(box.faces)) != 0)  # drop one triangle
+    path = tmp_path / "open.ply"
+    box.export(path)
+    with pytest.raises(MeshLoadError, match=r"open\.ply: mesh is not watertight \(3 open edges"):
+        load_mesh_object(path)
+    fixed = load_mesh_object(path, repair=True, sdf_resolution=32, n_points=200)
+    assert fixed.mesh.is_watertight and "fill_holes" in fixed.info["repair"]
+    assert fixed.volume == pytest.approx(0.15**3, rel=1e-9)
+    assert fixed.contains([0.0, 0.0, 0.075]) and not fixed.contains([0.0, 0.0, 0.2])
+
+
+def test_volumetric_fallback_closes_what_hole_filling_cannot(tmp_path: Path) -> None:
+    # A cylinder missing its whole top cap: fill_holes cannot close a 32-gon with no interior
+    # vertex consistently, so the volumetric remesh is used; the parity vote still finds the
+    # inside (lines along x and y cross the wall twice and outvote the z line through the hole).
+    cyl = trimesh.creation.cylinder(radius=0.5, height=1.0, sections=32)
+    top = cyl.triangles_center[:, 2] > 0.49
+    cyl.update_faces(~top)
+    cyl.remove_unreferenced_vertices()
+    path = tmp_path / "cup.obj"
+    cyl.export(path)
+    obj = load_mesh_object(path, size=0.1, repair=True, sdf_resolution=48, n_points=300)
+    assert obj.mesh.is_watertight
+    assert obj.info["repair"].startswith("repaired")
+    assert obj.contains([0.0, 0.0, 0.05]) and not obj.contains([0.0, 0.0, 0.12])
+    assert obj.extent.max() == pytest.approx(0.1, rel=1e-9)
+
+
+def test_make_object_with_path_caches_and_pickles(box_files: dict[str, Path]) -> None:
+    a = make_object(box_files["ply"], size=0.1, sdf_resolution=32, n_points=100)
+    b = make_object(str(box_files["ply"]), size=0.1, sdf_resolution=32, n_points=100)
+    assert a is not b and a.field is b.field  # one build, two independent objects
+    assert a.extent.max() == pytest.approx(0.1)
+    back = pickle.loads(pickle.dumps(a))
+    pts = np.random.default_rng(0).uniform(-0.06, 0.06, size=(50, 3))
+    np.testing.assert_array_equal(back.signed_distance(pts), a.signed_distance(pts))
+
+
+# ----------------------------------------------------------------------------------------------
+# The real meshes beside the project (skipped when ../shared is absent)
+# ----------------------------------------------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def bunny(shared_meshes: Path) -> ShapeObject:
+    return load_mesh_object(shared_meshes / "bunny.obj", size=0.15)
+
+
+def test_bunny_is_watertight_and_signed_distance_agrees(bunny: ShapeObject) -> None:
+    assert bunny.mesh.is_watertight and bunny.info["repair"] == "watertight as loaded"
+    assert bunny.extent.max() == pytest.approx(0.15)
+    assert bunny.bounds[0, 2] == pytest.approx(0.0, abs=1e-12)
+    rng = np.random.default_rng(11)
+    lo, hi = bunny.region(0.1)
+    pts = rng.uniform(lo, hi, size=(3000, 3))
+    agree = bunny.contains(pts) == parity_inside(bunny.vertices, bunny.faces, pts)
+    assert agree.mean() >= 0.99
+    h = bunny.info["sdf_grid_spacing"]
+    d = np.abs(bunny.signed_distance(bunny.reference_points))
+    assert np.median(d) < 0.02 * h and d.max() < 0.5 * h
+    # Grid evaluation on a 41^3 region grid works and has both signs.
+    axes = [np.linspace(lo[i], hi[i], 41) for i in range(3)]
+    grid = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1)
+    values = bunny.signed_distance(grid)
+    assert values.shape == (41, 41, 41) and values.min() < 0 < values.max()
+
+
+def test_bunny_rays_hit_the_triangles(bunny: ShapeObject) -> None:
+    ext = bunny.extreme_points()
+    center = bunny.center_mass
+    for p in ext:
+        origin = center + 2.0 * (p - center)
+        res = bunny.ray_intersect(origin, p - origin)
+        assert res.hit and np.linalg.norm(res.point - origin) <= np.linalg.norm(p - origin) + 1e-9
+        assert res.normal @ (p - origin) < 0
+
+
+@pytest.mark.parametrize("name", ["spot", "armadillo"])
+def test_other_closed_meshes_load(shared_meshes: Path, name: str) -> None:
+    obj = load_mesh_object(
+        shared_meshes / f"{name}.obj", size=0.12, sdf_resolution=64, n_points=500
+    )
+    assert obj.mesh.is_watertight and len(obj.faces) <= 20000
+    assert obj.extent.max() == pytest.approx(0.12)
+
+
+def test_open_teapot_needs_repair(shared_meshes: Path) -> None:
+    path = shared_meshes / "teapot.obj"
+    with pytest.raises(MeshLoadError, match="teapot.obj: mesh is not watertight"):
+        load_mesh_object(path)
+    pot = load_mesh_object(
+        path, size=0.15, repair=True, up_axis="y", sdf_resolution=64, n_points=500
+    )
+    assert pot.mesh.is_watertight and "volumetric" in pot.info["repair"]
+    np.testing.assert_allclose(
+        pot.extent / pot.extent.max(), [1.0, 4.0 / 6.434, 3.15 / 6.434], atol=0.02
+    )
+    body = np.array([0.0, 0.0, 0.5 * pot.extent[2]])
+    assert pot.contains(body) and not pot.contains(body + [0, 0, pot.extent[2]])
