@@ -18,7 +18,6 @@ import itertools
 import json
 import os
 import sys
-import tempfile
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 from typing import Any
@@ -104,18 +103,6 @@ def run_one(job: tuple[str, str, int, float, dict[str, Any], bool]) -> dict[str,
     }
 
 
-def _atomic_text(path: Path, write) -> None:
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}-", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w", newline="") as f:
-            write(f)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-
-
 def summarise(results: list[dict[str, Any]]) -> dict[str, Any]:
     """Mean and std of each metric per (policy, object, noise) and touch count."""
     groups: dict[tuple, list[list[dict]]] = {}
@@ -166,9 +153,12 @@ def write_outputs(out: Path, results: list[dict[str, Any]]) -> dict[str, Any]:
                     }
                 )
 
-    _atomic_text(out / "runs.csv", write_csv)
+    from tactile_envs.io import atomic_write, atomic_write_json
+
+    with atomic_write(out / "runs.csv", "w", newline="") as f:
+        write_csv(f)
     summary = summarise(results)
-    _atomic_text(out / "summary.json", lambda f: json.dump(summary, f, indent=1))
+    atomic_write_json(out / "summary.json", summary, indent=1)
     return summary
 
 

@@ -13,10 +13,8 @@ Chamfer distances after 10/20/50 touches and writes PNGs (reconstructions and er
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import sys
-import tempfile
 from pathlib import Path
 
 os.environ.setdefault("MUJOCO_GL", "egl")
@@ -47,19 +45,13 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     return p.parse_args(argv)
 
 
-def _write_json(path: Path, payload: object) -> None:
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}-", dir=path.parent)
-    with os.fdopen(fd, "w") as f:
-        json.dump(payload, f, indent=2)
-    os.replace(tmp, path)
-
-
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
     import gymnasium as gym
 
     import tactile_envs  # noqa: F401 - registers the envs
     from policies.rollout import make_policy, run_episode
+    from tactile_envs.io import atomic_write_json
     from tactile_envs.viz import plot_error_curves
 
     policies = args.policy or list(DEFAULT_POLICIES)
@@ -114,7 +106,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{name:>20s} | " + " | ".join(cells))
     print("(distances as a fraction of the object's bounding-box diagonal)")
 
-    _write_json(out / "explore_results.json", {"args": vars(args), "results": results})
+    atomic_write_json(out / "explore_results.json", {"args": vars(args), "results": results})
     if not args.no_plots:
         for key, label in (
             ("chamfer_norm", "Chamfer / diagonal"),

@@ -89,7 +89,7 @@ CONFIG_KEYS: dict[str, Any] = {
     "save_freq": 0,
     "final_eval_episodes": 5,
 }
-_SET_BY_SCRIPT = ("env", "seed", "tensorboard_log", "verbose", "device", "policy_kwargs")
+_SET_BY_SCRIPT = ("env", "seed", "tensorboard_log", "verbose", "device")
 
 
 class ConfigError(ValueError):

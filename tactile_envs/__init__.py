@@ -11,6 +11,13 @@ or Gymnasium, so the thesis algorithms can be used and tested on their own.
 
 from __future__ import annotations
 
+import os
+
+# Headless machines (no X display): default MuJoCo rendering to EGL unless the user chose a
+# backend (MUJOCO_GL=osmesa|egl|glfw). Must happen before mujoco is first imported.
+if "MUJOCO_GL" not in os.environ and not os.environ.get("DISPLAY"):
+    os.environ["MUJOCO_GL"] = "egl"
+
 __version__ = "0.1.0"
 
 from gymnasium.envs.registration import register, registry

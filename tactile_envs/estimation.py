@@ -18,7 +18,6 @@ from dataclasses import dataclass, field, replace
 from typing import Literal
 
 import numpy as np
-
 from scipy.spatial import cKDTree
 
 from .gpis import (
@@ -26,10 +25,10 @@ from .gpis import (
     GPISPosterior,
     Region,
     SquaredExponentialKernel,
-    estimate_surface,
-    mi_denominators,
     bounding_box_diagonal,
+    estimate_surface,
     featured_mask,
+    mi_denominators,
     multi_fidelity_weight,
     shape_metrics,
     surface_variation,

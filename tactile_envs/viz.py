@@ -3,12 +3,13 @@
 from __future__ import annotations
 
 import os
-import tempfile
 from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
+
+from tactile_envs.io import atomic_write
 
 if TYPE_CHECKING:
     from tactile_envs.estimation import ShapeEstimator
@@ -17,20 +18,10 @@ __all__ = ["atomic_savefig", "plot_error_curves", "plot_estimate", "save_reconst
 
 
 def atomic_savefig(fig, path: str | os.PathLike, **kwargs) -> str:
-    """``fig.savefig`` to a temporary file in the target folder, then an atomic rename."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(
-        prefix=f".{path.stem}-", suffix=path.suffix or ".png", dir=path.parent
-    )
-    os.close(fd)
-    try:
-        fig.savefig(tmp, **kwargs)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    """``fig.savefig`` through :func:`tactile_envs.io.atomic_write` (never a half-written PNG)."""
+    fmt = kwargs.pop("format", None) or (Path(path).suffix.lstrip(".") or "png")
+    with atomic_write(path, "wb") as fh:
+        fig.savefig(fh, format=fmt, **kwargs)
     return str(path)
 
 

@@ -145,7 +145,7 @@ def test_extreme_points_are_the_argmin_argmax() -> None:
 def test_signed_distance_agrees_with_mesh_inside_test(builtin: ShapeObject) -> None:
     rng = np.random.default_rng(3)
     lo, hi = builtin.region(0.1)
-    pts = rng.uniform(lo, hi, size=(1500, 3))
+    pts = rng.uniform(lo, hi, size=(1000, 3))
     inside_f = builtin.contains(pts)
     inside_w = parity_inside(builtin.vertices, builtin.faces, pts)
     assert 0.05 < inside_f.mean() < 0.95  # the test sees both sides

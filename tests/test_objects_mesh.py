@@ -67,7 +67,10 @@ def test_box_is_scaled_and_put_in_resting_frame(box_files: dict[str, Path], ext:
     h = obj.info["sdf_grid_spacing"]
     assert obj.signed_distance([0.03, 0.0, 0.028]) == pytest.approx(0.028 - 0.0375, abs=0.05 * h)
     assert obj.signed_distance([0.075 + 0.01, 0.0, 0.02]) == pytest.approx(0.01, abs=0.05 * h)
-    assert np.abs(obj.signed_distance(obj.reference_points)).max() < 0.3 * h
+    # On the faces the grid is exact; within a cell of an edge the kink of the distance costs up
+    # to ~0.4 cell (the documented accuracy of a grid SDF at sharp edges).
+    d = np.abs(obj.signed_distance(obj.reference_points))
+    assert np.median(d) < 1e-12 and d.max() < 0.4 * h
     # Ray casting against the triangles is exact.
     hit = obj.ray_intersect([-0.3, 0.01, 0.02], [1.0, 0.0, 0.0])
     assert hit.hit and hit.distance == pytest.approx(0.225, abs=1e-12)

@@ -149,6 +149,7 @@ class TactileExplorationEnv(gym.Env):
     | region_margin | 0.2 | margin of the region of interest (fraction of the object extent) |
     | render_mode | None | "rgb_array" |
     | render_size | (480, 360) | (width, height) of rendered frames |
+    | render_camera | "closeup" | scene camera: "closeup" or "overview" |
     | blas_threads | 1 | BLAS threads inside reset/step (None: leave the process setting) |
 
     ``blas_threads=1`` matters: a step does many small factorisations (K x K), and a threaded
@@ -184,6 +185,7 @@ class TactileExplorationEnv(gym.Env):
         region_margin: float = 0.2,
         render_mode: str | None = None,
         render_size: tuple[int, int] = (480, 360),
+        render_camera: str = "closeup",
         blas_threads: int | None = 1,
     ) -> None:
         specs = [object] if isinstance(object, str) else list(object)
@@ -244,6 +246,7 @@ class TactileExplorationEnv(gym.Env):
         self.region_margin = _float_at_least(region_margin, "region_margin", 0.0)
         self.render_mode = render_mode
         self.render_size = (int(render_size[0]), int(render_size[1]))
+        self.render_camera = render_camera
         if blas_threads is not None:
             blas_threads = _int_at_least(blas_threads, "blas_threads", 1)
         self.blas_threads = blas_threads
@@ -390,7 +393,7 @@ class TactileExplorationEnv(gym.Env):
         scene = self._executor.scene
         scene.set_markers(self._ep.estimator.touches, radius=0.004)
         w, h = self.render_size
-        return scene.render(w, h)
+        return scene.render(w, h, camera=self.render_camera)
 
     def close(self) -> None:
         """Release the renderers and MuJoCo scenes."""

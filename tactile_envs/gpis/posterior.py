@@ -102,9 +102,8 @@ class GPISPosterior:
         surface touches with its radius scaled by ``sphere_radius_scale`` (default 0.8), refitted
         after a batch that adds surface points once there are ``>= 4`` (zero mean before that),
         whenever the fit has moved by more than ``sphere_refit_tol`` (centre shift + radius
-        change, default 0.01 grid units). Refitting changes ``w`` and the mean only: O(n^2 + nG),
-        i.e. a second pass over ``V``; pass ``0.0`` for the thesis's zero mean and the cheapest
-        update.
+        change, default 0.01 grid units). A refit changes ``w`` and the mean only (one more GEMM
+        column in the same update); pass ``0.0`` for the thesis's zero mean.
     anchors:
         ``"williams-fitzgibbon"`` (default, Williams & Fitzgibbon 2007, the thesis's [4]): an
         interior anchor ``y = -1`` at ``interior_anchor`` (default the grid centre) and exterior
@@ -113,6 +112,12 @@ class GPISPosterior:
     grid_dtype:
         ``np.float64`` (default) or ``np.float32``: precision of the stored per-axis kernel
         factors and of the grid GEMM (the grid mean/variance accumulate in float64 either way).
+
+    Adds are queued and applied in one batched update at the next query (``mean_grid``,
+    ``predict``, ``copy``, ...), so ``add_surface_point`` followed by ``add_exterior_points`` for
+    the free space of the same approach costs one update. Per touch on 41^3 at n = 100 this is
+    ~2 ms on a 2-core machine (``scripts/bench_gpis.py``); the grid GEMM is compute-bound, so on
+    an oversubscribed machine limit BLAS threads (``OPENBLAS_NUM_THREADS=1`` or threadpoolctl).
 
     Defaults, chosen by measurement (bunny scaled to 1.5 units in [-1, 1]^3, 41^3 grid,
     kernel (1, 0.25, 0.05), the six true extreme points + random surface touches, each touch also
@@ -339,7 +344,7 @@ class GPISPosterior:
         self._n_pending += k
 
     def _flush(self) -> None:
-        """Apply the queued observations as one batched update (one pass over ``V``).
+        """Apply the queued observations as one batched update (one grid GEMM per 32 of them).
 
         Adds are queued and applied together at the next query, so a touch plus its free-space
         points (several ``add_*`` calls) cost one pass over the grid state; a sphere refit due in

@@ -17,7 +17,7 @@ Reading of Eq. (3.26): as printed it joins the two fractions with "+"; the deriv
 :class:`SequentialGPR` follows the thesis literally: it keeps ``Sigma_{X X}^-1`` and grows it by the
 block (Schur-complement) inverse of Eq. (3.30), O(n^2) per sample. The Cholesky-append posterior
 :class:`~tactile_envs.gpis.posterior.GPISPosterior` is the efficient, numerically stable form of the
-same recursion: its new row of ``V = L^-1 K(X, grid)`` is ``c(q) / sqrt(v_n)`` and its new entry of
+same recursion: its new row of ``L^-1 K(X, grid)`` is ``c(q) / sqrt(v_n)`` and its new entry of
 ``w`` is ``r_n / sqrt(v_n)``, so it applies exactly these two updates.
 """
 

@@ -397,7 +397,7 @@ def _parity_inside(
         with np.errstate(divide="ignore", invalid="ignore"):
             wb = ((qx - ax) * (cy - ay) - (cx - ax) * (qy - ay)) / det
             wc = ((bx - ax) * (qy - ay) - (qx - ax) * (by - ay)) / det
-        wa = 1.0 - wb - wc
+            wa = 1.0 - wb - wc
         ok = (det != 0) & (wa >= 0) & (wb >= 0) & (wc >= 0)
         w = tri_idx[rows[ok], :, axis]
         t = wa[ok] * w[:, 0] + wb[ok] * w[:, 1] + wc[ok] * w[:, 2]
