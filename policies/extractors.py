@@ -14,7 +14,7 @@ structure and makes the score a network:
 * a global context ``c`` (the role alpha plays in Eq. 3.21) pools the set (masked mean and max
   of ``h_k``, a Deep Sets summary), the posterior grids (mean and variance, average-pooled to
   ``pool^3`` cells or a small 3-D CNN) and the scalars nu (mean predicted variance, Eq. 3.22),
-  the inside fraction and ``touch_count`` / N;
+  the inside fraction and ``touch_count``;
 * the logit of candidate ``k`` is ``s_k = rho([h_k, c])``, one shared MLP again.
 
 Why this and not SB3's default ``MultiInputPolicy`` (flatten everything, then an MLP to K
@@ -71,7 +71,7 @@ _REQUIRED_KEYS = ("mean", "variance", "touches", "touch_count", "candidates", "c
 _N_ENV_FEATURES = 9  # columns of obs["candidates"] (tactile_envs.envs.CANDIDATE_FEATURES)
 _F_VAR, _F_MI, _F_GAMMA = 6, 7, 8
 _N_DERIVED = 4  # Phi-style normalised variance, MI, gamma (Eq. 3.19/3.20), distance to touches
-_N_GLOBAL_SCALARS = 3  # nu, inside fraction, touch_count / N
+_N_GLOBAL_SCALARS = 3  # nu, inside fraction, touch_count / touch_scale
 
 
 def _mlp(sizes: list[int], activation: type[nn.Module], final_activation: bool) -> nn.Sequential:
@@ -117,6 +117,9 @@ class CandidateSetExtractor(BaseFeaturesExtractor):
         Set the scores of candidates with ``candidate_mask == 0`` to :data:`MASK_LOGIT`.
     activation:
         ``"relu"``, ``"tanh"`` or ``"elu"``.
+    touch_scale:
+        ``touch_count`` is divided by this constant (not by the env's N = initial + budget), so
+        the context means the same under any ``touch_budget``.
     """
 
     def __init__(
@@ -130,6 +133,7 @@ class CandidateSetExtractor(BaseFeaturesExtractor):
         include_scores: bool = True,
         mask_invalid: bool = True,
         activation: str = "relu",
+        touch_scale: float = 50.0,
     ) -> None:
         if not isinstance(observation_space, spaces.Dict):
             raise TypeError(
@@ -163,7 +167,9 @@ class CandidateSetExtractor(BaseFeaturesExtractor):
         act = activations[activation]
         self.mask_invalid = bool(mask_invalid)
         self.grid_mode = grid
-        self.max_touches = float(observation_space["touches"].shape[0])
+        if not np.isfinite(touch_scale) or touch_scale <= 0:
+            raise ValueError(f"touch_scale must be a finite number > 0, got {touch_scale!r}")
+        self.touch_scale = float(touch_scale)
         self.sigma0_sq = float(np.max(observation_space["variance"].high))
 
         self.phi = _mlp([_N_ENV_FEATURES + _N_DERIVED, hidden, hidden], act, True)
@@ -219,7 +225,7 @@ class CandidateSetExtractor(BaseFeaturesExtractor):
         b = mean.shape[0]
         nu = var.reshape(b, -1).mean(1, keepdim=True) / self.sigma0_sq
         inside = (mean < 0).float().reshape(b, -1).mean(1, keepdim=True)
-        count = obs["touch_count"].float().reshape(b, 1) / self.max_touches
+        count = obs["touch_count"].float().reshape(b, 1) / self.touch_scale
         parts = [mean_pool, max_pool]
         if self._grid_dim:
             grids = th.stack([th.tanh(mean), var / self.sigma0_sq], dim=1)  # (B, 2, R, R, R)

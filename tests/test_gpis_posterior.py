@@ -74,6 +74,11 @@ def test_batched_append_and_per_point_noise_equal_batch(grid):
     post.add_observations(pts[:7], np.zeros(7), noise_var=np.linspace(0.01, 0.05, 7))
     post.add_observations(np.vstack([pts[7:], pts[:3]]), rng.normal(size=16), noise_var=0.02)
     check_against_batch(post)
+    # A batch larger than one block append (32) is applied in chunks; still exact.
+    many = rng.uniform(-1, 1, (75, 3))
+    post.add_observations(many, rng.choice([-1.0, 0.0, 1.0], 75))
+    assert post.n_observations == 98
+    check_against_batch(post)
 
 
 def test_tiny_noise_duplicates_need_jitter_but_do_not_fail(grid):
