@@ -315,6 +315,47 @@ class ScaleReward(gym.RewardWrapper):
         return np.asarray(self.env.unwrapped.action_masks(), dtype=bool)
 
 
+class EndOnTouchError(gym.Wrapper):
+    """End the episode (truncated) when the env raises on an unexecutable approach line.
+
+    A guard for training only: ``TactileExploration-v0`` currently raises ``ValueError("need 0 <
+    standoff < max_travel ...")`` when a candidate lies on the far boundary of the region of
+    interest (zero travel left beyond the target). Such a step changes no state, so the episode
+    is cut there (``info["touch_error"]``) instead of killing a long training run. Any other
+    exception propagates. ``self.errors`` counts the cut episodes.
+    """
+
+    _MESSAGE = "need 0 < standoff < max_travel"
+
+    def __init__(self, env: gym.Env) -> None:
+        super().__init__(env)
+        self.errors = 0
+        self._last_obs: Any = None
+
+    def reset(self, **kwargs: Any) -> tuple[Any, dict[str, Any]]:
+        obs, info = self.env.reset(**kwargs)
+        self._last_obs = obs
+        return obs, info
+
+    def step(self, action: Any) -> tuple[Any, float, bool, bool, dict[str, Any]]:
+        try:
+            obs, reward, terminated, truncated, info = self.env.step(action)
+        except ValueError as e:
+            if self._MESSAGE not in str(e):
+                raise
+            self.errors += 1
+            return self._last_obs, 0.0, False, True, {"touch_error": str(e)}
+        self._last_obs = obs
+        return obs, reward, terminated, truncated, info
+
+    def action_masks(self) -> np.ndarray:
+        return np.asarray(self.env.unwrapped.action_masks(), dtype=bool)
+
+
+def _training_wrappers(env: gym.Env, scale: float = 1.0) -> gym.Env:
+    return ScaleReward(EndOnTouchError(env), scale)
+
+
 def _make_env(env_id: str, **kwargs: Any) -> gym.Env:
     import torch
 
@@ -334,7 +375,7 @@ def make_env(
     vec_env: str = "dummy",
     monitor_dir: str | None = None,
 ) -> Any:
-    """A monitored, seeded SB3 ``VecEnv`` (``make_vec_env``) with the reward scaled."""
+    """A monitored, seeded SB3 ``VecEnv`` (``make_vec_env``), reward scaled, touch errors cut."""
     from stable_baselines3.common.env_util import make_vec_env
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
@@ -345,7 +386,7 @@ def make_env(
         seed=seed,
         env_kwargs=env_kwargs,
         monitor_dir=monitor_dir,
-        wrapper_class=ScaleReward,
+        wrapper_class=_training_wrappers,
         wrapper_kwargs={"scale": reward_scale},
         vec_env_cls=cls,
     )

@@ -53,8 +53,10 @@ class EstimatorConfig:
         ``0.0`` (the thesis's zero mean with Williams-Fitzgibbon anchors) or ``"sphere"`` (a sphere
         fitted to the touches; removes most spurious far level-set pieces, see DESIGN.md).
     surface_keep:
-        Which level-set components form the estimated surface (``"enclosing"`` drops pieces that
-        do not enclose the interior anchor).
+        Which level-set components form the estimated surface: ``"supported"`` (default) keeps the
+        inside regions that hold the interior anchor or lie within 2 voxels of a touch, dropping
+        spurious far pieces but not touched parts the mean split off the body (measured on the
+        bunny's ears: Hausdorff 0.11 vs 0.23 of the diagonal for ``"enclosing"`` at R = 32).
     k_neighbours:
         Neighbourhood size ``k`` of the surface variation (Eq. 3.15).
     free_space:
@@ -69,7 +71,7 @@ class EstimatorConfig:
     sigma_l: float = 0.25
     noise_var: float = 0.05
     prior_mean: float | Literal["sphere"] = "sphere"
-    surface_keep: Literal["all", "enclosing", "largest"] = "enclosing"
+    surface_keep: Literal["supported", "enclosing", "largest", "all"] = "supported"
     k_neighbours: int = 16
     free_space: bool = True
     grid_dtype: Literal["float32", "float64"] = "float32"
@@ -267,11 +269,11 @@ class ShapeEstimator:
         return len(self._touches)
 
     def mean_grid(self) -> np.ndarray:
-        """Posterior mean ``mu`` of Eq. (3.7) on the R^3 grid (a view: do not modify)."""
+        """Posterior mean ``mu`` of Eq. (3.7) on the R^3 grid (a fresh array)."""
         return self.posterior.mean_grid()
 
     def variance_grid(self) -> np.ndarray:
-        """Posterior variance ``V`` of Eq. (3.8) on the R^3 grid (a view: do not modify)."""
+        """Posterior variance ``V`` of Eq. (3.8) on the R^3 grid (a fresh array)."""
         return self.posterior.variance_grid()
 
     @property

@@ -315,3 +315,37 @@ def test_reference_sampling_is_seeded() -> None:
     np.testing.assert_array_equal(a.reference_points, b.reference_points)
     assert not np.array_equal(a.reference_points, c.reference_points)
     assert len(a.reference_points) == 500
+
+
+def test_line_intersect_finds_nearest_crossing_either_way() -> None:
+    sphere = make_object("sphere", radius=0.05)
+    center = sphere.field.offset + [0.0, 0.0, 0.05]
+    rng = np.random.default_rng(8)
+    for _ in range(10):
+        d = rng.normal(size=3)
+        d /= np.linalg.norm(d)
+        # From inside: the line leaves the sphere at distance r - (p - c).d ... the nearer side.
+        p = center + rng.uniform(-0.02, 0.02, size=3)
+        hit = sphere.line_intersect(p, d)
+        b = (p - center) @ d
+        c = (p - center) @ (p - center) - 0.05**2
+        roots = np.array([-b + np.sqrt(b * b - c), -b - np.sqrt(b * b - c)])
+        assert hit.hit and hit.distance == pytest.approx(np.abs(roots).min(), abs=1e-10)
+        np.testing.assert_allclose(hit.normal, (hit.point - center) / 0.05, atol=1e-6)
+        # From outside, the line pointing away still meets the sphere behind the point.
+        q = center + 0.08 * d
+        back = sphere.line_intersect(q, d)
+        assert back.hit and back.distance == pytest.approx(0.03, abs=1e-10)
+        assert not sphere.ray_intersect(q, d).hit
+    assert not sphere.line_intersect(center + [0.2, 0, 0], [0, 0, 1]).hit
+
+
+def test_sample_surface_is_seeded_and_on_the_surface() -> None:
+    duck = make_object("duck")
+    p1, n1 = duck.sample_surface(300, seed=1)
+    p2, _ = duck.sample_surface(300, seed=np.random.default_rng(1))
+    np.testing.assert_array_equal(p1, p2)
+    assert np.abs(duck.signed_distance(p1)).max() < 1e-9
+    np.testing.assert_allclose(np.linalg.norm(n1, axis=1), 1.0, atol=1e-9)
+    with pytest.raises(ValueError, match="n must be"):
+        duck.sample_surface(0)

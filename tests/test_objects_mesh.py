@@ -70,7 +70,7 @@ def test_box_is_scaled_and_put_in_resting_frame(box_files: dict[str, Path], ext:
     # On the faces the grid is exact; within a cell of an edge the kink of the distance costs up
     # to ~0.4 cell (the documented accuracy of a grid SDF at sharp edges).
     d = np.abs(obj.signed_distance(obj.reference_points))
-    assert np.median(d) < 1e-12 and d.max() < 0.4 * h
+    assert np.median(d) < 1e-9 and d.max() < 0.4 * h  # float32 grid: ~1e-11 m rounding
     # Ray casting against the triangles is exact.
     hit = obj.ray_intersect([-0.3, 0.01, 0.02], [1.0, 0.0, 0.0])
     assert hit.hit and hit.distance == pytest.approx(0.225, abs=1e-12)
@@ -79,6 +79,11 @@ def test_box_is_scaled_and_put_in_resting_frame(box_files: dict[str, Path], ext:
     assert not obj.ray_intersect([-0.3, 0.01, 0.02], [1.0, 0.0, 0.0], max_dist=0.2).hit
     inside = obj.ray_intersect([0.0, 0.0, 0.02], [1.0, 0.0, 0.0])
     assert inside.hit and inside.distance == 0.0
+    # The normal line through an inside point meets the nearest face (here the bottom, z = 0).
+    line = obj.line_intersect([0.0, 0.0, 0.01], [0.0, 0.0, 1.0])
+    assert line.hit and line.distance == pytest.approx(0.01, abs=1e-12)
+    np.testing.assert_allclose(line.point, [0.0, 0.0, 0.0], atol=1e-12)
+    np.testing.assert_allclose(line.normal, [0.0, 0.0, -1.0], atol=1e-12)
 
 
 def test_up_axis_turns_y_up_files(box_files: dict[str, Path]) -> None:

@@ -458,13 +458,16 @@ class GPISPosterior:
         k = pts.shape[0]
         self._ensure_capacity(n + k)
         kern = self.kernel
-        if new_prior is not None:
-            self._prior = new_prior
-            if n:
-                r_old = self._y[:n] - new_prior(self._x[:n])
-                self._w[:n] = scipy.linalg.solve_triangular(
-                    self._chol[:n, :n], r_old, lower=True, check_finite=False
-                )
+        # Nothing observable changes until the final commit, so a failure leaves a valid state.
+        prior = self._prior if new_prior is None else new_prior
+        w_old = self._w[:n]
+        if new_prior is not None and n:
+            w_old = scipy.linalg.solve_triangular(
+                self._chol[:n, :n],
+                self._y[:n] - new_prior(self._x[:n]),
+                lower=True,
+                check_finite=False,
+            )
         k22 = kern.cross(pts, pts)
         k22[np.diag_indices(k)] += noise
         if n:
@@ -473,17 +476,13 @@ class GPISPosterior:
             k12 = kern.cross(pts, self._x[:n]).T
             a = scipy.linalg.solve_triangular(l11, k12, lower=True, check_finite=False)
             s = k22 - a.T @ a
-            resid_w = self._w[:n]
         else:
             a = np.zeros((0, k))
             s = k22
-            resid_w = np.zeros(0)
         s = 0.5 * (s + s.T)
         l22, jit = robust_cholesky(s, scale=kern.signal_var)
-        r = vals - self._prior(pts)
-        w_new = scipy.linalg.solve_triangular(
-            l22, r - a.T @ resid_w, lower=True, check_finite=False
-        )
+        r = vals - prior(pts)
+        w_new = scipy.linalg.solve_triangular(l22, r - a.T @ w_old, lower=True, check_finite=False)
 
         self._x[n : n + k] = pts
         if self.grid is not None:
@@ -501,7 +500,7 @@ class GPISPosterior:
             if refit_mean:
                 # The refitted prior changes Sigma^-1 (Y - m): same GEMM, one more column.
                 alpha_old = scipy.linalg.solve_triangular(
-                    self._chol[:n, :n], self._w[:n], lower=True, trans="T", check_finite=False
+                    self._chol[:n, :n], w_old, lower=True, trans="T", check_finite=False
                 )
                 coeffs = np.column_stack([coeffs, np.concatenate([alpha_old, np.zeros(k)])])
             combo = self._grid_combination(coeffs, n + k)
@@ -514,11 +513,17 @@ class GPISPosterior:
                 )
                 u = l22_inv @ cross
             if new_prior is not None:
-                self._mean = new_prior(self._grid_points).astype(np.float64)
+                mean = new_prior(self._grid_points).astype(np.float64)
                 if refit_mean:
-                    self._mean += combo[k]
-            self._mean += w_new @ u
-            self._var -= np.einsum("ij,ij->j", u, u)
+                    mean += combo[k]
+            else:
+                mean = self._mean.copy()
+            mean += w_new @ u
+            var = self._var - np.einsum("ij,ij->j", u, u)
+            self._mean, self._var = mean, var
+
+        self._prior = prior
+        self._w[:n] = w_old
 
         self._y[n : n + k] = vals
         self._noise[n : n + k] = noise

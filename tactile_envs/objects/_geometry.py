@@ -232,25 +232,33 @@ def sphere_trace(
     t_end: FloatArray,
     min_step: float,
     max_iter: int = 4000,
+    tol: float = 1e-12,
+    exit_inside: bool = False,
 ) -> tuple[NDArray[np.bool_], FloatArray]:
     """First zero crossing of ``f(o + t d)`` for ``t`` in ``[t_start, t_end]``.
 
-    Conservative sphere tracing (step ``max(0.9 f, min_step)``) until ``f <= 0``, then bisection on
-    the bracketing interval to machine precision. Returns (hit, t).
+    Conservative sphere tracing (step ``max(0.9 |f|, min_step)``) until the sign of ``f`` changes,
+    then the bracketing interval is shrunk to ``tol`` by the Illinois variant of regula falsi
+    (superlinear, typically 5-8 evaluations where bisection needs ~40). Returns (hit, t). A ray
+    whose start is inside (``f <= 0``) hits at ``t_start``, unless ``exit_inside``: then it is
+    traced to the point where it leaves the solid.
     """
     n = len(origins)
     t = t_start.copy()
-    hit = np.zeros(n, dtype=bool)
     done = t_start > t_end
     lo_t = t.copy()
-    hi_t = np.full(n, np.nan)
+    hi_t = t.copy()
+    f_lo = np.zeros(n)
+    f_hi = np.zeros(n)
     f = np.full(n, np.inf)
+    sgn = np.ones(n)
     active = ~done
     if active.any():
         f[active] = field.evaluate(origins[active] + t[active, None] * dirs[active])
+        if exit_inside:  # trace g = -f from inside, so "g <= 0" is the exit crossing
+            sgn[active] = np.where(f[active] < 0.0, -1.0, 1.0)
+            f[active] *= sgn[active]
     crossed = active & (f <= 0.0)
-    hi_t[crossed] = t[crossed]
-    lo_t[crossed] = t[crossed]
     active &= ~crossed
     for _ in range(max_iter):
         if not active.any():
@@ -259,31 +267,43 @@ def sphere_trace(
         t_new = t[idx] + np.maximum(0.9 * f[idx], min_step)
         beyond = t_new > t_end[idx]
         t_new = np.minimum(t_new, t_end[idx])
-        f_new = field.evaluate(origins[idx] + t_new[:, None] * dirs[idx])
+        f_new = sgn[idx] * field.evaluate(origins[idx] + t_new[:, None] * dirs[idx])
         inside = f_new <= 0.0
-        lo_t[idx[inside]] = t[idx[inside]]
-        hi_t[idx[inside]] = t_new[inside]
-        crossed[idx[inside]] = True
+        j = idx[inside]
+        lo_t[j], f_lo[j] = t[j], f[j]
+        hi_t[j], f_hi[j] = t_new[inside], f_new[inside]
+        crossed[j] = True
         t[idx] = t_new
         f[idx] = f_new
-        stop = inside | beyond
-        active[idx[stop]] = False
-    # Bisection on [lo_t, hi_t] where f(lo) > 0 >= f(hi) (or lo == hi when the start is inside).
-    idx = np.flatnonzero(crossed)
-    if len(idx):
-        a = lo_t[idx]
-        b = hi_t[idx]
-        o = origins[idx]
-        d = dirs[idx]
-        for _ in range(60):
-            mid = 0.5 * (a + b)
-            fm = field.evaluate(o + mid[:, None] * d)
-            pos = fm > 0.0
-            a = np.where(pos, mid, a)
-            b = np.where(pos, b, mid)
-        t[idx] = b
-        hit[idx] = True
-    return hit, t
+        active[idx[inside | beyond]] = False
+    # Refine brackets [lo, hi] with f(lo) > 0 >= f(hi); rays that started inside have lo == hi.
+    idx = np.flatnonzero(crossed & (hi_t > lo_t))
+    a, b = lo_t[idx], hi_t[idx]
+    fa, fb = f_lo[idx], f_hi[idx]
+    side = np.zeros(len(idx), dtype=np.int8)
+    o, d, sg = origins[idx], dirs[idx], sgn[idx]
+    for _ in range(100):
+        todo = (b - a) > tol
+        if not todo.any():
+            break
+        with np.errstate(divide="ignore", invalid="ignore"):
+            m = b - fb * (b - a) / (fb - fa)
+        bad = ~np.isfinite(m) | (m <= a) | (m >= b)
+        m = np.where(bad, 0.5 * (a + b), m)
+        k = np.flatnonzero(todo)
+        fm = sg[k] * field.evaluate(o[k] + m[k, None] * d[k])
+        pos = fm > 0.0
+        # Illinois: halve the function value of an end point kept twice in a row.
+        ka, kb = k[pos], k[~pos]
+        fb[ka] = np.where(side[ka] == 1, 0.5 * fb[ka], fb[ka])
+        fa[kb] = np.where(side[kb] == -1, 0.5 * fa[kb], fa[kb])
+        a[ka], fa[ka], side[ka] = m[ka], fm[pos], 1
+        b[kb], fb[kb], side[kb] = m[kb], fm[~pos], -1
+        exact = kb[fm[~pos] == 0.0]
+        a[exact] = b[exact]
+    t[idx] = b
+    t[crossed & (hi_t <= lo_t)] = lo_t[crossed & (hi_t <= lo_t)]
+    return crossed, t
 
 
 def ray_triangles(
@@ -463,11 +483,14 @@ class GridSDF(SDF):
     """A signed distance sampled on a regular grid, evaluated by trilinear interpolation.
 
     Outside the grid box the value at the nearest box point plus the distance to the box is returned
-    (the object lies well inside the box, so such points are correctly outside).
+    (the object lies well inside the box, so such points are correctly outside). Accuracy: exact
+    where the distance is linear across a cell (flat faces), second order on smooth parts, up to
+    ~0.4 cell within a cell of a sharp edge; raise the grid resolution where that matters.
     """
 
     def __init__(self, values: FloatArray, lo: ArrayLike, spacing: float) -> None:
-        self.values = np.asarray(values, dtype=np.float64)
+        # float32 storage: half the memory and pickle size, ~1e-8 m rounding at object scale.
+        self.values = np.asarray(values, dtype=np.float32)
         self.values.setflags(write=False)
         self.lo = np.asarray(lo, dtype=np.float64)
         self.spacing = float(spacing)
@@ -481,7 +504,7 @@ class GridSDF(SDF):
         g = (clamped - self.lo) / self.spacing
         i0 = np.clip(np.floor(g).astype(np.int64), 0, self.shape - 2)
         f = g - i0
-        v = self.values
+        v = self.values  # float32 gathers, promoted to float64 by the float64 weights
         x, y, z = i0[:, 0], i0[:, 1], i0[:, 2]
         fx, fy, fz = f[:, 0], f[:, 1], f[:, 2]
         c00 = v[x, y, z] * (1 - fx) + v[x + 1, y, z] * fx

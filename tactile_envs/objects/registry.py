@@ -38,14 +38,13 @@ def list_objects() -> list[str]:
 
 
 def _freeze(value: Any) -> Any:
+    """A hashable, order-independent form of builder keywords (arrays and lists become tuples)."""
     if isinstance(value, dict):
         return tuple(sorted((k, _freeze(v)) for k, v in value.items()))
-    if isinstance(value, (list, tuple, np.ndarray)):
-        return (
-            tuple(_freeze(v) for v in np.asarray(value, dtype=object).tolist())
-            if isinstance(value, np.ndarray)
-            else tuple(_freeze(v) for v in value)
-        )
+    if isinstance(value, np.ndarray):
+        return _freeze(value.tolist())
+    if isinstance(value, (list, tuple)):
+        return tuple(_freeze(v) for v in value)
     if isinstance(value, np.generic):
         return value.item()
     return value
@@ -115,12 +114,13 @@ def make_object(
         hash(options)
     except TypeError:
         raise TypeError(f"object options must be hashable values, got {kwargs!r}") from None
-    if _looks_like_path(spec):
+    name = "" if isinstance(spec, os.PathLike) else _normalise(spec)
+    known = name in list_objects() or mug_name(name) in MUG_DIMENSIONS_CM
+    if not known and _looks_like_path(spec):
         path = Path(spec).expanduser()
         stamp = (path.stat().st_mtime_ns, path.stat().st_size) if path.is_file() else None
         key = (str(path.resolve()) if path.exists() else str(path), stamp)
         return _fresh(_build("file", key, size, options))
-    name = _normalise(str(spec))
     if name in BUILTIN_NAMES:
         return _fresh(_build("builtin", name, size, options))
     if name == "mug" or mug_name(name) in MUG_DIMENSIONS_CM:

@@ -26,7 +26,13 @@ import numpy as np
 import trimesh
 from numpy.typing import ArrayLike, NDArray
 
-from tactile_envs.objects._geometry import GridSDF, ray_box, ray_triangles, sphere_trace
+from tactile_envs.objects._geometry import (
+    GridSDF,
+    project_to_zero_set,
+    ray_box,
+    ray_triangles,
+    sphere_trace,
+)
 from tactile_envs.objects.sdf import SDF, as_points
 
 FloatArray = NDArray[np.float64]
@@ -221,6 +227,31 @@ class ShapeObject:
         eps = 1e-6 if self.is_analytic else 0.25 * self.field.spacing  # type: ignore[attr-defined]
         return self.field.normal(p, eps=eps)
 
+    def sample_surface(
+        self, n: int, seed: int | np.random.Generator = 0
+    ) -> tuple[FloatArray, FloatArray]:
+        """``n`` uniformly random surface points and their outward normals (area-weighted).
+
+        For analytic objects the mesh samples are projected onto the exact surface (Newton steps),
+        the normals being the field's gradient; for mesh files they are the face normals.
+        """
+        n = int(n)
+        if n < 1:
+            raise ValueError(f"n must be a positive number of points, got {n!r}")
+        rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
+        tri = self._triangles
+        area = 0.5 * np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
+        face = rng.choice(len(tri), size=n, p=area / area.sum())
+        r1 = np.sqrt(rng.random(n))
+        r2 = rng.random(n)
+        t = tri[face]
+        w = np.column_stack([1 - r1, r1 * (1 - r2), r1 * r2])
+        pts = np.einsum("ij,ijk->ik", w, t)
+        if self.is_analytic:
+            pts = project_to_zero_set(self.field, pts)
+            return pts, self.field.normal(pts)
+        return pts, self._face_normals[face].copy()
+
     # ----------------------------------------------------------------------------------------
     # Ray casting
     # ----------------------------------------------------------------------------------------
@@ -273,8 +304,45 @@ class ShapeObject:
                 nrm[hit] = self.field.normal(pts[hit])
         return hit, pts, nrm, dist
 
+    def line_intersect(
+        self, point: ArrayLike, direction: ArrayLike, max_dist: float = np.inf
+    ) -> RayHit:
+        """Nearest point where the line ``point + t direction``, ``|t| <= max_dist``, meets f = 0.
+
+        This is how the thesis's simulations turn a point chosen on the *estimated* surface into a
+        touch: "the intersection point between the actual object surface and the normal vector"
+        at that point (Section 3.5.3). ``point`` may be inside or outside the object, and the
+        crossing nearest to it in either direction is returned, with ``distance = |t|``
+        (``direction`` normalised). Unlike :meth:`ray_intersect`, a point inside the solid finds
+        the surface where the line leaves it.
+        """
+        p = np.asarray(point, dtype=np.float64).reshape(-1)
+        d = np.asarray(direction, dtype=np.float64).reshape(-1)
+        if p.shape != (3,) or d.shape != (3,):
+            raise ValueError(f"point and direction must be 3 numbers, got {point!r}, {direction!r}")
+        norm = np.linalg.norm(d)
+        if not np.isfinite(norm) or norm == 0:
+            raise ValueError(f"direction must be finite and non-zero, got {direction!r}")
+        d = d / norm
+        o = np.stack([p, p])
+        dirs = np.stack([d, -d])
+        tmax = np.full(2, float(max_dist))
+        if np.isnan(tmax).any() or (tmax < 0).any():
+            raise ValueError(f"max_dist must be >= 0, got {max_dist!r}")
+        if self.is_analytic:
+            hit, t = self._trace_field(o, dirs, tmax, exit_inside=True)
+            nrm = np.full((2, 3), np.nan)
+            if hit.any():
+                nrm[hit] = self.field.normal(o[hit] + t[hit, None] * dirs[hit])
+        else:
+            hit, t, nrm = self._trace_mesh(o, dirs, tmax, exit_inside=True)
+        if not hit.any():
+            return RayHit(False, np.full(3, np.nan), np.full(3, np.nan), np.inf)
+        k = int(np.argmin(np.where(hit, t, np.inf)))
+        return RayHit(True, o[k] + t[k] * dirs[k], nrm[k], float(t[k]))
+
     def _trace_field(
-        self, o: FloatArray, d: FloatArray, tmax: FloatArray
+        self, o: FloatArray, d: FloatArray, tmax: FloatArray, exit_inside: bool = False
     ) -> tuple[NDArray[np.bool_], FloatArray]:
         pad = 1e-3 * self.diagonal + 1e-9
         t0, t1 = ray_box(o, d, self.bounds[0] - pad, self.bounds[1] + pad)
@@ -282,11 +350,14 @@ class ShapeObject:
         end = np.minimum(t1, tmax)
         inside = self.field.evaluate(o) <= 0.0
         start[inside] = 0.0
-        end[inside] = 0.0
-        return sphere_trace(self.field, o, d, start, end, min_step=1e-5 * self.diagonal)
+        if not exit_inside:
+            end[inside] = 0.0
+        return sphere_trace(
+            self.field, o, d, start, end, min_step=1e-5 * self.diagonal, exit_inside=exit_inside
+        )
 
     def _trace_mesh(
-        self, o: FloatArray, d: FloatArray, tmax: FloatArray
+        self, o: FloatArray, d: FloatArray, tmax: FloatArray, exit_inside: bool = False
     ) -> tuple[NDArray[np.bool_], FloatArray, FloatArray]:
         tri = self._triangles
         hit = np.zeros(len(o), dtype=bool)
@@ -302,7 +373,7 @@ class ShapeObject:
             if not np.isfinite(ts[j]):
                 continue
             n = self._face_normals[j]
-            if n @ d[i] > 0:  # first crossing leaves the solid: the origin is inside
+            if n @ d[i] > 0 and not exit_inside:  # the first crossing leaves: origin is inside
                 hit[i], t[i], normals[i] = True, 0.0, self.surface_normal(o[i])[0]
             elif ts[j] <= tmax[i]:
                 hit[i], t[i], normals[i] = True, ts[j], n

@@ -422,7 +422,7 @@ def execute_grasp(
     prox0 = np.asarray(g["joint_init"][1:4], dtype=float)
     vel = np.asarray(g["finger_velocity"], dtype=float)
     scene.set_hand_joints(spread, tuple(prox0))
-    scene.set_palm_pose(pre, rot)
+    scene.set_palm_pose(pre, rot, teleport=True)
     mujoco.mj_forward(m, d)
     mon = _ContactMonitor(scene, config.lip_band)
     t = 0.0
@@ -561,9 +561,10 @@ def demonstration_trial(
     """Sample one demonstrated grasp (mug yaw + psi^R) following the rules of Section 4.7.3.
 
     Delivery (wrap preshape, side): the hand on the side away from the handle pointing at it,
-    rotated by up to +-30 deg from it; palm horizontal-normal with F3 up; palm height in the upper
+    rotated by up to +-25 deg from it; palm normal horizontal with F3 up; palm height in the upper
     part (F3 passes 4-14 mm over the lip; for mugs taller than :data:`BHAND_SIZE` this is the
-    "upper part" of Fig. 4.16a); stand-off 3-10 mm from the body. Transportation (ball preshape,
+    "upper part" of Fig. 4.16a); palm 12-40 mm off the body (closer, the distal links wrap round
+    to the handle). Transportation (ball preshape,
     top): palm facing down 8-28 mm over the lip (higher for short mugs so the open fingertips clear
     the table), the thumb within +-20 deg of opposite the handle, the palm shifted towards the thumb
     so that F3's knuckle clears the lip. Finger velocities: F1 = F2 in 1.6-2.4 rad/s, the thumb F3
@@ -584,13 +585,13 @@ def demonstration_trial(
     ez = np.array([0.0, 0.0, 1.0])
     if task == "delivery":
         pre = PRESHAPES[TASK_PRESHAPE["delivery"]]
-        delta = math.radians(rng.uniform(-30.0, 30.0))
+        delta = math.radians(rng.uniform(-25.0, 25.0))
         d = _yaw_rot(delta) @ h  # pointing direction (horizontal, towards the handle side)
         y_axis = -ez  # F3 at -y: F3 on top
         x_axis = np.cross(y_axis, d)
         rot = np.stack([x_axis, y_axis, d], axis=1)
         r_body = _body_radius(obj, ry.T @ d)
-        standoff = r_body + rng.uniform(0.003, 0.010)
+        standoff = r_body + rng.uniform(0.012, 0.040)
         f3_clear = rng.uniform(0.004, 0.014)
         z_rel = height / 2.0 - (-_F3_BASE_Y - _KNUCKLE_R) + f3_clear  # F3 knuckle over the lip
         pos = -standoff * d + np.array([0.0, 0.0, z_rel])

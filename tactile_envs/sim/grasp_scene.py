@@ -180,6 +180,9 @@ class GraspScene:
     object_qpos_adr: int
     object_dof_adr: int
     mocap_id: int
+    hand_body_id: int
+    hand_free_qpos_adr: int
+    hand_free_dof_adr: int
     hand_actuator_ids: dict[str, int]
     hand_qpos_adr: dict[str, int]
     hand_geom_finger: dict[int, str] = field(default_factory=dict)
@@ -218,23 +221,35 @@ class GraspScene:
 
     # ---------------------------------------------------------------- hand state
     def set_palm_pose(
-        self, position: np.ndarray, rotation: np.ndarray, data: mujoco.MjData | None = None
+        self,
+        position: np.ndarray,
+        rotation: np.ndarray,
+        data: mujoco.MjData | None = None,
+        *,
+        teleport: bool = False,
     ) -> None:
-        """Move the mocap wrist so that the palm frame is at ``position`` with ``rotation``."""
+        """Move the wrist target so that the palm frame goes to ``position`` with ``rotation``.
+
+        The hand follows through the weld; ``teleport=True`` also puts the hand there at rest.
+        """
         d = self.data if data is None else data
         r = np.asarray(rotation, dtype=float).reshape(3, 3)
         q = np.empty(4)
         mujoco.mju_mat2Quat(q, r.ravel())
-        d.mocap_pos[self.mocap_id] = np.asarray(position, dtype=float) - r[:, 2] * PALM_HEIGHT
+        wrist = np.asarray(position, dtype=float) - r[:, 2] * PALM_HEIGHT
+        d.mocap_pos[self.mocap_id] = wrist
         d.mocap_quat[self.mocap_id] = q
+        if teleport:
+            a, v = self.hand_free_qpos_adr, self.hand_free_dof_adr
+            d.qpos[a : a + 3] = wrist
+            d.qpos[a + 3 : a + 7] = q
+            d.qvel[v : v + 6] = 0.0
 
     def palm_pose(self, data: mujoco.MjData | None = None) -> tuple[np.ndarray, np.ndarray]:
-        """Current palm-frame position and rotation (from the mocap wrist)."""
+        """Current palm-frame position and rotation of the (welded, slightly compliant) hand."""
         d = self.data if data is None else data
-        r = np.empty(9)
-        mujoco.mju_quat2Mat(r, d.mocap_quat[self.mocap_id])
-        r = r.reshape(3, 3)
-        return d.mocap_pos[self.mocap_id] + r[:, 2] * PALM_HEIGHT, r
+        r = d.xmat[self.hand_body_id].reshape(3, 3).copy()
+        return d.xpos[self.hand_body_id] + r[:, 2] * PALM_HEIGHT, r
 
     def set_hand_joints(
         self, spread: float, prox: tuple[float, float, float], data: mujoco.MjData | None = None
@@ -372,8 +387,21 @@ def build_grasp_scene(
     if table_site is not None and (adir / "table.xml").is_file():  # the table as its own asset
         table_site.attach(mjcf.from_path(str(adir / "table.xml")))
     hand = mjcf.from_path(str(adir / "bhand.xml"))
-    mount = root.worldbody.add("body", name="hand_mount", mocap=True, pos=(0.5, 0.0, 1.2))
+    # the wrist: a free body welded to a mocap target (a mocap body itself has no velocity, so
+    # fingers riding on it would not drag the mug by friction)
+    root.worldbody.add("body", name="hand_target", mocap=True, pos=(0.5, 0.0, 1.2))
+    mount = root.worldbody.add("body", name="hand_mount", pos=(0.5, 0.0, 1.2), gravcomp=1)
+    mount.add("freejoint", name="hand_free")
+    mount.add("inertial", pos=(0, 0, 0), mass=0.05, diaginertia=(1e-4, 1e-4, 1e-4))
     mount.add("site", name="hand_site", size=(0.001,), group=4).attach(hand)
+    root.equality.add(
+        "weld",
+        name="wrist_weld",
+        body1="hand_target",
+        body2="hand_mount",
+        relpose=(0, 0, 0, 1, 0, 0, 0),
+        solref=(0.01, 1.0),
+    )
 
     body = root.worldbody.add("body", name="object", pos=pos)
     body.add("freejoint", name="object_free")
@@ -436,7 +464,9 @@ def build_grasp_scene(
     part_of_geom = {gid(g): part for part, gs in parts.items() for g in gs}
     bid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "object")
     jid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, "object_free")
-    mocap_body = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "hand_mount")
+    mocap_body = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "hand_target")
+    hand_body = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "hand_mount")
+    hjid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, "hand_free")
     act = {
         k: mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, f"bhand/{k}")
         for k in ("spread", "f1", "f2", "f3")
@@ -478,6 +508,9 @@ def build_grasp_scene(
         object_qpos_adr=int(model.jnt_qposadr[jid]),
         object_dof_adr=int(model.jnt_dofadr[jid]),
         mocap_id=int(model.body_mocapid[mocap_body]),
+        hand_body_id=int(hand_body),
+        hand_free_qpos_adr=int(model.jnt_qposadr[hjid]),
+        hand_free_dof_adr=int(model.jnt_dofadr[hjid]),
         hand_actuator_ids=act,
         hand_qpos_adr=qadr,
         hand_geom_finger=finger_of_geom,

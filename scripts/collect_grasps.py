@@ -1,0 +1,154 @@
+"""Collect the grasp training set Psi with the scripted MuJoCo demonstrator and fit the codebook.
+
+Thesis Section 4.7.3: 36 successful grasps per training mug (Table 4.5) and task (delivery,
+transportation), 576 in total, clustered by the multi-step SOM (sigma_k = 1) into a codebook of
+representative grasps. Every (mug, task) job gets its own seed from ``SeedSequence(seed)``, so the
+result does not depend on ``--workers``.
+
+    python scripts/collect_grasps.py --per-mug-task 36 --workers 2 --seed 0 \\
+        --out assets/grasps/dataset.npz --codebook-out assets/grasps/codebook.npz
+"""
+
+from __future__ import annotations
+
+import argparse
+import multiprocessing as mp
+import os
+import shlex
+import sys
+import time
+from dataclasses import asdict
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+os.environ.setdefault("MUJOCO_GL", "osmesa")
+
+from policies.som import GraspDataset, MultiStepSOM, save_grasp_dataset  # noqa: E402
+from tactile_envs.objects import TRAINING_MUGS, make_object  # noqa: E402
+from tactile_envs.sim.grasp import (  # noqa: E402
+    TASK_NAMES,
+    GraspConfig,
+    collect_demonstrations,
+)
+
+DEMONSTRATOR_VERSION = 1
+
+
+def _job(args: tuple[str, str, int, int, dict]) -> tuple[str, str, np.ndarray, dict, float]:
+    name, task, n, seed, cfg = args
+    t0 = time.perf_counter()
+    recs, stats = collect_demonstrations(make_object(name), task, n, seed, config=GraspConfig(**cfg))
+    return name, task, recs, stats, time.perf_counter() - t0
+
+
+def collect(
+    mugs: tuple[str, ...],
+    per_mug_task: int,
+    seed: int,
+    workers: int,
+    config: GraspConfig,
+    progress: bool = True,
+) -> tuple[GraspDataset, dict]:
+    """Run the demonstrations for every (mug, task) and return the dataset and per-job stats."""
+    pairs = [(m, t) for m in mugs for t in TASK_NAMES]
+    seeds = [int(s.generate_state(1)[0]) for s in np.random.SeedSequence(seed).spawn(len(pairs))]
+    jobs = [(m, t, per_mug_task, s, asdict(config)) for (m, t), s in zip(pairs, seeds)]
+    results: dict[tuple[str, str], tuple[np.ndarray, dict, float]] = {}
+    bar = tqdm(total=len(jobs), desc="mug x task", disable=not progress, unit="job")
+    if workers <= 1:
+        for j in jobs:
+            name, task, recs, stats, dt = _job(j)
+            results[(name, task)] = (recs, stats, dt)
+            bar.update(1)
+    else:
+        with mp.get_context("spawn").Pool(workers) as pool:
+            for name, task, recs, stats, dt in pool.imap_unordered(_job, jobs):
+                results[(name, task)] = (recs, stats, dt)
+                bar.set_postfix_str(f"{name} {task}: {stats['successes']}/{stats['trials']}")
+                bar.update(1)
+    bar.close()
+    rows, names, table = [], [], {}
+    for m, t in pairs:  # fixed order, whatever the completion order
+        recs, stats, dt = results[(m, t)]
+        rows.append(recs)
+        names += [m] * len(recs)
+        table[f"{m}/{t}"] = {
+            "kept": int(len(recs)),
+            "trials": int(stats["trials"]),
+            "lifted": int(stats["lifted"]),
+            "task_ok": int(stats["task_ok"]),
+            "seconds": round(dt, 1),
+        }
+    dataset = GraspDataset(
+        np.vstack(rows),
+        np.asarray(names),
+        TASK_NAMES,
+        {
+            "source": "tactile_envs.sim.grasp.ScriptedDemonstrator (MuJoCo)",
+            "demonstrator_version": DEMONSTRATOR_VERSION,
+            "seed": int(seed),
+            "per_mug_task": int(per_mug_task),
+            "grasp_config": asdict(config),
+            "jobs": table,
+        },
+    )
+    return dataset, table
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
+    p.add_argument("--per-mug-task", type=int, default=36, help="successful grasps per mug, task")
+    p.add_argument("--workers", type=int, default=max(1, (os.cpu_count() or 1)))
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--mugs", nargs="*", default=list(TRAINING_MUGS), help="registry names")
+    p.add_argument("--disturbance-scale", type=float, default=3.0, help="x mug weight")
+    p.add_argument("--out", type=Path, default=Path("assets/grasps/dataset.npz"))
+    p.add_argument("--codebook-out", type=Path, default=Path("assets/grasps/codebook.npz"))
+    p.add_argument(
+        "--representative",
+        choices=("centroid", "medoid"),
+        default="medoid",
+        help="leaf grasp: SOM centroid (Eq. 4.11) or nearest executed grasp",
+    )
+    p.add_argument("--no-progress", action="store_true")
+    a = p.parse_args(argv)
+    if a.per_mug_task < 1:
+        p.error(f"--per-mug-task must be >= 1, got {a.per_mug_task}")
+    if a.workers < 1:
+        p.error(f"--workers must be >= 1, got {a.workers}")
+    unknown = [m for m in a.mugs if m not in TRAINING_MUGS]
+    if unknown:
+        p.error(f"unknown training mugs {unknown}; choose from {list(TRAINING_MUGS)}")
+    config = GraspConfig(disturbance_scale=a.disturbance_scale)
+    t0 = time.perf_counter()
+    dataset, table = collect(
+        tuple(a.mugs), a.per_mug_task, a.seed, a.workers, config, not a.no_progress
+    )
+    elapsed = time.perf_counter() - t0
+    dataset.metadata["command"] = "python scripts/collect_grasps.py " + shlex.join(
+        sys.argv[1:] if argv is None else argv
+    )
+    dataset.metadata["wall_seconds"] = round(elapsed, 1)
+    save_grasp_dataset(a.out, dataset)
+    print(f"{'mug/task':38s} kept trials lifted task_ok  s")
+    for k, v in table.items():
+        print(
+            f"{k:38s} {v['kept']:4d} {v['trials']:6d} {v['lifted']:6d} {v['task_ok']:7d} "
+            f"{v['seconds']:5.0f}"
+        )
+    trials = sum(v["trials"] for v in table.values())
+    print(
+        f"{len(dataset)} grasps from {trials} trials in {elapsed:.0f} s "
+        f"({elapsed / max(trials, 1) * a.workers:.2f} s per trial per worker) -> {a.out}"
+    )
+    som = MultiStepSOM(sigma_k=1.0, representative=a.representative).fit(dataset)
+    som.codebook_.params["dataset"] = str(a.out)
+    som.codebook_.save(a.codebook_out)
+    print(f"codebook: {som.n_leaves_} representative grasps ({a.representative}) -> {a.codebook_out}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,477 @@
+"""``TaskGrasp-v0``: task-oriented grasping of mugs with a BarrettHand (thesis Chapter 4)."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import zipfile
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+from gymnasium import spaces
+
+from tactile_envs._paths import assets_dir
+from tactile_envs.objects import NOVEL_MUGS, TRAINING_MUGS, make_mug, make_object, mug_name
+from tactile_envs.sim.grasp import (
+    DEFAULT_GRASP_CONFIG,
+    RAW_GRASP_HIGH,
+    RAW_GRASP_LOW,
+    TASK_NAMES,
+    GraspConfig,
+    execute_grasp,
+    grasp_from_record,
+    grasp_record,
+)
+from tactile_envs.sim.grasp_scene import GraspScene, build_grasp_scene
+
+__all__ = [
+    "CODEBOOK_KIND",
+    "DEFAULT_CODEBOOK_PATH",
+    "PROCEDURAL_DIM_RANGES",
+    "TaskGraspEnv",
+    "load_codebook_records",
+]
+
+#: The shipped codebook (``scripts/collect_grasps.py`` output, see ``assets/grasps/README.md``).
+DEFAULT_CODEBOOK_PATH = Path("grasps") / "codebook.npz"
+#: File kind written by :meth:`policies.som.GraspCodebook.save`.
+CODEBOOK_KIND = "tactile_envs.grasp_codebook"
+_CODEBOOK_VERSION = 1
+#: Ranges (m) of a procedural mug's length, width / length and height.
+PROCEDURAL_DIM_RANGES = {"length": (0.078, 0.110), "aspect": (0.9, 1.0), "height": (0.088, 0.155)}
+
+
+def load_codebook_records(path: str | os.PathLike[str]) -> np.ndarray:
+    """The representative grasps ``(K, 25)`` of a codebook file written by ``GraspCodebook.save``.
+
+    Reads the versioned ``.npz`` directly (the env layer does not import :mod:`policies`). Raises
+    ``FileNotFoundError`` for a missing file and ``ValueError`` naming the file and the problem for
+    anything else (not an npz, another kind of file, another schema version, bad records).
+    """
+    p = Path(path)
+    if not p.is_file():
+        raise FileNotFoundError(f"grasp codebook file not found: {str(p)!r}")
+    try:
+        with np.load(p, allow_pickle=False) as data:
+            files = set(data.files)
+            header = json.loads(str(data["header"])) if "header" in files else None
+            records = data["leaf_records"] if "leaf_records" in files else None
+    except (OSError, ValueError, zipfile.BadZipFile, EOFError) as exc:
+        raise ValueError(f"{str(p)!r} is not a readable grasp codebook .npz: {exc}") from None
+    if not isinstance(header, dict) or header.get("kind") != CODEBOOK_KIND:
+        raise ValueError(f"{str(p)!r} is not a grasp codebook file (kind {CODEBOOK_KIND!r})")
+    if header.get("schema_version") != _CODEBOOK_VERSION:
+        raise ValueError(
+            f"{str(p)!r} has codebook schema version {header.get('schema_version')!r}; this code "
+            f"reads version {_CODEBOOK_VERSION}"
+        )
+    if records is None:
+        raise ValueError(f"{str(p)!r} has no 'leaf_records' array")
+    return _check_codebook_records(records, str(p))
+
+
+def _check_codebook_records(records: Any, where: str) -> np.ndarray:
+    try:
+        r = np.asarray(records, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise TypeError(f"{where}: codebook records must be a numeric (K, 25) array") from None
+    if r.ndim != 2 or r.shape[1] != 25 or r.shape[0] < 1:
+        raise ValueError(f"{where}: codebook records must have shape (K >= 1, 25), got {r.shape}")
+    if not np.all(np.isfinite(r)):
+        raise ValueError(f"{where}: codebook records contain NaN or infinite values")
+    for i, rec in enumerate(r):
+        try:
+            grasp_from_record(rec)
+        except ValueError as exc:
+            raise ValueError(f"{where}: codebook grasp {i} is invalid ({exc})") from None
+    return r
+
+
+def _rest_state(scene: GraspScene, yaw: float) -> None:
+    """Mug at rest at ``yaw``; the open hand parked 30 cm above and 25 cm behind it."""
+    mujoco.mj_resetData(scene.model, scene.data)
+    scene.place_object(yaw)
+    mujoco.mj_forward(scene.model, scene.data)
+    scene.set_palm_pose(
+        scene.object_centre() + np.array([-0.25, 0.0, 0.30]),
+        np.diag([1.0, -1.0, -1.0]),
+        teleport=True,
+    )
+    scene.set_hand_joints(0.0, (0.0, 0.0, 0.0))
+    mujoco.mj_forward(scene.model, scene.data)
+
+
+def _resolve_mugs(mugs: Any) -> tuple[str, ...] | str:
+    if isinstance(mugs, str):
+        if mugs == "training":
+            return TRAINING_MUGS
+        if mugs == "novel":
+            return NOVEL_MUGS
+        if mugs == "procedural":
+            return "procedural"
+        return (_mug_registry_name(mugs),)
+    if isinstance(mugs, Sequence) and len(mugs) > 0:
+        return tuple(_mug_registry_name(m) for m in mugs)
+    raise ValueError(
+        f"mugs must be 'training', 'novel', 'procedural', a mug name or a non-empty list of names; "
+        f"got {mugs!r}"
+    )
+
+
+def _mug_registry_name(name: Any) -> str:
+    if not isinstance(name, str):
+        raise TypeError(f"mug names must be strings, got {name!r}")
+    key = mug_name(name)
+    if key not in TRAINING_MUGS + NOVEL_MUGS:
+        raise ValueError(
+            f"unknown mug {name!r}; known mugs: {TRAINING_MUGS + NOVEL_MUGS} (or 'training', "
+            f"'novel', 'procedural')"
+        )
+    return key
+
+
+class TaskGraspEnv(gym.Env):
+    r"""Grasp a mug with a BarrettHand so that a task can be done with it (thesis Chapter 4).
+
+    ## Description
+    A mug stands on a table at a random yaw; the task is *delivery* (hand the mug to a person: grasp
+    the body from the side and leave the handle free) or *transportation* (pick and place: grasp
+    from the top, touching neither the lip nor the handle, the thumb opposite the handle), Section
+    4.7.3. The agent chooses one grasp: an entry of a codebook of representative grasps (the
+    multi-step SOM of Sections 4.5-4.6, :class:`policies.som.GraspCodebook`) or raw grasp
+    parameters. The grasp is executed in MuJoCo by a BarrettHand BH8-282 (position-servoed fingers,
+    1/3 distal coupling, tactile pads, strain gauges) on a free-floating wrist
+    (:mod:`tactile_envs.sim.grasp_scene`: the WAM is replaced by a welded mocap wrist for speed and
+    reliability): approach along the palm normal, close the fingers at their velocities, lift 10 cm,
+    hold 2 s, then disturbance pushes (:func:`tactile_envs.sim.grasp.execute_grasp`). One grasp per
+    episode.
+
+    Grasp parameters are those of the grasp record psi (Eq. 4.5, Table 4.6): initial joints (spread,
+    F1, F2, F3), finger closing velocities, palm position relative to the centre of the mug's main
+    body and palm orientation (quaternion w, x, y, z), in the world (= WAM base) axes. Codebook
+    grasps are therefore tied to the orientation of the mug they came from; a planner selects one
+    whose approach direction suits the observed handle direction (see
+    :func:`tactile_envs.sim.grasp.preferred_approach`).
+
+    ## Action Space
+    | action_type | space | meaning |
+    |---|---|---|
+    | codebook (default) | Discrete(K) | index of a representative grasp of the codebook |
+    | raw | Box(14,) float32 | joint_init (4, rad), finger_velocity (3, rad/s), hand_position (3, m), hand_quaternion (4) |
+
+    Raw bounds: spread [0, pi], proximal [0, 2.443], velocity [0.2, 4], position [-0.3, 0.3],
+    quaternion components [-1, 1] (normalised; a zero quaternion is an error). Out-of-range,
+    non-integer or non-finite actions raise ``ValueError``/``TypeError``.
+
+    ## Observation Space
+    ``Dict`` of float32 ``Box``es:
+
+    | key | shape | content |
+    |---|---|---|
+    | task | (2,) | one-hot task psi^T: transportation [1, 0], delivery [0, 1] |
+    | object_dims | (3,) | main-body length, width, height (m), psi^O |
+    | handle_direction | (3,) | unit vector from the body axis to the handle (world) |
+
+    ## Rewards
+    ``reward = reward_lift + reward_task + reward_disturbance``: ``reward_lift = 0.5`` if the mug
+    was lifted more than 4 cm and held for 2 s (robosuite's lift test); ``reward_task = 0.25`` if
+    lifted and the task constraint was kept; ``reward_disturbance = 0.25 x`` the share of the six
+    disturbance forces (``disturbance_scale`` x the mug's weight along +-x, +-y, +-z, DexGraspBench)
+    the held grasp resisted. ``info["is_success"]``: lifted, task kept and all six resisted (1.0
+    reward). The parts are in ``info`` as ``reward_*``.
+
+    ## Starting State
+    ``reset`` draws (from ``self.np_random``) a mug from ``mugs``, a task from ``tasks`` and a yaw
+    in [-pi, pi); ``options`` may fix any of them: ``{"mug": name, "task": name, "yaw": rad}``
+    (``mug`` may also be ``(L, W, H)`` metres for a procedural mug). Procedural mugs have
+    length 7.8-11 cm, width 0.9-1 x length, height 8.8-15.5 cm (rounded to 1 mm).
+
+    ## Episode End
+    The episode terminates after the one grasp (``terminated=True``); it is never truncated. Call
+    ``reset`` before the next ``step``.
+
+    ## Arguments
+    | argument | default | meaning |
+    |---|---|---|
+    | mugs | "training" | "training" (Table 4.5), "novel" (Table 4.7), "procedural", a name or a list |
+    | tasks | both | subset of ("transportation", "delivery") |
+    | codebook | None | shipped codebook; a path, an object with ``leaf_records`` or a (K, 25) array |
+    | action_type | "codebook" | "codebook" or "raw" |
+    | disturbance_scale | 3.0 | disturbance force / mug weight (0 disables the test) |
+    | grasp_config | None | a :class:`~tactile_envs.sim.grasp.GraspConfig` (overrides timing) |
+    | render_mode | None | "rgb_array" |
+    | render_size | (480, 360) | width, height of rendered frames |
+
+    ## Version History
+    * v0: initial version (free-floating wrist, primitive mug collision, codebook from 576 scripted
+      demonstrations).
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 4}
+
+    def __init__(
+        self,
+        mugs: str | Sequence[str] = "training",
+        tasks: Sequence[str] = TASK_NAMES,
+        codebook: Any = None,
+        action_type: str = "codebook",
+        disturbance_scale: float = 3.0,
+        grasp_config: GraspConfig | None = None,
+        render_mode: str | None = None,
+        render_size: tuple[int, int] = (480, 360),
+    ) -> None:
+        self._kwargs = {
+            "mugs": mugs,
+            "tasks": tasks,
+            "codebook": codebook,
+            "action_type": action_type,
+            "disturbance_scale": disturbance_scale,
+            "grasp_config": grasp_config,
+            "render_mode": render_mode,
+            "render_size": render_size,
+        }
+        self.mug_pool = _resolve_mugs(mugs)
+        if isinstance(tasks, str):
+            tasks = (tasks,)
+        tasks = tuple(tasks)
+        bad = [t for t in tasks if t not in TASK_NAMES]
+        if not tasks or bad:
+            raise ValueError(f"tasks must be a non-empty subset of {TASK_NAMES}, got {tasks!r}")
+        self.tasks = tasks
+        if action_type not in ("codebook", "raw"):
+            raise ValueError(f"action_type must be 'codebook' or 'raw', got {action_type!r}")
+        self.action_type = action_type
+        if not (isinstance(disturbance_scale, int | float) and math.isfinite(disturbance_scale)):
+            raise ValueError(f"disturbance_scale must be a finite number, got {disturbance_scale!r}")
+        if disturbance_scale < 0:
+            raise ValueError(f"disturbance_scale must be >= 0, got {disturbance_scale!r}")
+        cfg = DEFAULT_GRASP_CONFIG if grasp_config is None else grasp_config
+        if not isinstance(cfg, GraspConfig):
+            raise TypeError(f"grasp_config must be a GraspConfig, got {type(cfg).__name__}")
+        self.grasp_config = GraspConfig(
+            **{**cfg.__dict__, "disturbance_scale": float(disturbance_scale)}
+        )
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
+        self.render_mode = render_mode
+        w, h = render_size
+        if not (isinstance(w, int) and isinstance(h, int) and 0 < w <= 1600 and 0 < h <= 1200):
+            raise ValueError(f"render_size must be (width, height) ints <= (1600, 1200): {render_size}")
+        self.render_size = (w, h)
+        self.codebook_records = self._load_codebook(codebook) if action_type == "codebook" else None
+
+        self.observation_space = spaces.Dict(
+            {
+                "task": spaces.Box(0.0, 1.0, (2,), np.float32),
+                "object_dims": spaces.Box(0.0, 0.5, (3,), np.float32),
+                "handle_direction": spaces.Box(-1.0, 1.0, (3,), np.float32),
+            }
+        )
+        if action_type == "codebook":
+            self.action_space = spaces.Discrete(int(self.codebook_records.shape[0]))
+        else:
+            self.action_space = spaces.Box(
+                RAW_GRASP_LOW.astype(np.float32), RAW_GRASP_HIGH.astype(np.float32), dtype=np.float32
+            )
+        self._scenes: dict[Any, GraspScene] = {}
+        self._objects: dict[Any, Any] = {}
+        self._episode: dict[str, Any] | None = None
+
+    # ------------------------------------------------------------------ construction helpers
+    @staticmethod
+    def _load_codebook(codebook: Any) -> np.ndarray:
+        if codebook is None:
+            return load_codebook_records(assets_dir() / DEFAULT_CODEBOOK_PATH)
+        if isinstance(codebook, str | os.PathLike):
+            return load_codebook_records(codebook)
+        records = getattr(codebook, "leaf_records", None)
+        if records is None:
+            records = getattr(codebook, "leaf_records_", None)
+        if records is None:
+            if isinstance(codebook, np.ndarray | list | tuple):
+                records = codebook
+            else:
+                raise TypeError(
+                    "codebook must be None (the shipped one), a path, an object with leaf_records "
+                    f"(GraspCodebook, KMeansCodebook) or a (K, 25) array; got "
+                    f"{type(codebook).__name__}"
+                )
+        return _check_codebook_records(records, "codebook")
+
+    def _mug_object(self, key: Any) -> Any:
+        if key not in self._objects:
+            if isinstance(key, tuple):
+                self._objects[key] = make_mug(key, units="m", name="mug_procedural")
+            else:
+                self._objects[key] = make_object(key)
+        return self._objects[key]
+
+    def _scene(self, key: Any) -> GraspScene:
+        if key not in self._scenes:
+            self._scenes[key] = build_grasp_scene(self._mug_object(key))
+        return self._scenes[key]
+
+    # ------------------------------------------------------------------ gym API
+    def _sample_procedural(self) -> tuple[float, float, float]:
+        r = PROCEDURAL_DIM_RANGES
+        length = float(self.np_random.uniform(*r["length"]))
+        width = length * float(self.np_random.uniform(*r["aspect"]))
+        height = float(self.np_random.uniform(*r["height"]))
+        return tuple(round(v, 3) for v in (length, width, height))  # type: ignore[return-value]
+
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+        super().reset(seed=seed)
+        options = dict(options or {})
+        unknown = set(options) - {"mug", "task", "yaw"}
+        if unknown:
+            raise ValueError(f"unknown reset options {sorted(unknown)}; allowed: mug, task, yaw")
+        # draw everything first so the random stream does not depend on the options given
+        if self.mug_pool == "procedural":
+            drawn_mug: Any = self._sample_procedural()
+        else:
+            drawn_mug = self.mug_pool[int(self.np_random.integers(len(self.mug_pool)))]
+        drawn_task = self.tasks[int(self.np_random.integers(len(self.tasks)))]
+        drawn_yaw = float(self.np_random.uniform(-math.pi, math.pi))
+        mug = options.get("mug", drawn_mug)
+        if isinstance(mug, str):
+            mug = _mug_registry_name(mug)
+        elif isinstance(mug, Sequence | np.ndarray):
+            dims = np.asarray(mug, dtype=float).reshape(-1)
+            if dims.shape != (3,) or not np.all(np.isfinite(dims)) or np.any(dims <= 0):
+                raise ValueError(f"options['mug'] dims must be 3 positive metres, got {mug!r}")
+            mug = tuple(round(float(v), 4) for v in dims)
+        else:
+            raise TypeError(f"options['mug'] must be a mug name or (L, W, H) metres, got {mug!r}")
+        task = options.get("task", drawn_task)
+        if task not in TASK_NAMES:
+            raise ValueError(f"options['task'] must be one of {TASK_NAMES}, got {task!r}")
+        yaw = float(options.get("yaw", drawn_yaw))
+        if not math.isfinite(yaw):
+            raise ValueError(f"options['yaw'] must be finite, got {yaw!r}")
+        _rest_state(self._scene(mug), yaw)
+        obj = self._mug_object(mug)
+        self._episode = {"mug": mug, "task": task, "yaw": yaw, "done": False, "obj": obj}
+        return self._obs(), self._reset_info()
+
+    def _obs(self) -> dict[str, np.ndarray]:
+        ep = self._episode
+        assert ep is not None
+        code = np.zeros(2, dtype=np.float32)
+        code[TASK_NAMES.index(ep["task"])] = 1.0
+        c, s = math.cos(ep["yaw"]), math.sin(ep["yaw"])
+        h = np.asarray(ep["obj"].handle_direction, dtype=float)
+        hw = np.array([c * h[0] - s * h[1], s * h[0] + c * h[1], h[2]])
+        return {
+            "task": code,
+            "object_dims": np.asarray(ep["obj"].dims, dtype=np.float32),
+            "handle_direction": hw.astype(np.float32),
+        }
+
+    def _reset_info(self) -> dict[str, Any]:
+        ep = self._episode
+        assert ep is not None
+        name = ep["mug"] if isinstance(ep["mug"], str) else "procedural"
+        return {"mug": name, "task": ep["task"], "yaw": ep["yaw"]}
+
+    def _action_grasp(self, action: Any) -> np.ndarray:
+        if self.action_type == "codebook":
+            if isinstance(action, np.ndarray) and action.shape == ():
+                action = action.item()
+            if isinstance(action, bool) or not isinstance(action, int | np.integer):
+                raise TypeError(
+                    f"codebook actions are integer indices in [0, {self.action_space.n}), got "
+                    f"{action!r}"
+                )
+            if not 0 <= int(action) < self.action_space.n:
+                raise ValueError(
+                    f"action {int(action)} out of range: the codebook has {self.action_space.n} "
+                    "grasps"
+                )
+            return self.codebook_records[int(action)]
+        try:
+            a = np.asarray(action, dtype=np.float64).reshape(-1)
+        except (TypeError, ValueError):
+            raise TypeError(f"raw actions are 14 numbers, got {action!r}") from None
+        if a.shape != (14,):
+            raise ValueError(f"raw actions must have 14 numbers, got shape {np.shape(action)}")
+        if not np.all(np.isfinite(a)):
+            raise ValueError(f"raw action contains NaN or infinite values: {a}")
+        lo, hi = RAW_GRASP_LOW - 1e-6, RAW_GRASP_HIGH + 1e-6
+        if np.any(a < lo) or np.any(a > hi):
+            bad = np.flatnonzero((a < lo) | (a > hi)).tolist()
+            raise ValueError(
+                f"raw action entries {bad} outside the action space bounds "
+                f"[{RAW_GRASP_LOW.tolist()}, {RAW_GRASP_HIGH.tolist()}]"
+            )
+        return a
+
+    def step(self, action: Any) -> tuple[dict[str, np.ndarray], float, bool, bool, dict[str, Any]]:
+        if self._episode is None:
+            raise RuntimeError("call reset() before step()")
+        if self._episode["done"]:
+            raise RuntimeError("the episode has ended (one grasp per episode): call reset()")
+        grasp_vec = self._action_grasp(action)
+        grasp = grasp_from_record(grasp_vec)
+        ep = self._episode
+        scene = self._scene(ep["mug"])
+        out = execute_grasp(scene, grasp, ep["task"], yaw=ep["yaw"], config=self.grasp_config)
+        ep["done"] = True
+        reward, parts = self._get_rew(out)
+        info = self._reset_info()
+        info.update(parts)
+        info.update(
+            {
+                "is_success": bool(out.success),
+                "lifted": bool(out.lifted),
+                "lift_height": float(out.lift_height),
+                "task_ok": bool(out.task_ok),
+                "approach_ok": bool(out.approach_ok),
+                "handle_contact": bool(out.handle_contact),
+                "lip_contact": bool(out.lip_contact),
+                "thumb_ok": bool(out.thumb_ok),
+                "disturbance_resisted": out.disturbance_resisted.copy(),
+                "contact_fingers": out.contact_fingers,
+                "executed_record": grasp_record(ep["task"], ep["obj"].dims, grasp, out.strain_gauge),
+            }
+        )
+        return self._obs(), float(reward), True, False, info
+
+    def _get_rew(self, out: Any) -> tuple[float, dict[str, float]]:
+        lift = 0.5 * float(out.lifted)
+        task = 0.25 * float(out.lifted and out.task_ok)
+        dist = 0.25 * out.disturbance_fraction if self.grasp_config.disturbance_scale > 0 else (
+            0.25 * float(out.lifted)
+        )
+        parts = {"reward_lift": lift, "reward_task": task, "reward_disturbance": float(dist)}
+        return lift + task + float(dist), parts
+
+    def render(self) -> np.ndarray | None:
+        if self.render_mode is None:
+            gym.logger.warn("render() called without render_mode; pass render_mode='rgb_array'")
+            return None
+        if self._episode is None:
+            raise RuntimeError("call reset() before render()")
+        return self._scene(self._episode["mug"]).render(*self.render_size)
+
+    def close(self) -> None:
+        for sc in self._scenes.values():
+            sc.close()
+
+    # ------------------------------------------------------------------ pickling
+    def __getstate__(self) -> dict[str, Any]:
+        state = self.__dict__.copy()
+        state["_scenes"] = {}  # MuJoCo models/data and GL contexts are rebuilt on demand
+        return state
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__dict__.update(state)
+        ep = self._episode
+        if ep is not None:  # rebuild the scene in its state after reset
+            _rest_state(self._scene(ep["mug"]), ep["yaw"])

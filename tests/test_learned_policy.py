@@ -1,0 +1,117 @@
+"""policies.learned.LearnedPolicy on the shipped exploration checkpoint."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import tactile_envs  # noqa: F401
+from policies import make_policy, run_episode
+from policies.learned import LearnedPolicy, load_sb3_model, read_manifest
+
+REPO = Path(__file__).resolve().parent.parent
+CHECKPOINT = REPO / "assets" / "checkpoints" / "exploration_ppo.zip"
+
+
+@pytest.fixture(scope="module")
+def manifest() -> dict:
+    data = read_manifest(CHECKPOINT)
+    assert data is not None, f"no manifest beside {CHECKPOINT}"
+    return data
+
+
+@pytest.fixture(scope="module")
+def env(manifest: dict) -> gym.Env:
+    kw = dict(manifest["env_kwargs"])
+    kw.update(object="ellipsoid", touch_budget=3)  # an object it did not train on
+    e = gym.make("TactileExploration-v0", **kw)
+    yield e
+    e.close()
+
+
+def test_checkpoint_is_small_and_its_manifest_reproducible(manifest: dict) -> None:
+    assert CHECKPOINT.stat().st_size < 2 * 1024 * 1024
+    assert manifest["model_sha256"] == hashlib.sha256(CHECKPOINT.read_bytes()).hexdigest()
+    assert manifest["command"].startswith("python scripts/train.py --config scripts/configs/")
+    assert isinstance(manifest["seed"], int)
+    assert manifest["algo"] in ("ppo", "maskable_ppo", "dqn", "sac", "a2c")
+    assert manifest["num_timesteps_done"] >= manifest["n_timesteps"]
+    assert (REPO / manifest["config_path"]).is_file()
+    for obj in ("duck", "bunny", "spot"):  # held out for evaluation
+        assert obj not in json.dumps(manifest["env_kwargs"]["object"])
+
+
+def test_loads_and_returns_valid_deterministic_actions(env: gym.Env, manifest: dict) -> None:
+    policy = LearnedPolicy.load(CHECKPOINT, env=env)
+    assert type(policy.model).__name__.lower().replace("maskable", "maskable_") in (
+        manifest["algo"].replace("_", ""),
+        manifest["algo"],
+    )
+    obs, _ = env.reset(seed=0)
+    actions = []
+    for _ in range(3):
+        a = policy.act(obs)
+        assert isinstance(a, int) and 0 <= a < env.action_space.n
+        assert obs["candidate_mask"][a] == 1
+        assert policy.act(obs) == a  # deterministic
+        actions.append(a)
+        obs, *_ = env.step(a)
+    # the same seed replays the same episode
+    obs, _ = env.reset(seed=0)
+    again = []
+    for _ in range(3):
+        again.append(policy.act(obs))
+        obs, *_ = env.step(again[-1])
+    assert again == actions
+
+
+def test_masked_candidates_are_never_chosen(env: gym.Env) -> None:
+    policy = LearnedPolicy.load(CHECKPOINT, env=env)
+    obs, _ = env.reset(seed=1)
+    best = policy.act(obs)
+    obs["candidate_mask"] = obs["candidate_mask"].copy()
+    obs["candidate_mask"][best] = 0
+    assert policy.act(obs) != best
+
+
+def test_make_policy_and_run_episode(env: gym.Env) -> None:
+    policy = make_policy(f"learned:{CHECKPOINT}", env, seed=0)
+    assert isinstance(policy, LearnedPolicy)
+    rows = run_episode(env, policy, seed=2)
+    assert [r["step"] for r in rows] == [0, 1, 2, 3]
+    assert all(np.isfinite(r["chamfer_norm"]) for r in rows)
+
+
+def test_other_grid_and_candidate_counts(manifest: dict) -> None:
+    """The candidate scorer is size-agnostic: the checkpoint runs at another K and R."""
+    e = gym.make("TactileExploration-v0", object="sphere", R=16, K=24, touch_budget=2)
+    try:
+        policy = LearnedPolicy.load(CHECKPOINT, env=e)
+        assert policy.size_agnostic
+        obs, _ = e.reset(seed=0)
+        a = policy.act(obs)
+        assert 0 <= a < 24
+    finally:
+        e.close()
+
+
+def test_bad_uses_raise(tmp_path: Path, manifest: dict) -> None:
+    with pytest.raises(ValueError, match="no saved model"):
+        LearnedPolicy.load(tmp_path / "nothing.zip")
+    point = gym.make(
+        "TactileExploration-v0", object="sphere", R=16, K=24, touch_budget=2, action_type="point"
+    )
+    with pytest.raises(ValueError, match="action_type"):
+        LearnedPolicy.load(CHECKPOINT, env=point)
+    with pytest.raises(ValueError, match="algo must be one of"):
+        load_sb3_model(CHECKPOINT, algo="muzero")
+    # the manifest path works as well as the model path
+    model, man = load_sb3_model(CHECKPOINT.with_suffix(".json"))
+    assert man == manifest and model.action_space.n == manifest["env_kwargs"]["K"]
+    with pytest.raises(NotImplementedError, match="act"):
+        LearnedPolicy(model).choose()

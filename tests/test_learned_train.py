@@ -1,0 +1,137 @@
+"""scripts/train.py: config validation, and the smoke config learning (measured against random)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import yaml
+
+import tactile_envs  # noqa: F401
+from policies import RandomTouch, run_episode
+from policies.learned import LearnedPolicy
+from tactile_scripts import train as train_mod
+
+REPO = Path(__file__).resolve().parent.parent
+SMOKE = REPO / "scripts" / "configs" / "exploration_smoke.yaml"
+CONFIGS = sorted((REPO / "scripts" / "configs").glob("*.yaml"))
+
+
+def _write(tmp_path: Path, settings: dict, env_id: str = "TactileExploration-v0") -> Path:
+    path = tmp_path / "cfg.yaml"
+    path.write_text(yaml.safe_dump({env_id: settings}))
+    return path
+
+
+def _smoke_settings() -> dict:
+    return yaml.safe_load(SMOKE.read_text())["TactileExploration-v0"]
+
+
+@pytest.mark.parametrize("path", CONFIGS, ids=[p.stem for p in CONFIGS])
+def test_shipped_configs_validate(path: Path) -> None:
+    data = yaml.safe_load(path.read_text())
+    for env_id in data:
+        got_id, cfg = train_mod.load_config(path, env_id)
+        assert got_id == env_id
+        assert cfg["algo"] in train_mod.ALGOS
+        assert cfg["n_timesteps"] >= 1
+
+
+@pytest.mark.parametrize(
+    ("edit", "bad_key"),
+    [
+        ({"lerning_rate": 1e-3}, "'lerning_rate'"),  # misspelt hyperparameter
+        ({"buffer_size": 100}, "'buffer_size'"),  # a DQN key in a PPO config
+        ({"algo": "ppo2"}, "'algo'"),
+        ({"n_timesteps": -5}, "'n_timesteps'"),
+        ({"n_timesteps": "lots"}, "'n_timesteps'"),
+        ({"seed": 3}, "'seed'"),  # set on the command line, not in the config
+        ({"vec_env": "threads"}, "'vec_env'"),
+        ({"reward_scale": 0}, "'reward_scale'"),
+        ({"policy": "TransformerPolicy"}, "'policy'"),
+        ({"learning_rate": "fast"}, "'learning_rate'"),
+        ({"env_kwargs": {"object": "duck", "objekt": "cup"}}, "env_kwargs.objekt"),
+        (
+            {"policy_kwargs": {"features_extractor_kwargs": {"hiden": 8}}},
+            "features_extractor_kwargs.hiden",
+        ),
+        ({"policy_kwargs": {"activation_fn": "swish"}}, "activation_fn"),
+    ],
+)
+def test_malformed_config_names_the_bad_key(tmp_path: Path, edit: dict, bad_key: str) -> None:
+    settings = {**_smoke_settings(), **edit}
+    path = _write(tmp_path, settings)
+    with pytest.raises(ValueError, match=bad_key.replace("(", r"\(")) as info:
+        train_mod.load_config(path)
+    assert isinstance(info.value, train_mod.ConfigError)
+
+
+def test_config_file_level_errors(tmp_path: Path) -> None:
+    with pytest.raises(ValueError, match="does not exist"):
+        train_mod.load_config(tmp_path / "missing.yaml")
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("TactileExploration-v0: [unclosed\n")
+    with pytest.raises(ValueError, match="not valid YAML"):
+        train_mod.load_config(bad)
+    with pytest.raises(ValueError, match="unknown env id 'Nope-v0'"):
+        train_mod.load_config(_write(tmp_path, _smoke_settings(), env_id="Nope-v0"))
+    path = _write(tmp_path, _smoke_settings())
+    with pytest.raises(ValueError, match="not in config"):
+        train_mod.load_config(path, "TaskGrasp-v0")
+    # the command line reports the same error before building anything
+    with pytest.raises(ValueError, match="'lerning_rate'"):
+        train_mod.main(["--config", str(_write(tmp_path, {**_smoke_settings(), "lerning_rate": 1}))])
+
+
+def _final_errors(env: gym.Env, policy, seeds: range) -> np.ndarray:
+    return np.array([run_episode(env, policy, seed=s)[-1]["chamfer_norm"] for s in seeds])
+
+
+@pytest.mark.slow
+def test_smoke_training_beats_random_on_its_training_object(tmp_path: Path) -> None:
+    """Train the smoke config (~1-2 min), then compare with a random policy on held-out seeds.
+
+    Poses are randomised per seed (``randomize_pose``), so seeds 100.. are placements the agent
+    did not train on. The untrained network (same architecture, no updates) is the control that
+    shows the gain comes from learning, not from the architecture's inductive bias alone.
+    """
+    result = train_mod.train(
+        SMOKE, seed=0, out=tmp_path / "model", log_dir=tmp_path / "logs", progress=False
+    )
+    manifest = json.loads(result.manifest_path.read_text())
+    assert manifest["seed"] == 0 and manifest["algo"] == "ppo"
+    assert manifest["num_timesteps_done"] >= manifest["n_timesteps"] == 2048
+    assert "scripts/train.py" in manifest["command"]
+    assert manifest["versions"]["stable-baselines3"].startswith("2.")
+    assert result.model_path.stat().st_size < 2 * 1024 * 1024
+    assert (tmp_path / "logs" / "eval" / "evaluations.npz").is_file()  # EvalCallback ran
+    assert any((tmp_path / "logs" / "checkpoints").glob("*.zip"))  # CheckpointCallback ran
+    assert any((tmp_path / "logs" / "tb").rglob("events.out.tfevents*"))
+
+    env = gym.make("TactileExploration-v0", **manifest["env_kwargs"])
+    seeds = range(100, 105)
+    learned = LearnedPolicy.load(result.model_path, env=env)
+    learned_err = _final_errors(env, learned, seeds)
+    random_err = _final_errors(env, RandomTouch.for_env(env), seeds)
+
+    from stable_baselines3 import PPO
+
+    cfg = manifest["config"]
+    untrained = PPO(
+        train_mod._policy(cfg["policy"], "test"),
+        env,
+        seed=0,
+        policy_kwargs=train_mod._policy_kwargs(cfg["policy_kwargs"], "test"),
+        device="cpu",
+    )
+    untrained_err = _final_errors(env, LearnedPolicy(untrained, env.action_space), seeds)
+    env.close()
+    print(
+        f"final chamfer_norm: learned {learned_err.mean():.4f}, random {random_err.mean():.4f}, "
+        f"untrained {untrained_err.mean():.4f}"
+    )
+    assert learned_err.mean() < random_err.mean()
+    assert learned_err.mean() < untrained_err.mean()
