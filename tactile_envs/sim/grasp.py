@@ -550,6 +550,13 @@ def _body_radius(obj: Any, direction_local: np.ndarray) -> float:
     return float(1.0 / math.sqrt((u[0] / a) ** 2 + (u[1] / b) ** 2))
 
 
+def _f1_base_radius(spread: float, shift: float) -> float:
+    """Distance of F1's proximal joint from the body axis, palm shifted ``shift`` towards F3."""
+    x = 0.025 + 0.05 * math.sin(spread)
+    y = 0.05 * math.cos(spread) + shift
+    return math.hypot(x, y)
+
+
 def _yaw_rot(yaw: float) -> np.ndarray:
     c, s = math.cos(yaw), math.sin(yaw)
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
@@ -567,7 +574,8 @@ def demonstration_trial(
     to the handle). Transportation (ball preshape,
     top): palm facing down 8-28 mm over the lip (higher for short mugs so the open fingertips clear
     the table), the thumb within +-20 deg of opposite the handle, the palm shifted towards the thumb
-    so that F3's knuckle clears the lip. Finger velocities: F1 = F2 in 1.6-2.4 rad/s, the thumb F3
+    so that F3's knuckle clears the lip, the spread 60-75 deg (wider where F1/F2's knuckles would
+    otherwise land on the lip of a wide mug). Finger velocities: F1 = F2 in 1.6-2.4 rad/s, the thumb F3
     at 0.75-0.9 of that (Section 4.7.3: the thumb a little slower).
 
     Returns ``(yaw, grasp)`` with the grasp as in :func:`grasp_from_record`.
@@ -597,6 +605,7 @@ def demonstration_trial(
         pos = -standoff * d + np.array([0.0, 0.0, z_rel])
     else:
         pre = PRESHAPES[TASK_PRESHAPE["transportation"]]
+        spread = float(rng.uniform(pre.spread, pre.spread + math.radians(15.0)))
         delta = math.radians(rng.uniform(-20.0, 20.0))
         thumb = _yaw_rot(delta) @ (-h)
         z_axis = -ez
@@ -605,11 +614,18 @@ def demonstration_trial(
         rot = np.stack([x_axis, y_axis, z_axis], axis=1)
         r_t = _body_radius(obj, ry.T @ thumb)
         shift = max(0.0, r_t - (-_F3_BASE_Y - _KNUCKLE_R) + 0.004) + rng.uniform(0.0, 0.006)
+        # widen the spread until F1/F2's knuckles clear the lip too (wide mugs such as Pluto)
+        r_max = max(obj.body_radii)
+        while spread < 0.5 * math.pi and _f1_base_radius(spread, shift) - _KNUCKLE_R < r_max + 0.004:
+            spread += math.radians(2.0)
         gap_min = max(0.008, _FINGER_REACH + 0.012 - height)
         gap = gap_min + rng.uniform(0.0, 0.02)
         pos = shift * thumb + np.array([0.0, 0.0, height / 2.0 + gap])
+    joint_init = pre.joint_init
+    if task == "transportation":
+        joint_init = np.array([spread, *pre.prox])
     grasp = {
-        "joint_init": pre.joint_init,
+        "joint_init": joint_init,
         "finger_velocity": vel,
         "hand_position": pos,
         "hand_quaternion": _mat_to_quat(rot),
