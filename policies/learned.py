@@ -85,7 +85,7 @@ def load_sb3_model(
     for key, cls in algos.items():
         try:
             return cls.load(zpath, device=device), manifest
-        except Exception as e:  # noqa: BLE001 - try the next algorithm
+        except Exception as e:
             errors.append(f"{key}: {type(e).__name__}")
     raise ValueError(f"could not load {str(zpath)!r} with any of {sorted(algos)} ({errors})")
 

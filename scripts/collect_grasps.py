@@ -25,9 +25,9 @@ from tqdm import tqdm
 
 os.environ.setdefault("MUJOCO_GL", "osmesa")
 
-from policies.som import GraspDataset, MultiStepSOM, save_grasp_dataset  # noqa: E402
-from tactile_envs.objects import TRAINING_MUGS, make_object  # noqa: E402
-from tactile_envs.sim.grasp import (  # noqa: E402
+from policies.som import GraspDataset, MultiStepSOM, save_grasp_dataset
+from tactile_envs.objects import TRAINING_MUGS, make_object
+from tactile_envs.sim.grasp import (
     TASK_NAMES,
     GraspConfig,
     collect_demonstrations,

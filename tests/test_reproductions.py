@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from tactile_envs.gpis import SquaredExponentialKernel
 from tactile_scripts.reproduce_fig3_2 import circle_selection, on_boundary
 from tactile_scripts.reproduce_table3_3 import select_conventional, select_sequential
-from tactile_envs.gpis import SquaredExponentialKernel
 
 
 def test_fig3_2_variance_picks_the_region_boundary_and_mi_does_not() -> None:
