@@ -124,7 +124,9 @@ class LearnedPolicy(Policy):
         self.manifest = manifest
         self._candidate_net = _has_candidate_extractor(model)
         model_space = model.action_space
-        if isinstance(model_space, spaces.Discrete) != isinstance(self.action_space, spaces.Discrete):
+        if isinstance(model_space, spaces.Discrete) != isinstance(
+            self.action_space, spaces.Discrete
+        ):
             raise ValueError(
                 f"model action space {model_space} does not match the env's {self.action_space} "
                 "(candidate models need action_type='candidate', point models 'point')"
@@ -160,9 +162,7 @@ class LearnedPolicy(Policy):
             torch.set_num_threads(int(torch_threads))
         model, manifest = load_sb3_model(path, algo=algo, device=device)
         action_space = env.action_space if env is not None else None
-        policy = cls(
-            model, action_space, seed, deterministic=deterministic, manifest=manifest
-        )
+        policy = cls(model, action_space, seed, deterministic=deterministic, manifest=manifest)
         if env is not None:
             policy.check_observation_space(env.observation_space)
         return policy
@@ -262,7 +262,9 @@ def _has_candidate_extractor(model: Any) -> bool:
     from .extractors import CandidateSetExtractor
 
     policy = model.policy
-    fe = policy.q_net.features_extractor if hasattr(policy, "q_net") else getattr(
-        policy, "features_extractor", None
+    fe = (
+        policy.q_net.features_extractor
+        if hasattr(policy, "q_net")
+        else getattr(policy, "features_extractor", None)
     )
     return isinstance(fe, CandidateSetExtractor) and fe.include_scores

@@ -2,9 +2,10 @@
 
 For each action type, touch model and grid resolution R, one env runs ``--steps`` random steps
 (episodes restart when the budget is spent; resets are timed separately) and the script prints
-steps/s. Peak memory per env is measured in a fresh subprocess that makes one env at R = 41 and
-takes ``--memory-touches`` touches (the resident-set growth over a bare interpreter with the
-libraries imported).
+steps/s. Memory per env is measured in a fresh subprocess that makes one env at R = 41 and takes
+``--memory-touches`` touches: the growth of the resident set over the interpreter with the
+libraries imported and the object mesh built (shared by all envs of a process), and the
+process's peak resident set.
 
 Targets on the project's 2-core reference machine: >= 30 steps/s with ray touches at R = 32,
 K = 128; < 300 MB per env at R = 41 after 300 touches.
@@ -24,13 +25,19 @@ import time
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 _MEMORY_CHILD = r"""
-import os, resource, sys
+import sys
 import numpy as np, gymnasium as gym
 import tactile_envs
 from tactile_envs.objects import make_object
-make_object("duck")
-import mujoco, scipy, skimage.measure  # noqa: F401  (libraries count as baseline)
-base = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+
+def rss_mb(field="VmRSS"):
+    for line in open("/proc/self/status"):
+        if line.startswith(field + ":"):
+            return int(line.split()[1]) / 1024.0
+
+make_object("duck")  # the object library's mesh cache is shared by every env of a process
+import mujoco, scipy, skimage.measure  # noqa: F401
+base = rss_mb()
 touches = int(sys.argv[1])
 env = gym.make("TactileExploration-v0", object="duck", R=41, K=128, touch_budget=touches,
                max_episode_steps=touches)
@@ -38,8 +45,7 @@ env.reset(seed=0)
 env.action_space.seed(0)
 for _ in range(touches):
     env.step(env.action_space.sample())
-peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
-print((peak - base) / 1024.0)
+print(rss_mb() - base, rss_mb("VmHWM"))
 """
 
 

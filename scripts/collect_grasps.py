@@ -36,10 +36,12 @@ from tactile_envs.sim.grasp import (
 DEMONSTRATOR_VERSION = 1
 
 
-def _job(args: tuple[str, str, int, int, dict]) -> tuple[str, str, np.ndarray, dict, float]:
-    name, task, n, seed, cfg = args
+def _job(args: tuple[str, str, int, int, dict, int]) -> tuple[str, str, np.ndarray, dict, float]:
+    name, task, n, seed, cfg, limit = args
     t0 = time.perf_counter()
-    recs, stats = collect_demonstrations(make_object(name), task, n, seed, config=GraspConfig(**cfg))
+    recs, stats = collect_demonstrations(
+        make_object(name), task, n, seed, config=GraspConfig(**cfg), max_attempts=limit
+    )
     return name, task, recs, stats, time.perf_counter() - t0
 
 
@@ -50,11 +52,13 @@ def collect(
     workers: int,
     config: GraspConfig,
     progress: bool = True,
+    attempts_factor: int = 4,
 ) -> tuple[GraspDataset, dict]:
     """Run the demonstrations for every (mug, task) and return the dataset and per-job stats."""
     pairs = [(m, t) for m in mugs for t in TASK_NAMES]
     seeds = [int(s.generate_state(1)[0]) for s in np.random.SeedSequence(seed).spawn(len(pairs))]
-    jobs = [(m, t, per_mug_task, s, asdict(config)) for (m, t), s in zip(pairs, seeds)]
+    limit = attempts_factor * per_mug_task
+    jobs = [(m, t, per_mug_task, s, asdict(config), limit) for (m, t), s in zip(pairs, seeds)]
     results: dict[tuple[str, str], tuple[np.ndarray, dict, float]] = {}
     bar = tqdm(total=len(jobs), desc="mug x task", disable=not progress, unit="job")
     if workers <= 1:
@@ -90,6 +94,7 @@ def collect(
             "demonstrator_version": DEMONSTRATOR_VERSION,
             "seed": int(seed),
             "per_mug_task": int(per_mug_task),
+            "attempts_factor": int(attempts_factor),
             "grasp_config": asdict(config),
             "jobs": table,
         },
@@ -103,7 +108,13 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--workers", type=int, default=max(1, (os.cpu_count() or 1)))
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--mugs", nargs="*", default=list(TRAINING_MUGS), help="registry names")
-    p.add_argument("--disturbance-scale", type=float, default=3.0, help="x mug weight")
+    p.add_argument("--disturbance-scale", type=float, default=2.0, help="x mug weight")
+    p.add_argument(
+        "--attempts-factor",
+        type=int,
+        default=4,
+        help="at most this many trials per wanted grasp (hard mug/task pairs may keep fewer)",
+    )
     p.add_argument("--out", type=Path, default=Path("assets/grasps/dataset.npz"))
     p.add_argument("--codebook-out", type=Path, default=Path("assets/grasps/codebook.npz"))
     p.add_argument(
@@ -124,7 +135,7 @@ def main(argv: list[str] | None = None) -> int:
     config = GraspConfig(disturbance_scale=a.disturbance_scale)
     t0 = time.perf_counter()
     dataset, table = collect(
-        tuple(a.mugs), a.per_mug_task, a.seed, a.workers, config, not a.no_progress
+        tuple(a.mugs), a.per_mug_task, a.seed, a.workers, config, not a.no_progress, a.attempts_factor
     )
     elapsed = time.perf_counter() - t0
     dataset.metadata["command"] = "python scripts/collect_grasps.py " + shlex.join(

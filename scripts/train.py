@@ -23,7 +23,7 @@ Config keys (besides the algorithm's constructor arguments, e.g. ``learning_rate
 | algo | (required) | ppo, a2c, dqn, sac, td3, maskable_ppo (sb3-contrib) |
 | n_timesteps | (required) | environment steps to train |
 | policy | MultiInputPolicy | an SB3 policy name or one of ``policies.extractors.POLICY_CLASSES`` |
-| policy_kwargs | {} | e.g. ``features_extractor_kwargs``, ``vf_arch``, ``net_arch``, ``activation_fn`` |
+| policy_kwargs | {} | ``features_extractor_kwargs``, ``vf_arch``, ``net_arch``, ``activation_fn`` |
 | n_envs | 1 | parallel training envs |
 | vec_env | dummy | dummy or subproc |
 | env_kwargs | {} | kwargs of ``gymnasium.make(env_id, ...)`` |
@@ -187,7 +187,9 @@ def validate_config(env_id: str, raw: Any, where: str = "config") -> dict[str, A
         if isinstance(v, bool) or not isinstance(v, int) or v < 0:
             raise ConfigError(f"{where}: key {key!r} must be an integer >= 0, got {v!r}")
     if cfg["vec_env"] not in ("dummy", "subproc"):
-        raise ConfigError(f"{where}: key 'vec_env' must be 'dummy' or 'subproc', got {cfg['vec_env']!r}")
+        raise ConfigError(
+            f"{where}: key 'vec_env' must be 'dummy' or 'subproc', got {cfg['vec_env']!r}"
+        )
     rs = cfg["reward_scale"]
     if isinstance(rs, bool) or not isinstance(rs, int | float) or not np.isfinite(rs) or rs <= 0:
         raise ConfigError(f"{where}: key 'reward_scale' must be a number > 0, got {rs!r}")
@@ -413,6 +415,25 @@ def _progress_callback(total: int) -> Any:
     return TqdmProgress()
 
 
+def _time_limit_callback(seconds: float) -> Any:
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    class WallClockLimit(BaseCallback):
+        """Stop training after ``seconds`` of wall time (the model is then saved as usual)."""
+
+        def _on_training_start(self) -> None:
+            self.t0 = time.perf_counter()
+            self.stopped = False
+
+        def _on_step(self) -> bool:
+            if time.perf_counter() - self.t0 > seconds:
+                self.stopped = True
+                return False
+            return True
+
+    return WallClockLimit()
+
+
 # ---------------------------------------------------------------------- training
 class TrainResult(dict):
     """The manifest written next to the model (a dict), with ``model_path``/``manifest_path``."""
@@ -439,8 +460,13 @@ def train(
     device: str = "cpu",
     verbose: int = 0,
     command: str | None = None,
+    time_limit_s: float | None = None,
 ) -> TrainResult:
-    """Train from a config; returns the manifest (also written to ``OUT/NAME.json``)."""
+    """Train from a config; returns the manifest (also written to ``OUT/NAME.json``).
+
+    ``time_limit_s`` stops training after that much wall time (a shared machine's budget); the
+    manifest then records ``stopped_by_time_limit`` and the timesteps actually done.
+    """
     import torch
 
     env_id, cfg = load_config(config_path, env_id)
@@ -456,6 +482,8 @@ def train(
     log_dir = Path(log_dir) if log_dir is not None else Path("outputs/train") / name / "logs"
     out.mkdir(parents=True, exist_ok=True)
     log_dir.mkdir(parents=True, exist_ok=True)
+    if time_limit_s is not None and not (np.isfinite(time_limit_s) and time_limit_s > 0):
+        raise ValueError(f"time_limit_s must be a finite number > 0, got {time_limit_s!r}")
     torch.set_num_threads(1)
 
     algo_cls = ALGOS[cfg["algo"]]
@@ -487,6 +515,9 @@ def train(
             **hyper,
         )
         callbacks = []
+        limit = _time_limit_callback(time_limit_s) if time_limit_s is not None else None
+        if limit is not None:
+            callbacks.append(limit)
         if progress:
             callbacks.append(_progress_callback(cfg["n_timesteps"]))
         if cfg["save_freq"]:
@@ -544,6 +575,8 @@ def train(
         seed=seed,
         n_timesteps=cfg["n_timesteps"],
         num_timesteps_done=int(model.num_timesteps),
+        time_limit_s=time_limit_s,
+        stopped_by_time_limit=bool(limit is not None and limit.stopped),
         wall_time_s=round(wall, 1),
         command=command or _command_line(),
         config_path=str(config_path),
@@ -678,6 +711,9 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--name", default=None, help="model name (default: the config's stem)")
     p.add_argument("--log-dir", default=None, help="TensorBoard, checkpoints, eval logs")
     p.add_argument("--device", default="cpu")
+    p.add_argument(
+        "--time-limit-min", type=float, default=None, help="stop after this many minutes"
+    )
     p.add_argument("--no-progress", action="store_true")
     p.add_argument("--verbose", type=int, default=0)
     return p.parse_args(argv)
@@ -702,11 +738,14 @@ def main(argv: list[str] | None = None) -> int:
         device=args.device,
         verbose=args.verbose,
         command=command,
+        time_limit_s=None if args.time_limit_min is None else 60.0 * args.time_limit_min,
     )
     fe = result["final_eval"]
     print(f"model: {result.model_path} ({result['model_bytes'] / 1024:.0f} KiB)")
-    print(f"manifest: {result.manifest_path}; trained {result['n_timesteps']} steps in "
-          f"{result['wall_time_s']:.0f} s")
+    print(
+        f"manifest: {result.manifest_path}; trained {result['num_timesteps_done']} steps in "
+        f"{result['wall_time_s']:.0f} s"
+    )
     if fe:
         print(
             f"final normalised Chamfer over seeds {fe['seeds']}: learned "

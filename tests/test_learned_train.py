@@ -83,7 +83,9 @@ def test_config_file_level_errors(tmp_path: Path) -> None:
         train_mod.load_config(path, "TaskGrasp-v0")
     # the command line reports the same error before building anything
     with pytest.raises(ValueError, match="'lerning_rate'"):
-        train_mod.main(["--config", str(_write(tmp_path, {**_smoke_settings(), "lerning_rate": 1}))])
+        train_mod.main(
+            ["--config", str(_write(tmp_path, {**_smoke_settings(), "lerning_rate": 1}))]
+        )
 
 
 def _final_errors(env: gym.Env, policy, seeds: range) -> np.ndarray:

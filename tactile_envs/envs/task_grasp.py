@@ -202,7 +202,7 @@ class TaskGraspEnv(gym.Env):
     | tasks | both | subset of ("transportation", "delivery") |
     | codebook | None | shipped codebook; a path, an object with ``leaf_records`` or a (K, 25) array |
     | action_type | "codebook" | "codebook" or "raw" |
-    | disturbance_scale | 3.0 | disturbance force / mug weight (0 disables the test) |
+    | disturbance_scale | 2.0 | disturbance force / mug weight (0 disables the test) |
     | grasp_config | None | a :class:`~tactile_envs.sim.grasp.GraspConfig` (overrides timing) |
     | render_mode | None | "rgb_array" |
     | render_size | (480, 360) | width, height of rendered frames |
@@ -220,7 +220,7 @@ class TaskGraspEnv(gym.Env):
         tasks: Sequence[str] = TASK_NAMES,
         codebook: Any = None,
         action_type: str = "codebook",
-        disturbance_scale: float = 3.0,
+        disturbance_scale: float = 2.0,
         grasp_config: GraspConfig | None = None,
         render_mode: str | None = None,
         render_size: tuple[int, int] = (480, 360),

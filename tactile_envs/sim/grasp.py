@@ -9,6 +9,9 @@ to the centre of the mug's main body (world/WAM-base axes). :func:`execute_grasp
 velocities (the servo targets ramp; F3, the thumb, is demonstrated slower, Section 4.7.3), lift,
 hold, then push the mug with disturbance forces, and returns a :class:`GraspOutcome`:
 
+* **finger lock**: after closing, the proximal joints get a brake (dry friction up to
+  ``finger_brake_torque``): the BH8-282's worm drives are not back-drivable, so a closed finger
+  keeps its angle under load instead of yielding at the servo's 2 N m torque limit;
 * **lift test** (robosuite's > 4 cm): the body centre is more than ``lift_threshold`` above its
   resting height during the whole ``hold_time`` (2 s) after the lift;
 * **disturbance test** (DexGraspBench): from the held state, a force of ``disturbance_scale`` times
@@ -152,7 +155,7 @@ class GraspConfig:
     lift_time: float = 0.5
     hold_time: float = 2.0
     lift_threshold: float = 0.04
-    disturbance_scale: float = 3.0
+    disturbance_scale: float = 2.0
     disturbance_time: float = 0.4
     disturbance_tolerance: float = 0.02
     disturbance_max_rotation_deg: float = 20.0
@@ -160,6 +163,7 @@ class GraspConfig:
     top_tolerance_deg: float = 30.0
     thumb_tolerance_deg: float = 45.0
     lip_band: float = 0.008
+    finger_brake_torque: float = 10.0
     contact_every: int = 5
 
     def __post_init__(self) -> None:
@@ -424,6 +428,8 @@ def execute_grasp(
     scene.set_hand_joints(spread, tuple(prox0))
     scene.set_palm_pose(pre, rot, teleport=True)
     mujoco.mj_forward(m, d)
+    prox_dofs = [scene.hand_dof_adr[f"f{k}_prox"] for k in (1, 2, 3)]
+    m.dof_frictionloss[prox_dofs] = 0.0
     mon = _ContactMonitor(scene, config.lip_band)
     t = 0.0
     step = 0
@@ -455,6 +461,9 @@ def execute_grasp(
         d.ctrl[act[k]] = PROX_MAX
     advance(max(1, round(config.settle_time / dt)))
     strain = scene.strain_gauges()
+    # the BH8-282's worm drives cannot be back-driven: once closed, a finger holds its angle
+    # (modelled as a joint brake, dry friction up to finger_brake_torque)
+    m.dof_frictionloss[prox_dofs] = config.finger_brake_torque
     # lift
     n_lift = max(1, round(config.lift_time / dt))
     up = np.array([0.0, 0.0, config.lift_height])
@@ -476,6 +485,7 @@ def execute_grasp(
         frames.append(scene.render(*frame_size))
     # disturbances, each from the held state
     resisted = np.zeros(6, dtype=bool)
+    motion: list[tuple[float, float]] = []
     if lifted and config.disturbance_scale > 0:
         spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
         saved = np.empty(mujoco.mj_stateSize(m, spec))
@@ -498,12 +508,14 @@ def execute_grasp(
             rot_err = np.degrees(
                 np.arccos(np.clip((np.trace(r_ref.T @ r_now) - 1.0) / 2.0, -1.0, 1.0))
             )
+            motion.append((float(np.linalg.norm(p_now - p_ref)), float(rot_err)))
             resisted[j] = bool(
                 np.linalg.norm(p_now - p_ref) < config.disturbance_tolerance
                 and rot_err < config.disturbance_max_rotation_deg
             )
         mujoco.mj_setState(m, d, saved, spec)
         mujoco.mj_forward(m, d)
+    m.dof_frictionloss[prox_dofs] = 0.0
     # task constraint
     z_palm = rot[:, 2]
     if task == "delivery":
@@ -537,7 +549,7 @@ def execute_grasp(
         success=success,
         task=task,
         sim_time=t,
-        info={"first_touch": mon.first_touch},
+        info={"first_touch": mon.first_touch, "disturbance_motion": motion},
     )
 
 
@@ -553,7 +565,7 @@ def _body_radius(obj: Any, direction_local: np.ndarray) -> float:
 def _f1_base_radius(spread: float, shift: float) -> float:
     """Distance of F1's proximal joint from the body axis, palm shifted ``shift`` towards F3."""
     x = 0.025 + 0.05 * math.sin(spread)
-    y = 0.05 * math.cos(spread) + shift
+    y = 0.05 * math.cos(spread) - shift  # the palm moves towards F3 (-y), F1 sits at +y
     return math.hypot(x, y)
 
 

@@ -185,6 +185,7 @@ class GraspScene:
     hand_free_dof_adr: int
     hand_actuator_ids: dict[str, int]
     hand_qpos_adr: dict[str, int]
+    hand_dof_adr: dict[str, int]
     hand_geom_finger: dict[int, str] = field(default_factory=dict)
     _strain_adr: np.ndarray = field(default_factory=lambda: np.zeros(3, dtype=int))
     _pad_adr: dict[str, np.ndarray] = field(default_factory=dict)
@@ -475,6 +476,10 @@ def build_grasp_scene(
         j: int(model.jnt_qposadr[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, f"bhand/{j}")])
         for j in HAND_JOINTS
     }
+    dadr = {
+        j: int(model.jnt_dofadr[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, f"bhand/{j}")])
+        for j in HAND_JOINTS
+    }
     finger_of_geom: dict[int, str] = {}
     for g in range(model.ngeom):
         bname = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, model.geom_bodyid[g]) or ""
@@ -513,6 +518,7 @@ def build_grasp_scene(
         hand_free_dof_adr=int(model.jnt_dofadr[hjid]),
         hand_actuator_ids=act,
         hand_qpos_adr=qadr,
+        hand_dof_adr=dadr,
         hand_geom_finger=finger_of_geom,
         _strain_adr=strain,
         _pad_adr=pads,
