@@ -7,6 +7,7 @@ result does not depend on ``--workers``.
 
     python scripts/collect_grasps.py --per-mug-task 36 --workers 2 --seed 0 \\
         --out assets/grasps/dataset.npz --codebook-out assets/grasps/codebook.npz
+    python scripts/collect_grasps.py --fit-only      # refit the codebook from the dataset
 """
 
 from __future__ import annotations
@@ -25,7 +26,7 @@ from tqdm import tqdm
 
 os.environ.setdefault("MUJOCO_GL", "osmesa")
 
-from policies.som import GraspDataset, MultiStepSOM, save_grasp_dataset
+from policies.som import GraspDataset, MultiStepSOM, load_grasp_dataset, save_grasp_dataset
 from tactile_envs.objects import TRAINING_MUGS, make_object
 from tactile_envs.sim.grasp import (
     TASK_NAMES,
@@ -123,6 +124,20 @@ def main(argv: list[str] | None = None) -> int:
         default="medoid",
         help="leaf grasp: SOM centroid (Eq. 4.11) or nearest executed grasp",
     )
+    p.add_argument(
+        "--iota-leaf",
+        type=float,
+        nargs=2,
+        default=(0.2, 0.9),
+        metavar=("LOW", "HIGH"),
+        help="auto-growing thresholds of step 3 (Table 4.2); (0.2, 0.9) gives ~200 leaves from "
+        "~550 grasps, as the thesis's 200 from 576",
+    )
+    p.add_argument(
+        "--fit-only",
+        action="store_true",
+        help="do not simulate: refit the codebook from the existing --out dataset",
+    )
     p.add_argument("--no-progress", action="store_true")
     a = p.parse_args(argv)
     if a.per_mug_task < 1:
@@ -132,10 +147,19 @@ def main(argv: list[str] | None = None) -> int:
     unknown = [m for m in a.mugs if m not in TRAINING_MUGS]
     if unknown:
         p.error(f"unknown training mugs {unknown}; choose from {list(TRAINING_MUGS)}")
+    if a.fit_only:
+        _fit(load_grasp_dataset(a.out), a)
+        return 0
     config = GraspConfig(disturbance_scale=a.disturbance_scale)
     t0 = time.perf_counter()
     dataset, table = collect(
-        tuple(a.mugs), a.per_mug_task, a.seed, a.workers, config, not a.no_progress, a.attempts_factor
+        tuple(a.mugs),
+        a.per_mug_task,
+        a.seed,
+        a.workers,
+        config,
+        not a.no_progress,
+        a.attempts_factor,
     )
     elapsed = time.perf_counter() - t0
     dataset.metadata["command"] = "python scripts/collect_grasps.py " + shlex.join(
@@ -154,11 +178,20 @@ def main(argv: list[str] | None = None) -> int:
         f"{len(dataset)} grasps from {trials} trials in {elapsed:.0f} s "
         f"({elapsed / max(trials, 1) * a.workers:.2f} s per trial per worker) -> {a.out}"
     )
-    som = MultiStepSOM(sigma_k=1.0, representative=a.representative).fit(dataset)
-    som.codebook_.params["dataset"] = str(a.out)
-    som.codebook_.save(a.codebook_out)
-    print(f"codebook: {som.n_leaves_} representative grasps ({a.representative}) -> {a.codebook_out}")
+    _fit(dataset, a)
     return 0
+
+
+def _fit(dataset: GraspDataset, a: argparse.Namespace) -> None:
+    som = MultiStepSOM(
+        sigma_k=1.0, iota_leaf=tuple(a.iota_leaf), representative=a.representative
+    ).fit(dataset)
+    som.codebook_.save(a.codebook_out)
+    print(
+        f"codebook: {som.n_leaves_} representative grasps ({a.representative}, "
+        f"{len(som.codebook_.direction_weights)} approach neurons) from {len(dataset)} -> "
+        f"{a.codebook_out}"
+    )
 
 
 if __name__ == "__main__":

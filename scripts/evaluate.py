@@ -7,7 +7,7 @@ the estimated shapes side by side (as thesis Figs. 3.5/3.9), the touch locations
 and nu and alpha vs touches (Fig. 3.10).
 
     python scripts/evaluate.py --objects duck teapot --policies multi_fidelity random --seeds 5
-    python scripts/evaluate.py --objects ../shared/data/meshes/bunny.obj --budget 50 --workers 2
+    python scripts/evaluate.py --objects ../shared/data/meshes/bunny.obj --up-axis y --workers 2
 """
 
 from __future__ import annotations
@@ -38,6 +38,12 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         default=["multi_fidelity", "mutual_information", "max_variance", "random"],
         help="policy names (see policies.rollout.POLICIES) or learned:PATH",
     )
+    p.add_argument(
+        "--up-axis",
+        choices=("x", "y", "z"),
+        default=None,
+        help="up axis of mesh files (the shared meshes are y-up)",
+    )
     p.add_argument("--seeds", type=int, default=3, help="seeds 0..N-1")
     p.add_argument("--noise", nargs="+", type=float, default=[0.0], help="contact noise std (m)")
     p.add_argument("--budget", type=int, default=50)
@@ -65,6 +71,8 @@ def env_kwargs(args: argparse.Namespace, obj: str, noise: float) -> dict[str, An
         randomize_pose=args.randomize_pose,
         max_episode_steps=args.budget,
     )
+    if args.up_axis and Path(obj).suffix:
+        kw["object_kwargs"] = {"up_axis": args.up_axis}
     kw.update(json.loads(args.env_kwargs))
     return kw
 

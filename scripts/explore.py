@@ -6,7 +6,7 @@ the same object, seed and noise; the script prints the Hausdorff, featured-area 
 Chamfer distances after 10/20/50 touches and writes PNGs (reconstructions and error curves).
 
     tactile-explore                               # defaults
-    tactile-explore --object ../shared/data/meshes/bunny.obj --budget 30 --out outputs/bunny
+    tactile-explore --object ../shared/data/meshes/bunny.obj --up-axis y --out outputs/bunny
     python -m tactile_scripts.explore --policy multi_fidelity --touch-model physics --budget 5
 """
 
@@ -32,6 +32,12 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         "--policy",
         action="append",
         help=f"policy to run (repeatable; default: {', '.join(DEFAULT_POLICIES)})",
+    )
+    p.add_argument(
+        "--up-axis",
+        choices=("x", "y", "z"),
+        default=None,
+        help="up axis of a mesh file (the shared bunny/spot/armadillo/teapot are y-up)",
     )
     p.add_argument("--budget", type=int, default=50, help="touches after the initial six")
     p.add_argument("--noise", type=float, default=0.0, help="contact noise std (m)")
@@ -60,6 +66,7 @@ def main(argv: list[str] | None = None) -> int:
     env = gym.make(
         "TactileExploration-v0",
         object=args.object,
+        object_kwargs={"up_axis": args.up_axis} if args.up_axis else None,
         R=args.R,
         K=args.K,
         touch_budget=args.budget,

@@ -65,11 +65,13 @@ def run_one(job: tuple) -> tuple:
     s0, sl, nv = hyper
     margin = 0.2
     # The region's longest side is 2 normalised units: noise variance noise_var there -> metres.
-    side = float(np.max(make_object(spec).extent)) * (1 + 2 * margin)
+    obj_kw = {"up_axis": "y"} if obj == "bunny" else {}  # the shared meshes are y-up
+    side = float(np.max(make_object(spec, **obj_kw).extent)) * (1 + 2 * margin)
     noise_m = float(np.sqrt(noise_var)) * side / 2.0
     env = gym.make(
         "TactileExploration-v0",
         object=spec,
+        object_kwargs=obj_kw,
         R=resolution,
         K=16,
         action_type="point",

@@ -68,6 +68,7 @@ __all__ = [
     "CONFIG_KEYS",
     "ConfigError",
     "TrainResult",
+    "build_model",
     "load_config",
     "main",
     "train",
@@ -487,10 +488,6 @@ def train(
     torch.set_num_threads(1)
 
     algo_cls = ALGOS[cfg["algo"]]
-    hyper = {k: v for k, v in cfg.items() if k not in CONFIG_KEYS}
-    for key in ("learning_rate", "clip_range"):
-        if key in hyper:
-            hyper[key] = _schedule(hyper[key], key)
     env_kwargs = dict(cfg["env_kwargs"])
     eval_kwargs = {**env_kwargs, **cfg["eval_env_kwargs"]}
     env = make_env(
@@ -504,15 +501,8 @@ def train(
     )
     eval_env = None
     try:
-        model = algo_cls(
-            _policy(cfg["policy"], "config"),
-            env,
-            seed=seed,
-            device=device,
-            verbose=verbose,
-            tensorboard_log=str(log_dir / "tb"),
-            policy_kwargs=_policy_kwargs(cfg["policy_kwargs"], "config"),
-            **hyper,
+        model = build_model(
+            cfg, env, seed=seed, device=device, verbose=verbose, tensorboard_log=str(log_dir / "tb")
         )
         callbacks = []
         limit = _time_limit_callback(time_limit_s) if time_limit_s is not None else None
@@ -552,6 +542,7 @@ def train(
         t0 = time.perf_counter()
         model.learn(cfg["n_timesteps"], callback=callbacks, tb_log_name=name)
         wall = time.perf_counter() - t0
+        touch_errors = int(sum(env.get_attr("errors")))
     finally:
         env.close()
         if eval_env is not None:
@@ -577,6 +568,7 @@ def train(
         num_timesteps_done=int(model.num_timesteps),
         time_limit_s=time_limit_s,
         stopped_by_time_limit=bool(limit is not None and limit.stopped),
+        episodes_cut_by_touch_errors=touch_errors,
         wall_time_s=round(wall, 1),
         command=command or _command_line(),
         config_path=str(config_path),
@@ -594,6 +586,32 @@ def train(
     manifest["model_path"] = str(model_path)
     manifest["manifest_path"] = str(manifest_path)
     return manifest
+
+
+def build_model(
+    cfg: dict[str, Any],
+    env: Any,
+    *,
+    seed: int = 0,
+    device: str = "cpu",
+    verbose: int = 0,
+    tensorboard_log: str | None = None,
+) -> Any:
+    """The SB3 model of a validated config (from :func:`load_config`) on ``env``."""
+    hyper = {k: v for k, v in cfg.items() if k not in CONFIG_KEYS}
+    for key in ("learning_rate", "clip_range"):
+        if key in hyper:
+            hyper[key] = _schedule(hyper[key], key)
+    return ALGOS[cfg["algo"]](
+        _policy(cfg["policy"], "config"),
+        env,
+        seed=seed,
+        device=device,
+        verbose=verbose,
+        tensorboard_log=tensorboard_log,
+        policy_kwargs=_policy_kwargs(cfg["policy_kwargs"], "config"),
+        **hyper,
+    )
 
 
 def evaluate_against_random(

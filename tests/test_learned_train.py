@@ -40,6 +40,32 @@ def test_shipped_configs_validate(path: Path) -> None:
         assert cfg["n_timesteps"] >= 1
 
 
+@pytest.mark.parametrize("path", CONFIGS, ids=[p.stem for p in CONFIGS])
+def test_shipped_configs_build_a_model_that_acts(path: Path) -> None:
+    """Every config builds its algorithm and policy (no training, no env reset)."""
+    env_id, cfg = train_mod.load_config(path)
+    if cfg["algo"] == "maskable_ppo":
+        pytest.importorskip("sb3_contrib")
+    env = train_mod.make_env(env_id, cfg["env_kwargs"], n_envs=1, seed=0)
+    try:
+        model = train_mod.build_model(cfg, env, seed=0)
+        assert type(model).__name__.lower() == cfg["algo"].replace("_", "")
+        space = env.observation_space
+        space.seed(0)
+        obs = space.sample()
+        obs["candidate_mask"][:] = 1
+        action, _ = model.predict(obs, deterministic=True)
+        assert env.action_space.contains(np.asarray(action).astype(env.action_space.dtype))
+        if isinstance(env.action_space, gym.spaces.Discrete):
+            from policies.extractors import CandidateSetExtractor
+
+            assert LearnedPolicy(model, env.action_space).size_agnostic
+            fe = getattr(model.policy, "features_extractor", None) or model.q_net.features_extractor
+            assert isinstance(fe, CandidateSetExtractor)
+    finally:
+        env.close()
+
+
 @pytest.mark.parametrize(
     ("edit", "bad_key"),
     [

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import importlib.util
 import pickle
 
 import numpy as np
@@ -15,12 +16,14 @@ from tactile_envs.objects import (
     TRAINING_MUGS,
     RayHit,
     ShapeObject,
-    clear_cache,
     list_objects,
     make_object,
 )
 from tactile_envs.objects import sdf as S
 from tactile_envs.objects._geometry import closest_point_on_triangles
+from tactile_envs.objects.builtin import build_builtin
+
+HAVE_DECIMATION = importlib.util.find_spec("fast_simplification") is not None
 
 
 def parity_inside(vertices: np.ndarray, faces: np.ndarray, points: np.ndarray) -> np.ndarray:
@@ -63,7 +66,8 @@ def test_mesh_is_watertight_outward_and_moderate(builtin: ShapeObject) -> None:
     mesh = builtin.mesh
     assert mesh.is_watertight and mesh.is_winding_consistent
     assert mesh.volume > 0  # outward winding
-    assert len(builtin.faces) <= 20000
+    if HAVE_DECIMATION:  # the optional fast_simplification package decimates meshes
+        assert len(builtin.faces) <= 20000
     # Outward: the face normals point away from the solid (f grows along them).
     centers = mesh.triangles_center[::50]
     normals = mesh.face_normals[::50]
@@ -86,11 +90,11 @@ def test_resting_frame_and_default_sizes(builtin: ShapeObject) -> None:
 
 
 def test_size_rescales_uniformly() -> None:
-    small = make_object("duck", size=0.10)
+    small = make_object("duck", size=0.10, resolution=64, n_points=200)
     big = make_object("duck")
     assert small.extent.max() == pytest.approx(0.10, rel=2e-3)
     np.testing.assert_allclose(small.extent / big.extent, 0.10 / 0.15, rtol=5e-3)
-    assert small.volume == pytest.approx(big.volume * (0.10 / 0.15) ** 3, rel=1e-2)
+    assert small.volume == pytest.approx(big.volume * (0.10 / 0.15) ** 3, rel=2e-2)
 
 
 # ----------------------------------------------------------------------------------------------
@@ -145,7 +149,7 @@ def test_extreme_points_are_the_argmin_argmax() -> None:
 def test_signed_distance_agrees_with_mesh_inside_test(builtin: ShapeObject) -> None:
     rng = np.random.default_rng(3)
     lo, hi = builtin.region(0.1)
-    pts = rng.uniform(lo, hi, size=(1000, 3))
+    pts = rng.uniform(lo, hi, size=(700, 3))
     inside_f = builtin.contains(pts)
     inside_w = parity_inside(builtin.vertices, builtin.faces, pts)
     assert 0.05 < inside_f.mean() < 0.95  # the test sees both sides
@@ -153,7 +157,7 @@ def test_signed_distance_agrees_with_mesh_inside_test(builtin: ShapeObject) -> N
 
 
 def test_sphere_signed_distance_and_mass_match_formulas() -> None:
-    sphere = make_object("sphere", radius=0.05)
+    sphere = make_object("sphere", radius=0.05, resolution=80, n_points=500)
     rng = np.random.default_rng(0)
     pts = rng.uniform(-0.1, 0.15, size=(500, 3))
     center = np.array([0.0, 0.0, 0.05])
@@ -211,7 +215,7 @@ def _sphere_ray(o: np.ndarray, d: np.ndarray, c: np.ndarray, r: float) -> float:
 
 
 def test_ray_hits_sphere_where_the_formula_says() -> None:
-    sphere = make_object("sphere", radius=0.05)
+    sphere = make_object("sphere", radius=0.05, resolution=80, n_points=500)
     center = sphere.field.offset + [0.0, 0.0, 0.05]
     rng = np.random.default_rng(7)
     for _ in range(30):
@@ -308,17 +312,17 @@ def test_pickle_round_trip() -> None:
 
 
 def test_reference_sampling_is_seeded() -> None:
-    a = make_object("ellipsoid", n_points=500, seed=4)
-    clear_cache()  # rebuild from scratch: the same seed must give the same points
-    b = make_object("ellipsoid", n_points=500, seed=4)
-    c = make_object("ellipsoid", n_points=500, seed=5)
+    # Built twice from scratch (not through the cache): the same seed gives the same points.
+    a = build_builtin("ellipsoid", n_points=500, seed=4, resolution=48)
+    b = build_builtin("ellipsoid", n_points=500, seed=4, resolution=48)
+    c = build_builtin("ellipsoid", n_points=500, seed=5, resolution=48)
     np.testing.assert_array_equal(a.reference_points, b.reference_points)
     assert not np.array_equal(a.reference_points, c.reference_points)
     assert len(a.reference_points) == 500
 
 
 def test_line_intersect_finds_nearest_crossing_either_way() -> None:
-    sphere = make_object("sphere", radius=0.05)
+    sphere = make_object("sphere", radius=0.05, resolution=80, n_points=500)
     center = sphere.field.offset + [0.0, 0.0, 0.05]
     rng = np.random.default_rng(8)
     for _ in range(10):

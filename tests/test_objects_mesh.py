@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import importlib.util
 import pickle
 from pathlib import Path
 
@@ -16,6 +17,8 @@ from tactile_envs.objects import (
     load_mesh_object,
     make_object,
 )
+
+HAVE_DECIMATION = importlib.util.find_spec("fast_simplification") is not None
 
 
 def parity_inside(vertices: np.ndarray, faces: np.ndarray, points: np.ndarray) -> np.ndarray:
@@ -170,7 +173,7 @@ def test_make_object_with_path_caches_and_pickles(box_files: dict[str, Path]) ->
 
 @pytest.fixture(scope="module")
 def bunny(shared_meshes: Path) -> ShapeObject:
-    return load_mesh_object(shared_meshes / "bunny.obj", size=0.15)
+    return load_mesh_object(shared_meshes / "bunny.obj", size=0.15, up_axis="y")
 
 
 def test_bunny_is_watertight_and_signed_distance_agrees(bunny: ShapeObject) -> None:
@@ -194,6 +197,9 @@ def test_bunny_is_watertight_and_signed_distance_agrees(bunny: ShapeObject) -> N
 
 def test_bunny_rays_hit_the_triangles(bunny: ShapeObject) -> None:
     ext = bunny.extreme_points()
+    # Standing up (y-up file turned z-up), the top extreme point is on an ear.
+    assert ext[5, 2] == pytest.approx(bunny.extent[2], abs=1e-3)
+    assert ext[5, 2] > 0.8 * bunny.extent.max()
     center = bunny.center_mass
     for p in ext:
         origin = center + 2.0 * (p - center)
@@ -205,9 +211,11 @@ def test_bunny_rays_hit_the_triangles(bunny: ShapeObject) -> None:
 @pytest.mark.parametrize("name", ["spot", "armadillo"])
 def test_other_closed_meshes_load(shared_meshes: Path, name: str) -> None:
     obj = load_mesh_object(
-        shared_meshes / f"{name}.obj", size=0.12, sdf_resolution=64, n_points=500
+        shared_meshes / f"{name}.obj", size=0.12, sdf_resolution=40, n_points=200
     )
-    assert obj.mesh.is_watertight and len(obj.faces) <= 20000
+    assert obj.mesh.is_watertight
+    if HAVE_DECIMATION:
+        assert len(obj.faces) <= 20000
     assert obj.extent.max() == pytest.approx(0.12)
 
 
@@ -216,7 +224,7 @@ def test_open_teapot_needs_repair(shared_meshes: Path) -> None:
     with pytest.raises(MeshLoadError, match="teapot.obj: mesh is not watertight"):
         load_mesh_object(path)
     pot = load_mesh_object(
-        path, size=0.15, repair=True, up_axis="y", sdf_resolution=64, n_points=500
+        path, size=0.15, repair=True, up_axis="y", sdf_resolution=48, n_points=200
     )
     assert pot.mesh.is_watertight and "volumetric" in pot.info["repair"]
     np.testing.assert_allclose(

@@ -132,6 +132,7 @@ class TactileExplorationEnv(gym.Env):
     |---|---|---|
     | object | "duck" | name, mesh path, or list of them |
     | object_size | None | largest extent (m); None: the object's default |
+    | object_kwargs | None | extra arguments of ``make_object`` (e.g. ``{"up_axis": "y"}``) |
     | R | 32 | grid resolution per axis (41 reproduces the thesis) |
     | K | 128 | number of candidates |
     | action_type | "candidate" | "candidate" or "point" |
@@ -166,6 +167,7 @@ class TactileExplorationEnv(gym.Env):
         object: str | Sequence[str] = "duck",
         *,
         object_size: float | None = None,
+        object_kwargs: dict[str, Any] | None = None,
         R: int = 32,
         K: int = 128,
         action_type: Literal["candidate", "point"] = "candidate",
@@ -194,10 +196,13 @@ class TactileExplorationEnv(gym.Env):
                 f"object must be a name, a mesh path, or a list of them, got {object!r}"
             )
         self.object_specs = tuple(specs)
+        if object_kwargs is not None and not isinstance(object_kwargs, dict):
+            raise ValueError(f"object_kwargs must be a dict or None, got {object_kwargs!r}")
+        self.object_kwargs = dict(object_kwargs or {})
+        self.object_size = object_size
         # Fail early on unknown names, with the list of known ones.
         for s in self.object_specs:
-            make_object(s, size=object_size)
-        self.object_size = object_size
+            make_object(s, size=object_size, **self.object_kwargs)
         self.R = _int_at_least(R, "R", 8)
         self.K = _int_at_least(K, "K", 2)
         if action_type not in ("candidate", "point"):
@@ -472,10 +477,10 @@ class TactileExplorationEnv(gym.Env):
 
     # ------------------------------------------------------------------ internals
     def _make_object(self, spec: str, scale: float) -> ShapeObject:
-        base = make_object(spec, size=self.object_size)
+        base = make_object(spec, size=self.object_size, **self.object_kwargs)
         if scale == 1.0:
             return base
-        return make_object(spec, size=float(base.extent.max()) * scale)
+        return make_object(spec, size=float(base.extent.max()) * scale, **self.object_kwargs)
 
     def _scene_for(self, obj: ShapeObject, spec: str, scale: float) -> tuple[Any, Any]:
         from tactile_envs.sim import TouchExecutor, build_scene

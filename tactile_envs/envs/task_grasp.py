@@ -162,7 +162,7 @@ class TaskGraspEnv(gym.Env):
     | action_type | space | meaning |
     |---|---|---|
     | codebook (default) | Discrete(K) | index of a representative grasp of the codebook |
-    | raw | Box(14,) float32 | joint_init (4, rad), finger_velocity (3, rad/s), hand_position (3, m), hand_quaternion (4) |
+    | raw | Box(14,) float32 | joint_init (4), finger_velocity (3), hand_position (3), quat (4) |
 
     Raw bounds: spread [0, pi], proximal [0, 2.443], velocity [0.2, 4], position [-0.3, 0.3],
     quaternion components [-1, 1] (normalised; a zero quaternion is an error). Out-of-range,
@@ -198,9 +198,9 @@ class TaskGraspEnv(gym.Env):
     ## Arguments
     | argument | default | meaning |
     |---|---|---|
-    | mugs | "training" | "training" (Table 4.5), "novel" (Table 4.7), "procedural", a name or a list |
+    | mugs | "training" | "training" (Table 4.5), "novel" (4.7), "procedural", name(s) |
     | tasks | both | subset of ("transportation", "delivery") |
-    | codebook | None | shipped codebook; a path, an object with ``leaf_records`` or a (K, 25) array |
+    | codebook | None | shipped; a path, an object with ``leaf_records``, a (K, 25) array |
     | action_type | "codebook" | "codebook" or "raw" |
     | disturbance_scale | 2.0 | disturbance force / mug weight (0 disables the test) |
     | grasp_config | None | a :class:`~tactile_envs.sim.grasp.GraspConfig` (overrides timing) |
@@ -247,7 +247,9 @@ class TaskGraspEnv(gym.Env):
             raise ValueError(f"action_type must be 'codebook' or 'raw', got {action_type!r}")
         self.action_type = action_type
         if not (isinstance(disturbance_scale, int | float) and math.isfinite(disturbance_scale)):
-            raise ValueError(f"disturbance_scale must be a finite number, got {disturbance_scale!r}")
+            raise ValueError(
+                f"disturbance_scale must be a finite number, got {disturbance_scale!r}"
+            )
         if disturbance_scale < 0:
             raise ValueError(f"disturbance_scale must be >= 0, got {disturbance_scale!r}")
         cfg = DEFAULT_GRASP_CONFIG if grasp_config is None else grasp_config
@@ -261,7 +263,9 @@ class TaskGraspEnv(gym.Env):
         self.render_mode = render_mode
         w, h = render_size
         if not (isinstance(w, int) and isinstance(h, int) and 0 < w <= 1600 and 0 < h <= 1200):
-            raise ValueError(f"render_size must be (width, height) ints <= (1600, 1200): {render_size}")
+            raise ValueError(
+                f"render_size must be (width, height) ints <= (1600, 1200): {render_size}"
+            )
         self.render_size = (w, h)
         self.codebook_records = self._load_codebook(codebook) if action_type == "codebook" else None
 
@@ -276,7 +280,9 @@ class TaskGraspEnv(gym.Env):
             self.action_space = spaces.Discrete(int(self.codebook_records.shape[0]))
         else:
             self.action_space = spaces.Box(
-                RAW_GRASP_LOW.astype(np.float32), RAW_GRASP_HIGH.astype(np.float32), dtype=np.float32
+                RAW_GRASP_LOW.astype(np.float32),
+                RAW_GRASP_HIGH.astype(np.float32),
+                dtype=np.float32,
             )
         self._scenes: dict[Any, GraspScene] = {}
         self._objects: dict[Any, Any] = {}
@@ -438,7 +444,9 @@ class TaskGraspEnv(gym.Env):
                 "thumb_ok": bool(out.thumb_ok),
                 "disturbance_resisted": out.disturbance_resisted.copy(),
                 "contact_fingers": out.contact_fingers,
-                "executed_record": grasp_record(ep["task"], ep["obj"].dims, grasp, out.strain_gauge),
+                "executed_record": grasp_record(
+                    ep["task"], ep["obj"].dims, grasp, out.strain_gauge
+                ),
             }
         )
         return self._obs(), float(reward), True, False, info
@@ -446,8 +454,10 @@ class TaskGraspEnv(gym.Env):
     def _get_rew(self, out: Any) -> tuple[float, dict[str, float]]:
         lift = 0.5 * float(out.lifted)
         task = 0.25 * float(out.lifted and out.task_ok)
-        dist = 0.25 * out.disturbance_fraction if self.grasp_config.disturbance_scale > 0 else (
-            0.25 * float(out.lifted)
+        dist = (
+            0.25 * out.disturbance_fraction
+            if self.grasp_config.disturbance_scale > 0
+            else (0.25 * float(out.lifted))
         )
         parts = {"reward_lift": lift, "reward_task": task, "reward_disturbance": float(dist)}
         return lift + task + float(dist), parts

@@ -22,7 +22,7 @@ import numpy as np
 import trimesh
 from numpy.typing import NDArray
 from scipy.cluster.vq import kmeans2
-from scipy.spatial import ConvexHull, QhullError, cKDTree
+from scipy.spatial import QhullError, cKDTree
 
 from tactile_envs.objects.shape import ShapeObject
 
@@ -33,24 +33,31 @@ def _hull(points: NDArray[np.float64]) -> trimesh.Trimesh | None:
     if len(points) < 4:
         return None
     try:
-        ConvexHull(points)  # raises on flat or degenerate sets, which have no volume anyway
-    except QhullError:
+        hull = trimesh.convex.convex_hull(points)
+    except QhullError:  # flat or degenerate sets have no volume anyway
         return None
-    hull = trimesh.convex.convex_hull(points)
     return hull if hull.is_watertight and hull.volume > 0 else None
 
 
-def _concavity(hull: trimesh.Trimesh, grid: NDArray[np.float64], values: NDArray[np.float64]) -> float:
-    """Largest signed distance over the grid points inside ``hull`` (0 if it stays in the solid)."""
+def _concavity(
+    hull: trimesh.Trimesh, outside: NDArray[np.float64], values: NDArray[np.float64]
+) -> float:
+    """Largest signed distance over the given exterior grid points inside ``hull`` (0 if none)."""
     lo, hi = hull.bounds
-    near = np.all((grid >= lo) & (grid <= hi), axis=1)
-    pts = grid[near]
-    if len(pts) == 0:
+    near = np.flatnonzero(np.all((outside >= lo) & (outside <= hi), axis=1))
+    if len(near) == 0:
         return 0.0
     normals = hull.face_normals
-    offsets = np.einsum("ij,ij->i", normals, hull.triangles[:, 0])
-    inside = np.all(pts @ normals.T <= offsets + 1e-12, axis=1)
-    return float(max(values[near][inside].max(initial=0.0), 0.0))
+    offsets = np.einsum("ij,ij->i", normals, hull.triangles[:, 0]) + 1e-12
+    # Test face planes in small batches, dropping points as soon as one plane rejects them.
+    for start in range(0, len(normals), 16):
+        keep = np.all(
+            outside[near] @ normals[start : start + 16].T <= offsets[start : start + 16], axis=1
+        )
+        near = near[keep]
+        if len(near) == 0:
+            return 0.0
+    return float(values[near].max())
 
 
 def convex_decomposition(
@@ -86,6 +93,10 @@ def convex_decomposition(
     grid = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
     values = obj.signed_distance(grid)
     interior = grid[values < 0.0]
+    # Only grid points farther out than the tolerance can make a piece fail, so only they are
+    # tested against the hulls (the score of a piece that passes is then 0).
+    far = values > tol
+    outside, out_values = grid[far], values[far]
     verts = np.asarray(obj.vertices)
     if len(interior) < 8:
         return [trimesh.convex.convex_hull(verts)]
@@ -103,7 +114,7 @@ def convex_decomposition(
 
     clusters = split(np.arange(len(interior)), min(8, max_parts))
     hulls = [piece(c) for c in clusters]
-    scores = [_concavity(hp, grid, values) if hp is not None else 0.0 for hp in hulls]
+    scores = [_concavity(hp, outside, out_values) if hp is not None else 0.0 for hp in hulls]
     while len(clusters) < max_parts:
         worst = int(np.argmax(scores))
         if scores[worst] <= tol or len(clusters[worst]) < 8:
@@ -121,5 +132,5 @@ def convex_decomposition(
             hp = piece(p)
             clusters.append(p)
             hulls.append(hp)
-            scores.append(_concavity(hp, grid, values) if hp is not None else 0.0)
+            scores.append(_concavity(hp, outside, out_values) if hp is not None else 0.0)
     return [hp for hp in hulls if hp is not None]

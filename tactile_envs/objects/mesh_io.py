@@ -17,8 +17,10 @@ refused with a :class:`MeshLoadError` unless ``repair=True``, which tries, in or
    cubes, giving a closed, outward-wound surface within about one grid cell of the original.
 
 The Utah teapot of ``shared/data/meshes`` is the case in point: four open patches (body with an
-open rim, lid, spout open at both ends, handle open at both ends), so it loads only with
-``repair=True`` and is closed by the volumetric fallback.
+open rim, lid, spout open at both ends, handle open at both ends: 160 open edges in six loops), so
+it loads only with ``repair=True`` and is closed by the volumetric fallback (hole filling fails).
+The bunny, spot and armadillo there are closed once the UV-seam duplicates are merged. All four
+files are y-up: load them with ``up_axis="y"`` to stand them on the table.
 """
 
 from __future__ import annotations

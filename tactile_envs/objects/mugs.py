@@ -17,6 +17,7 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
+import trimesh
 from numpy.typing import ArrayLike, NDArray
 
 from tactile_envs.objects.builtin import (
@@ -163,7 +164,8 @@ class MugObject(ShapeObject):
     body_center: (x, y, 0), the foot of the body axis (the handle makes it differ from the origin).
     lip_height: z of the top of the lip (= H).
     handle_direction: unit vector from the body axis towards the handle (+x in the mug's frame).
-    handle_center: centre of the handle loop; handle_span: (z_low, z_high) of the handle;
+    handle_center: centre of the handle's elliptic centreline (on the wall's mid-surface);
+    handle_span: (z_low, z_high) of the handle;
     handle_reach: largest x-distance of the handle's outer surface from the body axis.
     """
 
@@ -187,6 +189,72 @@ class MugObject(ShapeObject):
         super().__setstate__(state)
         for key in ("body_center", "handle_direction", "handle_center"):
             getattr(self, key).setflags(write=False)
+
+    def convex_decomposition(
+        self,
+        max_parts: int = 48,
+        n_sectors: int | None = None,
+        n_handle: int | None = None,
+        **kwargs: Any,
+    ) -> list[trimesh.Trimesh]:
+        """Convex pieces built from the mug's own structure (for MuJoCo's hull-based collision).
+
+        ``n_sectors`` wall sectors (curved slabs between the outer and inner ellipse, from the
+        foot to the lip; default 24), one bottom plate, and ``n_handle`` tube segments along the
+        handle's centreline (default 8), fewer when ``max_parts`` is below 33. Each piece departs
+        from the solid by the chord sagitta of its curved faces, under a millimetre at the
+        defaults; lip/foot roundings and blends are ignored. ``kwargs`` are accepted for
+        signature compatibility with :meth:`ShapeObject.convex_decomposition` and ignored.
+        """
+        if n_sectors is None:
+            n_sectors = min(24, max(3, (int(max_parts) - 1) * 3 // 4))
+        if n_handle is None:
+            n_handle = max(1, min(8, int(max_parts) - 1 - n_sectors))
+        if int(n_sectors) < 3 or int(n_handle) < 1:
+            raise ValueError(f"need n_sectors >= 3 and n_handle >= 1, got {n_sectors}, {n_handle}")
+        a, b = self.body_radii
+        ai, bi = self.inner_radii
+        height, tb = self.dims[2], self.bottom_thickness
+        c = self.body_center
+        pieces = []
+        edges = np.linspace(0.0, 2.0 * np.pi, int(n_sectors) + 1)
+        for k in range(int(n_sectors)):
+            th = np.linspace(edges[k], edges[k + 1], 4)
+            ring = np.concatenate(
+                [
+                    np.column_stack([a * np.cos(th), b * np.sin(th)]),
+                    np.column_stack([ai * np.cos(th), bi * np.sin(th)]),
+                ]
+            )
+            pts = np.concatenate(
+                [
+                    np.column_stack([ring, np.zeros(len(ring))]),
+                    np.column_stack([ring, np.full(len(ring), height)]),
+                ]
+            )
+            pieces.append(trimesh.convex.convex_hull(pts + c))
+        th = np.linspace(0.0, 2.0 * np.pi, 48, endpoint=False)
+        disc = np.column_stack([(ai + a) / 2 * np.cos(th), (bi + b) / 2 * np.sin(th)])
+        plate = np.concatenate(
+            [np.column_stack([disc, np.zeros(48)]), np.column_stack([disc, np.full(48, tb)])]
+        )
+        pieces.append(trimesh.convex.convex_hull(plate + c))
+        field = self.field.child if hasattr(self.field, "child") else self.field
+        hx, hz = field.handle_reach, field.handle_half_height
+        x0, z0, r = field.handle_x, field.handle_z, field.handle_radius
+        phi = np.linspace(-np.pi / 2, np.pi / 2, int(n_handle) + 1)
+        psi = np.linspace(0.0, 2.0 * np.pi, 12, endpoint=False)
+
+        def section(angle: float) -> np.ndarray:
+            centre = np.array([x0 + hx * np.cos(angle), 0.0, z0 + hz * np.sin(angle)])
+            normal = np.array([np.cos(angle) / hx, 0.0, np.sin(angle) / hz])  # in-plane normal
+            normal /= np.linalg.norm(normal)
+            return centre + r * (np.cos(psi)[:, None] * normal + np.sin(psi)[:, None] * [0, 1, 0])
+
+        for k in range(int(n_handle)):
+            pts = np.concatenate([section(phi[k]), section(phi[k + 1])])
+            pieces.append(trimesh.convex.convex_hull(pts + c))
+        return pieces
 
     @property
     def dims_cm(self) -> tuple[float, float, float]:

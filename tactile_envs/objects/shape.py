@@ -160,6 +160,17 @@ class ShapeObject:
         mesh.density = float(density)
         return np.asarray(mesh.moment_inertia, dtype=np.float64)
 
+    def convex_decomposition(self, max_parts: int = 48, **kwargs: Any) -> list[trimesh.Trimesh]:
+        """Convex pieces whose union approximates the solid, one MuJoCo geom each.
+
+        MuJoCo collides a mesh geom through its convex hull, which fills every concavity (the
+        duck's neck, a handle's hole, a mug's cavity). See
+        :func:`tactile_envs.objects.decompose.convex_decomposition` for the method and options.
+        """
+        from tactile_envs.objects.decompose import convex_decomposition
+
+        return convex_decomposition(self, max_parts=max_parts, **kwargs)
+
     # ----------------------------------------------------------------------------------------
     # Bounding region
     # ----------------------------------------------------------------------------------------

@@ -291,7 +291,9 @@ def grasp_from_record(record: Sequence[float]) -> dict[str, np.ndarray]:
     try:
         r = np.asarray(record, dtype=float).reshape(-1)
     except (TypeError, ValueError):
-        raise TypeError(f"a grasp must be a sequence of numbers, got {type(record).__name__}") from None
+        raise TypeError(
+            f"a grasp must be a sequence of numbers, got {type(record).__name__}"
+        ) from None
     if r.size == 25:
         r = r[8:22]  # joint_init .. hand_quaternion (the strain gauges are an output)
     if r.size != 14:
@@ -451,7 +453,9 @@ def execute_grasp(
         advance(1)
     # close: servo targets ramp at the finger velocities up to the joint limit
     act = [scene.hand_actuator_ids[f"f{k}"] for k in (1, 2, 3)]
-    n_close = max(1, round(min(config.close_time_max, float(np.max((PROX_MAX - prox0) / vel))) / dt))
+    n_close = max(
+        1, round(min(config.close_time_max, float(np.max((PROX_MAX - prox0) / vel))) / dt)
+    )
     for i in range(n_close):
         tc = (i + 1) * dt
         for k in range(3):
@@ -587,8 +591,8 @@ def demonstration_trial(
     top): palm facing down 8-28 mm over the lip (higher for short mugs so the open fingertips clear
     the table), the thumb within +-20 deg of opposite the handle, the palm shifted towards the thumb
     so that F3's knuckle clears the lip, the spread 60-75 deg (wider where F1/F2's knuckles would
-    otherwise land on the lip of a wide mug). Finger velocities: F1 = F2 in 1.6-2.4 rad/s, the thumb F3
-    at 0.75-0.9 of that (Section 4.7.3: the thumb a little slower).
+    otherwise land on the lip of a wide mug). Finger velocities: F1 = F2 in 1.6-2.4 rad/s, the
+    thumb F3 at 0.75-0.9 of that (Section 4.7.3: the thumb a little slower).
 
     Returns ``(yaw, grasp)`` with the grasp as in :func:`grasp_from_record`.
     """
@@ -628,7 +632,9 @@ def demonstration_trial(
         shift = max(0.0, r_t - (-_F3_BASE_Y - _KNUCKLE_R) + 0.004) + rng.uniform(0.0, 0.006)
         # widen the spread until F1/F2's knuckles clear the lip too (wide mugs such as Pluto)
         r_max = max(obj.body_radii)
-        while spread < 0.5 * math.pi and _f1_base_radius(spread, shift) - _KNUCKLE_R < r_max + 0.004:
+        while (
+            spread < 0.5 * math.pi and _f1_base_radius(spread, shift) - _KNUCKLE_R < r_max + 0.004
+        ):
             spread += math.radians(2.0)
         gap_min = max(0.008, _FINGER_REACH + 0.012 - height)
         gap = gap_min + rng.uniform(0.0, 0.02)
@@ -697,7 +703,9 @@ class ScriptedDemonstrator:
     def __call__(self, failed_record: np.ndarray) -> np.ndarray:
         rec = np.asarray(failed_record, dtype=float).reshape(-1)
         if rec.size != 25 or not np.all(np.isfinite(rec)):
-            raise ValueError(f"failed_record must be a finite 25-number grasp record, got {rec.size}")
+            raise ValueError(
+                f"failed_record must be a finite 25-number grasp record, got {rec.size}"
+            )
         task = TASK_NAMES[int(np.argmax(rec[0:2]))]
         dims = rec[5:8]
         if self.object_factory is not None:

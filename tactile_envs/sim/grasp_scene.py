@@ -7,8 +7,10 @@ Why a separate builder
     reuses the same assets (``assets/scene.xml`` for the workcell, ``assets/bhand.xml`` for the
     hand) and the same :mod:`dm_control.mjcf` attach pattern, and differs in two ways:
 
-    * **Wrist as a mocap body.** The hand is attached to a mocap body (``hand_mount``) instead of
-      the WAM flange. A grasp trial moves the wrist along its approach and lift path directly, so a
+    * **Free-floating wrist.** The hand is attached to a free body (``hand_mount``, gravity
+      compensated like the hand) welded to a mocap target (``hand_target``) instead of the WAM
+      flange (a mocap body itself has no velocity, so fingers riding on it would not drag the mug
+      by friction). A grasp trial moves the target along its approach and lift path, so a
       trial is a few thousand fast steps (about 1 s wall time) with no IK failures; the 576
       demonstrations of Section 4.7.3 and hundreds of evaluation trials then take minutes. The
       BarrettHand itself (joints, couplings, position actuators with their torque limits, touch pads
@@ -88,7 +90,8 @@ def _mug_collision_geoms(body: Any, obj: Any, n_wall: int) -> dict[str, list[str
     off = np.asarray(obj.body_center, dtype=float)
     a, b, t, tb, h = (sc * v for v in (f.a, f.b, f.wall, f.bottom, f.height))
     hx, hr, hh, hz, rad = (
-        sc * v for v in (f.handle_x, f.handle_reach, f.handle_half_height, f.handle_z, f.handle_radius)
+        sc * v
+        for v in (f.handle_x, f.handle_reach, f.handle_half_height, f.handle_z, f.handle_radius)
     )
     common = {
         "contype": _MUG_CONTYPE,
@@ -216,7 +219,9 @@ class GraspScene:
         """The main body's centre in the object's resting frame."""
         obj = self.obj
         if hasattr(obj, "body_center") and hasattr(obj, "dims"):
-            return np.asarray(obj.body_center, dtype=float) + np.array([0.0, 0.0, 0.5 * obj.dims[2]])
+            return np.asarray(obj.body_center, dtype=float) + np.array(
+                [0.0, 0.0, 0.5 * obj.dims[2]]
+            )
         lo, hi = obj.bounds
         return 0.5 * (np.asarray(lo) + np.asarray(hi))
 
@@ -255,7 +260,7 @@ class GraspScene:
     def set_hand_joints(
         self, spread: float, prox: tuple[float, float, float], data: mujoco.MjData | None = None
     ) -> None:
-        """Set the hand joints (couplings applied: distal = proximal / 3) and their servo targets."""
+        """Set the hand joints (distal = proximal / 3, the coupling) and their servo targets."""
         d = self.data if data is None else data
         d.qpos[self.hand_qpos_adr["f1_spread"]] = spread
         d.qpos[self.hand_qpos_adr["f2_spread"]] = spread

@@ -1,0 +1,196 @@
+"""TaskGrasp-v0 (TaskGraspEnv): API conformance, determinism, pickling, errors, codebook files."""
+
+from __future__ import annotations
+
+import pickle
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+from tactile_envs.envs.task_grasp import TaskGraspEnv, load_codebook_records
+from tactile_envs.sim.grasp import GraspConfig
+
+# a short grasp (hold 0.3 s, no disturbances) keeps the API tests fast; scoring is tested in
+# tests/test_sim_grasp.py and the planner comparison in tests/test_grasp_planner.py
+FAST = GraspConfig(approach_time=0.2, close_time_max=0.8, lift_time=0.3, hold_time=0.3)
+
+
+def _env(**kw) -> TaskGraspEnv:
+    kw.setdefault("mugs", ["mug_black"])
+    kw.setdefault("grasp_config", FAST)
+    kw.setdefault("disturbance_scale", 0.0)
+    return TaskGraspEnv(**kw)
+
+
+@pytest.fixture(scope="module")
+def env():
+    e = _env(render_mode="rgb_array", render_size=(160, 120))
+    yield e
+    e.close()
+
+
+def test_default_codebook_and_spaces(env):
+    rec = load_codebook_records(
+        __import__("tactile_envs._paths", fromlist=["assets_dir"]).assets_dir()
+        / "grasps"
+        / "codebook.npz"
+    )
+    assert isinstance(env.action_space, gym.spaces.Discrete)
+    assert env.action_space.n == rec.shape[0] >= 20
+    obs, info = env.reset(seed=1)
+    assert set(obs) == {"task", "object_dims", "handle_direction"}
+    assert all(v.dtype == np.float32 for v in obs.values())
+    assert obs in env.observation_space
+    np.testing.assert_allclose(obs["object_dims"], [0.082, 0.082, 0.096], atol=1e-6)
+    assert np.linalg.norm(obs["handle_direction"]) == pytest.approx(1.0, abs=1e-6)
+    assert obs["task"].sum() == 1.0
+    assert info["mug"] == "mug_black" and info["task"] in ("transportation", "delivery")
+
+
+def test_gymnasium_and_sb3_check_env():
+    from gymnasium.utils.env_checker import check_env
+    from stable_baselines3.common.env_checker import check_env as sb3_check_env
+
+    e = _env(render_mode="rgb_array", render_size=(96, 72))
+    check_env(e, skip_render_check=False)
+    sb3_check_env(e, warn=True)
+    e.close()
+
+
+def test_step_returns_plain_types_and_reward_parts(env):
+    env.reset(seed=3, options={"task": "delivery"})
+    obs, reward, terminated, truncated, info = env.step(0)
+    assert type(reward) is float and type(terminated) is bool and type(truncated) is bool
+    assert terminated is True and truncated is False
+    assert type(info["is_success"]) is bool
+    parts = {k: v for k, v in info.items() if k.startswith("reward_")}
+    assert set(parts) == {"reward_lift", "reward_task", "reward_disturbance"}
+    assert reward == pytest.approx(sum(parts.values()))
+    assert info["executed_record"].shape == (25,)
+    np.testing.assert_allclose(info["executed_record"][5:8], obs["object_dims"], atol=1e-6)
+    frame = env.render()
+    assert frame.shape == (120, 160, 3) and frame.dtype == np.uint8 and frame.std() > 1.0
+
+
+def test_seeded_determinism():
+    a, b = _env(mugs="novel"), _env(mugs="novel")
+    for seed in (0, 7):
+        oa, ia = a.reset(seed=seed)
+        ob, ib = b.reset(seed=seed)
+        assert ia == ib
+        for k in oa:
+            np.testing.assert_array_equal(oa[k], ob[k])
+        ra, rb = a.step(3), b.step(3)
+        assert ra[1] == rb[1]
+        np.testing.assert_array_equal(ra[4]["executed_record"], rb[4]["executed_record"])
+    # different seeds give different episodes
+    yaws = {a.reset(seed=s)[1]["yaw"] for s in range(4)}
+    assert len(yaws) == 4
+    a.close()
+    b.close()
+
+
+def test_pickle_round_trip_continues_identically(env):
+    env.reset(seed=5, options={"task": "transportation"})
+    clone = pickle.loads(pickle.dumps(env))
+    assert clone._scenes == {} or all(hasattr(s, "model") for s in clone._scenes.values())
+    r1 = env.step(1)
+    r2 = clone.step(1)
+    assert r1[1] == r2[1]
+    np.testing.assert_array_equal(r1[4]["executed_record"], r2[4]["executed_record"])
+    clone.close()
+
+
+def test_reset_options_and_mug_pools():
+    e = _env(mugs="procedural")
+    obs, info = e.reset(seed=2)
+    assert info["mug"] == "procedural"
+    L, W, H = obs["object_dims"]
+    assert 0.078 <= L <= 0.110 and 0.9 * L - 1e-3 <= W <= L + 1e-3 and 0.088 <= H <= 0.155
+    obs, info = e.reset(seed=2, options={"mug": "Sushi", "task": "delivery", "yaw": 0.5})
+    assert info == {"mug": "mug_sushi", "task": "delivery", "yaw": 0.5}
+    np.testing.assert_allclose(obs["handle_direction"], [np.cos(0.5), np.sin(0.5), 0.0], atol=1e-6)
+    with pytest.raises(ValueError, match="unknown reset options"):
+        e.reset(options={"colour": "red"})
+    with pytest.raises(ValueError, match="unknown mug"):
+        TaskGraspEnv(mugs=["teacup"])
+    with pytest.raises(ValueError, match="tasks must be"):
+        TaskGraspEnv(tasks=("pouring",))
+    with pytest.raises(ValueError, match="action_type"):
+        TaskGraspEnv(action_type="joint")
+    with pytest.raises(ValueError, match="disturbance_scale"):
+        TaskGraspEnv(disturbance_scale=-1.0)
+    e.close()
+
+
+def test_bad_actions_raise_clear_errors(env):
+    with pytest.raises(RuntimeError, match="reset"):
+        _env().step(0)
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="out of range"):
+        env.step(env.action_space.n)
+    with pytest.raises(ValueError, match="out of range"):
+        env.step(-1)
+    with pytest.raises(TypeError, match="integer indices"):
+        env.step(1.5)
+    env.step(0)
+    with pytest.raises(RuntimeError, match="one grasp per episode"):
+        env.step(0)
+    raw = _env(action_type="raw")
+    assert raw.action_space.shape == (14,)
+    raw.reset(seed=0)
+    with pytest.raises(ValueError, match="14 numbers"):
+        raw.step(np.zeros(5, dtype=np.float32))
+    a = raw.action_space.sample()
+    a[0] = 5.0
+    with pytest.raises(ValueError, match="outside the action space"):
+        raw.step(a)
+    a = raw.action_space.sample()
+    a[3] = np.nan
+    with pytest.raises(ValueError, match="NaN"):
+        raw.step(a)
+    a = (raw.action_space.low + raw.action_space.high) / 2
+    a[10:14] = 0.0
+    with pytest.raises(ValueError, match="quaternion"):
+        raw.step(a)
+    raw.close()
+
+
+def test_malformed_codebook_files_raise_clear_errors(tmp_path):
+    with pytest.raises(FileNotFoundError, match="not found"):
+        TaskGraspEnv(codebook=tmp_path / "missing.npz")
+    junk = tmp_path / "junk.npz"
+    junk.write_bytes(b"this is not a zip file")
+    with pytest.raises(ValueError, match="not a readable grasp codebook"):
+        TaskGraspEnv(codebook=junk)
+    from policies.som import load_grasp_dataset
+    from tactile_envs._paths import assets_dir
+
+    ds = assets_dir() / "grasps" / "dataset.npz"
+    with pytest.raises(ValueError, match="is not a grasp codebook file"):
+        TaskGraspEnv(codebook=ds)  # a dataset, not a codebook
+    np.savez(tmp_path / "plain.npz", leaf_records=np.zeros((3, 25)))
+    with pytest.raises(ValueError, match="not a grasp codebook file"):
+        TaskGraspEnv(codebook=tmp_path / "plain.npz")
+    with pytest.raises(ValueError, match=r"shape \(K >= 1, 25\)"):
+        TaskGraspEnv(codebook=np.zeros((4, 24)))
+    bad = load_grasp_dataset(ds).records[:3].copy()
+    bad[1, 18:22] = 0.0  # zero quaternion
+    with pytest.raises(ValueError, match="codebook grasp 1 is invalid"):
+        TaskGraspEnv(codebook=bad)
+    with pytest.raises(TypeError, match="codebook must be"):
+        TaskGraspEnv(codebook=42)
+    # an in-memory codebook of dataset records is accepted
+    ok = TaskGraspEnv(codebook=load_grasp_dataset(ds).records[:7])
+    assert ok.action_space.n == 7
+
+
+def test_codebook_schema_version_is_checked(tmp_path):
+    import json
+
+    path = tmp_path / "future.npz"
+    header = json.dumps({"kind": "tactile_envs.grasp_codebook", "schema_version": 99})
+    np.savez(path, header=np.asarray(header), leaf_records=np.zeros((2, 25)))
+    with pytest.raises(ValueError, match="schema version 99"):
+        TaskGraspEnv(codebook=path)

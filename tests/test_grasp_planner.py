@@ -1,0 +1,39 @@
+"""The SOM grasp planner beats random codebook grasps on the novel mugs, measured in MuJoCo."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from policies.som import GraspCodebook, load_grasp_dataset
+from tactile_envs._paths import assets_dir
+from tactile_envs.objects import NOVEL_MUGS
+from tactile_envs.sim.grasp import TASK_NAMES
+from tactile_scripts.evaluate_grasp import (
+    evaluate,
+    fit_planners,
+    make_trials,
+    wilson_interval,
+)
+
+
+def test_wilson_interval_matches_the_formula():
+    lo, hi = wilson_interval(8, 10)
+    # Wilson (1927) score interval, z = 1.96: 0.8 of 10 -> [0.490, 0.943]
+    assert lo == pytest.approx(0.4902, abs=1e-3) and hi == pytest.approx(0.9433, abs=1e-3)
+    assert wilson_interval(0, 5)[0] == 0.0 and wilson_interval(5, 5)[1] == 1.0
+    with pytest.raises(ValueError):
+        wilson_interval(6, 5)
+
+
+def test_som_planner_beats_random_codebook_grasps_on_novel_mugs():
+    dataset = load_grasp_dataset(assets_dir() / "grasps" / "dataset.npz")
+    codebook = GraspCodebook.load(assets_dir() / "grasps" / "codebook.npz")
+    planners = fit_planners(dataset, codebook, seed=0, names=("som", "random"))
+    # the same 12 trials (3 novel mugs x 2 tasks x 2 yaws) for both planners
+    trials = make_trials(NOVEL_MUGS, TASK_NAMES, 2, seed=1)
+    res = evaluate(planners, trials, workers=1, env_kwargs={"mugs": "novel"})
+    som = np.array([r["success"] for r in res["som"]])
+    rnd = np.array([r["success"] for r in res["random"]])
+    assert som.sum() >= 8, som
+    assert som.sum() > rnd.sum() + 3, (som, rnd)
