@@ -74,11 +74,12 @@ def collect(
                 bar.set_postfix_str(f"{name} {task}: {stats['successes']}/{stats['trials']}")
                 bar.update(1)
     bar.close()
-    rows, names, table = [], [], {}
+    rows, names, yaws, table = [], [], [], {}
     for m, t in pairs:  # fixed order, whatever the completion order
         recs, stats, dt = results[(m, t)]
         rows.append(recs)
         names += [m] * len(recs)
+        yaws += [float(y) for y in stats["yaws"]]
         table[f"{m}/{t}"] = {
             "kept": int(len(recs)),
             "trials": int(stats["trials"]),
@@ -98,6 +99,8 @@ def collect(
             "attempts_factor": int(attempts_factor),
             "grasp_config": asdict(config),
             "jobs": table,
+            # mug yaw of every record: hand poses are in world axes, so a replay needs it
+            "yaws": yaws,
         },
     )
     return dataset, table

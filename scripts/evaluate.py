@@ -81,6 +81,9 @@ def run_one(job: tuple[str, str, int, float, dict[str, Any], bool]) -> dict[str,
     """One episode (runs in a worker process); returns the rows and the final geometry."""
     policy_name, obj, seed, noise, kwargs, want_geometry = job
     import gymnasium as gym
+    from threadpoolctl import threadpool_limits
+
+    threadpool_limits(1)  # policies' own GPIS queries (e.g. the oracle) run outside env.step
 
     import tactile_envs  # noqa: F401
     from policies.rollout import make_policy, run_episode

@@ -43,6 +43,7 @@ from policies.som import (
     NearestNeighbourGrasp,
     RandomCodebookGrasp,
     load_grasp_dataset,
+    novel_grasp_record,
 )
 from tactile_envs._paths import assets_dir
 from tactile_envs.envs.task_grasp import TaskGraspEnv
@@ -173,22 +174,22 @@ def summary_table(trials: list[dict[str, Any]], results: dict[str, list[dict[str
     """Success rate [95% Wilson CI] per mug x task and overall, one column per planner."""
     cells = sorted({(t["mug"], t["task"]) for t in trials}, key=lambda c: (c[0], c[1]))
     names = list(results)
-    head = f"{'mug':16s} {'task':15s}" + "".join(f"{n:>22s}" for n in names)
+    head = f"{'mug':16s} {'task':15s}" + "".join(f"{n:>26s}" for n in names)
     lines = [head, "-" * len(head)]
 
     def fmt(succ: list[bool]) -> str:
         k, n = int(np.sum(succ)), len(succ)
         lo, hi = wilson_interval(k, n)
-        return f"{k:2d}/{n:<2d} {k / n:4.2f} [{lo:.2f},{hi:.2f}]"
+        return f"{k:3d}/{n:<3d} {k / n:4.2f} [{lo:.2f},{hi:.2f}]"
 
     for mug, task in cells:
         idx = [i for i, t in enumerate(trials) if t["mug"] == mug and t["task"] == task]
         row = f"{mug:16s} {task:15s}"
-        row += "".join(f"{fmt([results[n][i]['success'] for i in idx]):>22s}" for n in names)
+        row += "".join(f"{fmt([results[n][i]['success'] for i in idx]):>26s}" for n in names)
         lines.append(row)
     lines.append("-" * len(head))
     row = f"{'all':16s} {'both':15s}"
-    row += "".join(f"{fmt([r['success'] for r in results[n]]):>22s}" for n in names)
+    row += "".join(f"{fmt([r['success'] for r in results[n]]):>26s}" for n in names)
     lines.append(row)
     return "\n".join(lines)
 
@@ -203,8 +204,9 @@ def learning_curve(
     """Success of the SOM planner over a sequence of novel trials, updated vs frozen (4.6.2).
 
     Frozen: the codebook as given. With updates (:meth:`MultiStepSOM.from_codebook`), after every
-    trial ``MultiStepSOM.update`` adds the executed record (success) or
-    the scripted demonstrator's record on the same mug (failure), refitting that task's branch.
+    trial ``MultiStepSOM.update`` adds the executed record (success) or the scripted
+    demonstrator's record on the same mug in the same orientation (failure; the demonstrator is
+    given the query's task, dims and approach, Eq. 4.13), refitting that task's branch.
     """
     trials = make_trials(NOVEL_MUGS, TASK_NAMES, 1, seed)
     rng = np.random.default_rng(seed + 1)
@@ -223,8 +225,12 @@ def learning_curve(
         upd_succ.append(r["success"])
         obj = make_object(tr["mug"])
         demo.object_factory = lambda dims, obj=obj: obj
+        rec_upd = r["executed_record"]
+        if not r["success"]:  # the demonstrator is told the query (Psi_novel, Eq. 4.13)
+            query = preferred_approach(tr["task"], handle_direction(tr["mug"], tr["yaw"]))
+            rec_upd = novel_grasp_record(rec_upd, obj.dims, task=tr["task"], approach=query)
         try:
-            updated.update(r["executed_record"], r["success"], demo)
+            updated.update(rec_upd, r["success"], demo)
         except RuntimeError:
             pass  # the demonstrator found no grasp: keep the codebook as it is
     return {

@@ -54,6 +54,9 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
     import gymnasium as gym
+    from threadpoolctl import threadpool_limits
+
+    threadpool_limits(1)  # many small factorisations per touch: one BLAS thread is fastest
 
     import tactile_envs  # noqa: F401 - registers the envs
     from policies.rollout import make_policy, run_episode

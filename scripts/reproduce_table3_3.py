@@ -132,6 +132,9 @@ def main(argv: list[str] | None = None) -> int:
         "same random draws as the sequential ones, so the picks are compared",
     )
     args = ap.parse_args(argv)
+    from threadpoolctl import threadpool_limits
+
+    threadpool_limits(1)  # small matrices: one BLAS thread is fastest (and timings stable)
     print(
         "Table 3.3: mean computation time of greedy MI selection (s); thesis = MATLAB, 2.7 GHz i5"
     )
@@ -144,8 +147,8 @@ def main(argv: list[str] | None = None) -> int:
         t_conv, p_conv = run(n, ns, args.conventional_runs, "conventional")
         same = all(a == b for a, b in zip(p_conv, p_seq))
         print(
-            f"{ns:>3d} of {n:<5d} | {t_conv:>10.4f} {t_conv_th:>7.2f} {t_conv_th / t_conv:>6.0f}x |"
-            f" {t_seq:>10.5f} {t_seq_th:>7.2f} {t_seq_th / t_seq:>6.0f}x |"
+            f"{ns:>3d} of {n:<5d} | {t_conv:>10.4f} {t_conv_th:>7.2f} {t_conv_th / t_conv:>6.2f}x |"
+            f" {t_seq:>10.5f} {t_seq_th:>7.2f} {t_seq_th / t_seq:>6.1f}x |"
             f" {t_conv / t_seq:>7.0f}x | {'yes' if same else 'NO'}",
             flush=True,
         )

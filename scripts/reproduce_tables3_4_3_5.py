@@ -56,6 +56,10 @@ def run_one(job: tuple) -> tuple:
     """One Monte Carlo run: (object, hyper, policy, seed, R, budget, noise_var, max_cand, prior)."""
     obj, hyper, policy_name, seed, resolution, budget, noise_var, max_cand, prior = job
     import gymnasium as gym
+    from threadpoolctl import threadpool_limits
+
+    # Many small factorisations: a threaded BLAS on a loaded machine is 10-100x slower here.
+    threadpool_limits(1)
 
     import tactile_envs  # noqa: F401
     from policies import MultiFidelity, MutualInformation, thesis_candidates

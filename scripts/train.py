@@ -11,7 +11,8 @@ its name and the allowed ones, before anything is built.
         --out assets/checkpoints --name exploration_ppo --n-timesteps 20000
 
 Outputs: ``OUT/NAME.zip`` (the SB3 model) and ``OUT/NAME.json`` (the manifest: command, seed,
-config, package versions, wall time, final evaluation against a random policy), both written
+config, package versions, wall time, final evaluation against a random policy: final normalised
+Chamfer/Hausdorff on ``TactileExploration-v0``, mean return on other envs), both written
 atomically; TensorBoard logs, periodic checkpoints and the EvalCallback's best model and
 ``evaluations.npz`` under ``--log-dir``.
 
@@ -501,8 +502,11 @@ def train(
     )
     eval_env = None
     try:
+        tb_dir = str(log_dir / "tb") if _has_tensorboard() else None
+        if tb_dir is None:
+            print("train.py: tensorboard is not installed; no TensorBoard logs", file=sys.stderr)
         model = build_model(
-            cfg, env, seed=seed, device=device, verbose=verbose, tensorboard_log=str(log_dir / "tb")
+            cfg, env, seed=seed, device=device, verbose=verbose, tensorboard_log=tb_dir
         )
         callbacks = []
         limit = _time_limit_callback(time_limit_s) if time_limit_s is not None else None
@@ -570,7 +574,10 @@ def train(
         stopped_by_time_limit=bool(limit is not None and limit.stopped),
         episodes_cut_by_touch_errors=touch_errors,
         wall_time_s=round(wall, 1),
-        command=command or _command_line(),
+        command=command
+        or _equivalent_command(
+            config_path, env_id, seed, n_timesteps, out, name, log_dir, time_limit_s
+        ),
         config_path=str(config_path),
         config=_jsonable(cfg),
         versions=_versions(),
@@ -579,6 +586,7 @@ def train(
         model_sha256=_sha256(model_path),
         model_bytes=model_path.stat().st_size,
         log_dir=str(log_dir),
+        tensorboard_log=tb_dir,
         final_eval=final_eval,
     )
     manifest_path = out / f"{name}.json"
@@ -586,6 +594,12 @@ def train(
     manifest["model_path"] = str(model_path)
     manifest["manifest_path"] = str(manifest_path)
     return manifest
+
+
+def _has_tensorboard() -> bool:
+    import importlib.util
+
+    return importlib.util.find_spec("tensorboard") is not None
 
 
 def build_model(
@@ -625,6 +639,8 @@ def evaluate_against_random(
     from policies import RandomTouch, run_episode
     from policies.learned import LearnedPolicy
 
+    if env_id != "TactileExploration-v0":
+        return _returns_against_random(model, env_id, env_kwargs, seeds)
     env = _make_env(env_id, **env_kwargs)
     seeds = [int(s) for s in seeds]
     out: dict[str, Any] = {"seeds": seeds}
@@ -653,12 +669,45 @@ def evaluate_against_random(
     return out
 
 
+def _returns_against_random(
+    model: Any, env_id: str, env_kwargs: dict[str, Any], seeds: Any
+) -> dict[str, Any]:
+    """Mean return of the model (deterministic) and of uniform random actions, same seeds."""
+    env = _make_env(env_id, **env_kwargs)
+    seeds = [int(s) for s in seeds]
+    out: dict[str, Any] = {"seeds": seeds}
+    try:
+        for label in ("learned", "random"):
+            returns = []
+            for s in seeds:
+                obs, _ = env.reset(seed=s)
+                env.action_space.seed(s)
+                total, done = 0.0, False
+                while not done:
+                    if label == "learned":
+                        action, _ = model.predict(obs, deterministic=True)
+                    else:
+                        action = env.action_space.sample()
+                    obs, reward, terminated, truncated, _ = env.step(action)
+                    total += float(reward)
+                    done = terminated or truncated
+                returns.append(total)
+            out[label] = {"return": float(np.mean(returns)), "per_seed_return": returns}
+    finally:
+        env.close()
+    return out
+
+
 # ---------------------------------------------------------------------- files
+_FILE_MODE = 0o644
+
+
 def _atomic_model_save(model: Any, path: Path) -> None:
     fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}-", suffix=".zip", dir=path.parent)
     os.close(fd)
     try:
         model.save(tmp)
+        os.chmod(tmp, _FILE_MODE)  # mkstemp makes 0600 files; shipped checkpoints are public
         os.replace(tmp, path)
     except BaseException:
         if os.path.exists(tmp):
@@ -672,6 +721,7 @@ def _atomic_json(path: Path, data: dict[str, Any]) -> None:
         with os.fdopen(fd, "w") as f:
             json.dump(data, f, indent=1)
             f.write("\n")
+        os.chmod(tmp, _FILE_MODE)
         os.replace(tmp, path)
     except BaseException:
         if os.path.exists(tmp):
@@ -709,6 +759,27 @@ def _versions() -> dict[str, str]:
         except metadata.PackageNotFoundError:
             out[pkg] = "not installed"
     return out
+
+
+def _equivalent_command(
+    config_path: Any,
+    env_id: str,
+    seed: int,
+    n_timesteps: int | None,
+    out: Path,
+    name: str,
+    log_dir: Path,
+    time_limit_s: float | None,
+) -> str:
+    """The ``scripts/train.py`` command line that repeats a :func:`train` call."""
+    args = ["python", "scripts/train.py", "--config", str(config_path), "--env", env_id]
+    args += ["--seed", str(seed)]
+    if n_timesteps is not None:
+        args += ["--n-timesteps", str(n_timesteps)]
+    args += ["--out", str(out), "--name", name, "--log-dir", str(log_dir)]
+    if time_limit_s is not None:
+        args += ["--time-limit-min", f"{time_limit_s / 60.0:g}"]
+    return shlex.join(args)
 
 
 def _command_line() -> str:
@@ -764,11 +835,16 @@ def main(argv: list[str] | None = None) -> int:
         f"manifest: {result.manifest_path}; trained {result['num_timesteps_done']} steps in "
         f"{result['wall_time_s']:.0f} s"
     )
-    if fe:
+    if fe and "final_chamfer_norm" in fe["learned"]:
         print(
             f"final normalised Chamfer over seeds {fe['seeds']}: learned "
             f"{fe['learned']['final_chamfer_norm']:.4f}, random "
             f"{fe['random']['final_chamfer_norm']:.4f}"
+        )
+    elif fe:
+        print(
+            f"mean return over seeds {fe['seeds']}: learned {fe['learned']['return']:.4f}, "
+            f"random {fe['random']['return']:.4f}"
         )
     return 0
 

@@ -23,7 +23,7 @@ __version__ = "0.1.0"
 from gymnasium.envs.registration import register, registry
 
 #: Every environment id this package registers (tests parametrize over it).
-ENV_IDS: tuple[str, ...] = ("TactileExploration-v0",)
+ENV_IDS: tuple[str, ...] = ("TactileExploration-v0", "TaskGrasp-v0")
 
 if "TactileExploration-v0" not in registry:
     register(
@@ -31,3 +31,7 @@ if "TactileExploration-v0" not in registry:
         entry_point="tactile_envs.envs.tactile_exploration:TactileExplorationEnv",
         max_episode_steps=50,
     )
+if "TaskGrasp-v0" not in registry:
+    # One grasp per episode: the env terminates after its single step, so no TimeLimit (a limit
+    # of 1 would also mark that step as truncated).
+    register(id="TaskGrasp-v0", entry_point="tactile_envs.envs.task_grasp:TaskGraspEnv")

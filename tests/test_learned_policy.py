@@ -48,10 +48,8 @@ def test_checkpoint_is_small_and_its_manifest_reproducible(manifest: dict) -> No
 
 def test_loads_and_returns_valid_deterministic_actions(env: gym.Env, manifest: dict) -> None:
     policy = LearnedPolicy.load(CHECKPOINT, env=env)
-    assert type(policy.model).__name__.lower().replace("maskable", "maskable_") in (
-        manifest["algo"].replace("_", ""),
-        manifest["algo"],
-    )
+    expected = {"ppo": "PPO", "maskable_ppo": "MaskablePPO", "dqn": "DQN", "sac": "SAC"}
+    assert type(policy.model).__name__ == expected.get(manifest["algo"], manifest["algo"].upper())
     obs, _ = env.reset(seed=0)
     actions = []
     for _ in range(3):

@@ -137,7 +137,8 @@ def test_smoke_training_beats_random_on_its_training_object(tmp_path: Path) -> N
     assert result.model_path.stat().st_size < 2 * 1024 * 1024
     assert (tmp_path / "logs" / "eval" / "evaluations.npz").is_file()  # EvalCallback ran
     assert any((tmp_path / "logs" / "checkpoints").glob("*.zip"))  # CheckpointCallback ran
-    assert any((tmp_path / "logs" / "tb").rglob("events.out.tfevents*"))
+    if train_mod._has_tensorboard():
+        assert any((tmp_path / "logs" / "tb").rglob("events.out.tfevents*"))
 
     env = gym.make("TactileExploration-v0", **manifest["env_kwargs"])
     seeds = range(100, 105)

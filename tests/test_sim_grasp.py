@@ -160,3 +160,23 @@ def test_bad_grasp_inputs_raise_clear_errors(black):
         GraspConfig(hold_time=-1.0)
     with pytest.raises(ValueError, match="n_wall"):
         build_grasp_scene(make_object("mug_black"), n_wall=3)
+
+
+def test_shipped_demonstrations_replay_as_recorded():
+    from policies.som import load_grasp_dataset
+    from tactile_envs._paths import assets_dir
+    from tactile_envs.sim.grasp import DEFAULT_GRASP_CONFIG, GraspConfig
+
+    ds = load_grasp_dataset(assets_dir() / "grasps" / "dataset.npz")
+    assert len(ds.metadata["yaws"]) == len(ds)
+    cfg = GraspConfig(**ds.metadata["grasp_config"])
+    assert cfg == DEFAULT_GRASP_CONFIG  # the shipped data was scored as the env scores
+    rng = np.random.default_rng(0)
+    for i in rng.choice(len(ds), size=2, replace=False):
+        rec, name, yaw = ds.records[i], ds.object_names[i], ds.metadata["yaws"][i]
+        task = ("transportation", "delivery")[int(np.argmax(rec[:2]))]
+        scene = build_grasp_scene(make_object(str(name)))
+        out = execute_grasp(scene, rec, task, yaw=yaw, config=cfg)
+        assert out.success, (name, task)
+        np.testing.assert_allclose(out.strain_gauge, rec[22:25], atol=1e-9)
+        scene.close()

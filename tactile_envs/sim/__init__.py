@@ -7,8 +7,12 @@ Public API::
     solve_ik(scene, site, target_pos, approach_dir=None, *, roll_dir=None, ...) -> IKResult
     TouchExecutor(scene, mode="ray" | "physics", standoff, max_travel, force_threshold, noise_std)
         .touch(p, u, rng=None) -> TouchResult
+    build_grasp_scene(mug, ...) -> GraspScene     (free mug, free-floating BarrettHand wrist)
+    execute_grasp(scene, ...) -> GraspOutcome; PRESHAPES; ScriptedDemonstrator
 """
 
+from tactile_envs.sim.grasp import PRESHAPES, ScriptedDemonstrator, execute_grasp
+from tactile_envs.sim.grasp_scene import GraspScene, build_grasp_scene
 from tactile_envs.sim.ik import IKResult, solve_ik
 from tactile_envs.sim.kinematics import (
     WAM_CONTINUOUS_TORQUE,
@@ -38,6 +42,7 @@ from tactile_envs.sim.touch import (
 __all__ = [
     "DEFAULT_OBJECT_POSITION",
     "HOME_ARM_Q",
+    "PRESHAPES",
     "SITE_ALIASES",
     "TABLE_TOP_Z",
     "TOUCH_HAND_Q",
@@ -47,13 +52,17 @@ __all__ = [
     "WAM_DH",
     "WAM_JOINT_LIMITS",
     "WAM_LINK_MASS",
+    "GraspScene",
     "IKResult",
     "Scene",
+    "ScriptedDemonstrator",
     "TouchExecutor",
     "TouchResult",
+    "build_grasp_scene",
     "build_scene",
     "default_roll",
     "dh_forward_kinematics",
     "dh_transform",
+    "execute_grasp",
     "solve_ik",
 ]

@@ -145,7 +145,20 @@ RAW_GRASP_HIGH = np.array(
 
 @dataclass(frozen=True)
 class GraspConfig:
-    """Timing and scoring parameters of :func:`execute_grasp` (module docstring)."""
+    """Timing and scoring parameters of :func:`execute_grasp` (module docstring).
+
+    Lengths in metres, times in seconds, angles in degrees, torques in N m.
+    ``approach_distance``: pre-grasp stand-back along the palm normal; ``approach_time``,
+    ``close_time_max`` (longest finger ramp), ``settle_time`` (after the ramps), ``lift_height``
+    (10 cm), ``lift_time``, ``hold_time`` (2 s) and ``lift_threshold`` (4 cm, robosuite) of the lift
+    test; ``disturbance_scale`` (x mug weight; 0 disables the test), ``disturbance_time`` per
+    direction, ``disturbance_tolerance`` and ``disturbance_max_rotation_deg`` (largest motion of
+    the mug relative to the palm still counted as held); ``side_tolerance_deg`` /
+    ``top_tolerance_deg`` (palm normal vs horizontal / vertical), ``thumb_tolerance_deg`` (thumb vs
+    minus the handle), ``lip_band`` (top of the wall counted as the lip); ``finger_brake_torque``
+    (worm-drive lock after closing); ``contact_every``: contacts are classified every this many
+    physics steps (10 ms at 5).
+    """
 
     approach_distance: float = 0.08
     approach_time: float = 0.3
@@ -579,7 +592,7 @@ def _yaw_rot(yaw: float) -> np.ndarray:
 
 
 def demonstration_trial(
-    obj: Any, task: object, rng: np.random.Generator
+    obj: Any, task: object, rng: np.random.Generator, yaw: float | None = None
 ) -> tuple[float, dict[str, np.ndarray]]:
     """Sample one demonstrated grasp (mug yaw + psi^R) following the rules of Section 4.7.3.
 
@@ -594,13 +607,16 @@ def demonstration_trial(
     otherwise land on the lip of a wide mug). Finger velocities: F1 = F2 in 1.6-2.4 rad/s, the
     thumb F3 at 0.75-0.9 of that (Section 4.7.3: the thumb a little slower).
 
-    Returns ``(yaw, grasp)`` with the grasp as in :func:`grasp_from_record`.
+    ``yaw``: the mug's yaw; None draws it uniformly (it is drawn from ``rng`` either way, so the
+    random stream does not depend on it). Returns ``(yaw, grasp)`` with the grasp as in
+    :func:`grasp_from_record`.
     """
     task = _check_task(task)
     if not all(hasattr(obj, k) for k in ("dims", "body_radii", "handle_direction")):
         raise TypeError(f"the demonstrator needs a MugObject, got {type(obj).__name__}")
     height = float(obj.dims[2])
-    yaw = float(rng.uniform(-math.pi, math.pi))
+    drawn = float(rng.uniform(-math.pi, math.pi))
+    yaw = drawn if yaw is None else float(yaw)
     ry = _yaw_rot(yaw)
     h_local = np.asarray(obj.handle_direction, dtype=float)
     h = ry @ h_local
@@ -657,8 +673,9 @@ class ScriptedDemonstrator:
     ``demonstrate(obj, task, rng)`` samples :func:`demonstration_trial` grasps and executes them
     until one succeeds (at most ``max_attempts``) and returns its record psi (or None).
     ``__call__(failed_record)`` is the Section 4.6.2 update contract of
-    :meth:`policies.som.MultiStepSOM.update`: it reads the task and the novel object's dims from the
-    failed record, demonstrates on a mug of those dims and returns the successful record.
+    :meth:`policies.som.MultiStepSOM.update`: it reads the task, the novel object's dims and (from
+    the approach direction) the mug's orientation from the failed record, demonstrates on a mug of
+    those dims in that orientation and returns the successful record.
     """
 
     def __init__(
@@ -686,18 +703,23 @@ class ScriptedDemonstrator:
         return self._scenes[key]
 
     def demonstrate(
-        self, obj: Any, task: object, rng: np.random.Generator | None = None
+        self,
+        obj: Any,
+        task: object,
+        rng: np.random.Generator | None = None,
+        yaw: float | None = None,
     ) -> tuple[np.ndarray, GraspOutcome, float] | None:
-        """One successful demonstration ``(record, outcome, yaw)`` on ``obj``, or None."""
+        """One successful demonstration ``(record, outcome, yaw)`` on ``obj`` (at ``yaw`` if
+        given, else random yaws), or None."""
         rng = self.rng if rng is None else rng
         task = _check_task(task)
         scene = self.scene_for(obj)
         for _ in range(self.max_attempts):
-            yaw, grasp = demonstration_trial(obj, task, rng)
+            yaw_k, grasp = demonstration_trial(obj, task, rng, yaw)
             self.n_trials_ += 1
-            out = execute_grasp(scene, grasp, task, yaw=yaw, config=self.config)
+            out = execute_grasp(scene, grasp, task, yaw=yaw_k, config=self.config)
             if out.success:
-                return grasp_record(task, obj.dims, grasp, out.strain_gauge), out, yaw
+                return grasp_record(task, obj.dims, grasp, out.strain_gauge), out, yaw_k
         return None
 
     def __call__(self, failed_record: np.ndarray) -> np.ndarray:
@@ -714,7 +736,16 @@ class ScriptedDemonstrator:
             from tactile_envs.objects import make_mug
 
             obj = make_mug(dims, units="m", name="mug_demo")
-        got = self.demonstrate(obj, task)
+        # teach the grasp for the situation that failed: the failed record's approach direction
+        # gives the mug's orientation (delivery: towards the handle; transportation: away from it)
+        a = rec[2:5].copy()
+        a[2] = 0.0
+        yaw = None
+        if np.linalg.norm(a) > 1e-6:
+            h_world = a if task == "delivery" else -a
+            h_local = np.asarray(obj.handle_direction, dtype=float)
+            yaw = math.atan2(h_world[1], h_world[0]) - math.atan2(h_local[1], h_local[0])
+        got = self.demonstrate(obj, task, yaw=yaw)
         if got is None:
             raise RuntimeError(
                 f"the scripted demonstrator found no successful {task} grasp on a mug of dims "
