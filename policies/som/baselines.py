@@ -79,6 +79,18 @@ class _FlatSelector:
             dist = dist + cdist(a[None], pool[rows][:, FIELD_SLICES["approach"]])[0]
         return kt, rows, dist
 
+    def _nearest(
+        self, pool: np.ndarray, task: object, object_dims: object, approach: object, n: object
+    ) -> list[GraspCandidate]:
+        """The ``n`` records of ``pool`` of the task closest to the query, as candidates."""
+        n = check_positive_int(n, "n_candidates")
+        kt, rows, dist = self._rank(pool, task, object_dims, approach)
+        order = np.argsort(dist, kind="stable")[:n]
+        return [
+            GraspCandidate(pool[rows[i]].copy(), float(dist[i]), kt, -1, int(rows[i]))
+            for i in order
+        ]
+
 
 class KMeansCodebook(_FlatSelector):
     """Flat k-means codebook of grasps (scikit-learn ``KMeans`` on the whole record).
@@ -191,13 +203,7 @@ class KMeansCodebook(_FlatSelector):
         """Centroids of the task ranked by dims distance (+ approach chord when given)."""
         if not hasattr(self, "leaf_records_"):
             raise ValueError("this KMeansCodebook is not fitted yet; call fit(records) first")
-        n = check_positive_int(n_candidates, "n_candidates")
-        kt, rows, dist = self._rank(self.leaf_records_, task, object_dims, approach)
-        order = np.argsort(dist, kind="stable")[:n]
-        return [
-            GraspCandidate(self.leaf_records_[rows[i]].copy(), float(dist[i]), kt, -1, int(rows[i]))
-            for i in order
-        ]
+        return self._nearest(self.leaf_records_, task, object_dims, approach, n_candidates)
 
 
 class NearestNeighbourGrasp(_FlatSelector):
@@ -226,13 +232,7 @@ class NearestNeighbourGrasp(_FlatSelector):
         """The nearest training grasps of the task."""
         if not hasattr(self, "records_"):
             raise ValueError("this NearestNeighbourGrasp is not fitted yet; call fit first")
-        n = check_positive_int(n_candidates, "n_candidates")
-        kt, rows, dist = self._rank(self.records_, task, object_dims, approach)
-        order = np.argsort(dist, kind="stable")[:n]
-        return [
-            GraspCandidate(self.records_[rows[i]].copy(), float(dist[i]), kt, -1, int(rows[i]))
-            for i in order
-        ]
+        return self._nearest(self.records_, task, object_dims, approach, n_candidates)
 
 
 class RandomCodebookGrasp(_FlatSelector):

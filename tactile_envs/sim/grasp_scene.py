@@ -48,7 +48,13 @@ from dm_control import mjcf
 
 from tactile_envs._paths import assets_dir
 from tactile_envs.sim.model_gen import PALM_HEIGHT
-from tactile_envs.sim.scene import DEFAULT_OBJECT_POSITION, PADS, TABLE_TOP_Z, _as_mesh
+from tactile_envs.sim.scene import (
+    DEFAULT_OBJECT_POSITION,
+    PADS,
+    TABLE_TOP_Z,
+    RendererOwner,
+    _as_mesh,
+)
 
 __all__ = [
     "CERAMIC_DENSITY",
@@ -163,7 +169,7 @@ def _mug_collision_geoms(body: Any, obj: Any, n_wall: int) -> dict[str, list[str
 
 
 @dataclass
-class GraspScene:
+class GraspScene(RendererOwner):
     """A compiled grasp workcell; build it with :func:`build_grasp_scene`.
 
     Attributes:
@@ -328,18 +334,6 @@ class GraspScene:
             camera = cid
         self._renderer.update_scene(d, camera=camera)
         return self._renderer.render().copy()
-
-    def close(self) -> None:
-        """Release the renderer's OpenGL context."""
-        if self._renderer is not None:
-            self._renderer.close()
-            self._renderer = None
-
-    def __del__(self) -> None:
-        try:
-            self.close()
-        except Exception:
-            pass
 
 
 def build_grasp_scene(

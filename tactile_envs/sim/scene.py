@@ -124,8 +124,30 @@ def _is_convex(mesh: trimesh.Trimesh) -> bool:
         return False
 
 
+class RendererOwner:
+    """Mixin for scenes that render with a lazily created ``mujoco.Renderer`` in ``_renderer``.
+
+    The renderer (an OpenGL context) is made on the first ``render`` call and released by
+    :meth:`close`, or when the scene is garbage-collected.
+    """
+
+    _renderer: mujoco.Renderer | None
+
+    def close(self) -> None:
+        """Release the renderer (OpenGL context)."""
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+
+    def __del__(self) -> None:
+        try:
+            self.close()
+        except Exception:
+            pass
+
+
 @dataclass
-class Scene:
+class Scene(RendererOwner):
     """A compiled workcell. Build it with :func:`build_scene`.
 
     Attributes:
@@ -363,18 +385,6 @@ class Scene:
             )
             scn.ngeom += 1
         return self._renderer.render().copy()
-
-    def close(self) -> None:
-        """Release the renderer (OpenGL context)."""
-        if self._renderer is not None:
-            self._renderer.close()
-            self._renderer = None
-
-    def __del__(self) -> None:
-        try:
-            self.close()
-        except Exception:
-            pass
 
     def __enter__(self) -> Scene:
         return self
