@@ -192,5 +192,5 @@ def test_codebook_schema_version_is_checked(tmp_path):
     path = tmp_path / "future.npz"
     header = json.dumps({"kind": "tactile_envs.grasp_codebook", "schema_version": 99})
     np.savez(path, header=np.asarray(header), leaf_records=np.zeros((2, 25)))
-    with pytest.raises(ValueError, match="schema version 99"):
+    with pytest.raises(ValueError, match="schema_version 99"):
         TaskGraspEnv(codebook=path)

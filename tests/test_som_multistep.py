@@ -125,7 +125,7 @@ def test_dataset_save_load_and_errors(tmp_path, dataset):
         load_grasp_dataset(bad)
     # a codebook file is not a dataset
     cb_path = MultiStepSOM().fit(dataset).codebook_.save(tmp_path / "cb.npz")
-    with pytest.raises(ValueError, match="not a 'tactile_envs.grasp_dataset'"):
+    with pytest.raises(ValueError, match="not 'tactile_envs.grasp_dataset'"):
         load_grasp_dataset(cb_path)
 
 

@@ -36,6 +36,8 @@ from pathlib import Path
 import numpy as np
 from scipy.spatial.distance import cdist
 
+from tactile_envs.io import GRASP_CODEBOOK_KIND
+
 from ._io import atomic_save_npz, load_versioned_npz
 from ._validation import check_choice, check_positive_float, check_positive_int
 from .growing import AutoGrowingSOM
@@ -55,7 +57,7 @@ from .records import (
 )
 from .som import BatchSOM
 
-CODEBOOK_KIND = "tactile_envs.grasp_codebook"
+CODEBOOK_KIND = GRASP_CODEBOOK_KIND
 CODEBOOK_VERSION = 1
 REPRESENTATIVES: tuple[str, ...] = ("centroid", "medoid")
 

@@ -2,10 +2,8 @@
 
 from __future__ import annotations
 
-import json
 import math
 import os
-import zipfile
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -16,6 +14,7 @@ import numpy as np
 from gymnasium import spaces
 
 from tactile_envs._paths import assets_dir
+from tactile_envs.io import GRASP_CODEBOOK_KIND, GRASP_CODEBOOK_VERSION, load_versioned_npz
 from tactile_envs.objects import NOVEL_MUGS, TRAINING_MUGS, make_mug, make_object, mug_name
 from tactile_envs.sim.grasp import (
     DEFAULT_GRASP_CONFIG,
@@ -40,8 +39,8 @@ __all__ = [
 #: The shipped codebook (``scripts/collect_grasps.py`` output, see ``assets/grasps/README.md``).
 DEFAULT_CODEBOOK_PATH = Path("grasps") / "codebook.npz"
 #: File kind written by :meth:`policies.som.GraspCodebook.save`.
-CODEBOOK_KIND = "tactile_envs.grasp_codebook"
-_CODEBOOK_VERSION = 1
+CODEBOOK_KIND = GRASP_CODEBOOK_KIND
+_CODEBOOK_VERSION = GRASP_CODEBOOK_VERSION
 #: Ranges (m) of a procedural mug's length, width / length and height.
 PROCEDURAL_DIM_RANGES = {"length": (0.078, 0.110), "aspect": (0.9, 1.0), "height": (0.088, 0.155)}
 
@@ -53,26 +52,10 @@ def load_codebook_records(path: str | os.PathLike[str]) -> np.ndarray:
     ``FileNotFoundError`` for a missing file and ``ValueError`` naming the file and the problem for
     anything else (not an npz, another kind of file, another schema version, bad records).
     """
-    p = Path(path)
-    if not p.is_file():
-        raise FileNotFoundError(f"grasp codebook file not found: {str(p)!r}")
-    try:
-        with np.load(p, allow_pickle=False) as data:
-            files = set(data.files)
-            header = json.loads(str(data["header"])) if "header" in files else None
-            records = data["leaf_records"] if "leaf_records" in files else None
-    except (OSError, ValueError, zipfile.BadZipFile, EOFError) as exc:
-        raise ValueError(f"{str(p)!r} is not a readable grasp codebook .npz: {exc}") from None
-    if not isinstance(header, dict) or header.get("kind") != CODEBOOK_KIND:
-        raise ValueError(f"{str(p)!r} is not a grasp codebook file (kind {CODEBOOK_KIND!r})")
-    if header.get("schema_version") != _CODEBOOK_VERSION:
-        raise ValueError(
-            f"{str(p)!r} has codebook schema version {header.get('schema_version')!r}; this code "
-            f"reads version {_CODEBOOK_VERSION}"
-        )
-    if records is None:
-        raise ValueError(f"{str(p)!r} has no 'leaf_records' array")
-    return _check_codebook_records(records, str(p))
+    header, arrays = load_versioned_npz(
+        path, CODEBOOK_KIND, _CODEBOOK_VERSION, ("leaf_records",), label="grasp codebook"
+    )
+    return _check_codebook_records(arrays["leaf_records"], str(Path(path)))
 
 
 def _check_codebook_records(records: Any, where: str) -> np.ndarray:
