@@ -17,9 +17,19 @@ from .exploration import (
 )
 from .rollout import POLICIES, make_policy, run_episode
 
+
+def __getattr__(name: str):
+    if name == "LearnedPolicy":
+        from .learned import LearnedPolicy
+
+        return LearnedPolicy
+    raise AttributeError(f"module 'policies' has no attribute {name!r}")
+
+
 __all__ = [
     "POLICIES",
     "GreedyOracle",
+    "LearnedPolicy",
     "MaxVariance",
     "MultiFidelity",
     "MutualInformation",

@@ -200,13 +200,19 @@ class LearnedPolicy(Policy):
 
     # -- acting ---------------------------------------------------------------------------
     def act(self, obs: dict[str, np.ndarray]) -> Any:
-        """The model's action for one env observation (masked candidates never chosen)."""
+        """The model's action for one env observation (masked candidates never chosen).
+
+        Discrete actions without ``obs["candidate_mask"]`` (``TaskGrasp-v0``) are all valid.
+        """
         if isinstance(self.model.action_space, spaces.Box):
             action, _ = self.model.predict(obs, deterministic=self.deterministic)
             a = np.asarray(action, dtype=np.float32).reshape(self.action_space.shape)
             return np.clip(a, self.action_space.low, self.action_space.high)
         logits = self.logits(obs)
-        mask = np.asarray(obs["candidate_mask"]).astype(bool).reshape(-1)
+        if "candidate_mask" not in obs:  # e.g. TaskGrasp-v0: every codebook grasp is valid
+            mask = np.ones(len(logits), dtype=bool)
+        else:
+            mask = np.asarray(obs["candidate_mask"]).astype(bool).reshape(-1)
         if len(mask) != len(logits):
             raise ValueError(
                 f"obs['candidate_mask'] has {len(mask)} entries but the model scored "

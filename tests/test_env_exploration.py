@@ -233,3 +233,16 @@ def test_physics_touch_model_runs_short_episode() -> None:
     while not term:
         _, _, term, _, info = env.step(0)
     assert info["n_touches"] >= 6
+
+
+def test_target_on_the_far_face_of_the_region_is_a_miss_not_an_error() -> None:
+    env = TactileExplorationEnv(**SMALL)
+    env.reset(seed=0)
+    region = env.region
+    target = region.centre.copy()
+    target[0] = region.hi[0]  # the line leaves the region exactly at the target
+    res = env.simulate_touch(target, np.array([1.0, 0.0, 0.0]))
+    assert res["status"] == "miss"
+    # The opposite direction enters at the target's face and meets the object.
+    res = env.simulate_touch(target, np.array([-1.0, 0.0, 0.0]))
+    assert res["status"] == "contact"

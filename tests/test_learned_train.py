@@ -53,10 +53,13 @@ def test_shipped_configs_build_a_model_that_acts(path: Path) -> None:
         space = env.observation_space
         space.seed(0)
         obs = space.sample()
-        obs["candidate_mask"][:] = 1
+        if "candidate_mask" in obs:
+            obs["candidate_mask"][:] = 1
         action, _ = model.predict(obs, deterministic=True)
         assert env.action_space.contains(np.asarray(action).astype(env.action_space.dtype))
-        if isinstance(env.action_space, gym.spaces.Discrete):
+        learned = LearnedPolicy(model, env.action_space).act(obs)
+        assert env.action_space.contains(np.asarray(learned).astype(env.action_space.dtype))
+        if env_id == "TactileExploration-v0" and isinstance(env.action_space, gym.spaces.Discrete):
             from policies.extractors import CandidateSetExtractor
 
             assert LearnedPolicy(model, env.action_space).size_agnostic

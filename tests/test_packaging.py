@@ -52,7 +52,7 @@ def test_wheel_contains_every_asset_and_package(wheel: Path) -> None:
     assets = sorted(
         p.relative_to(REPO / "assets")
         for p in (REPO / "assets").rglob("*")
-        if p.is_file() and p.suffix in {".xml", ".obj", ".stl", ".npz", ".json"}
+        if p.is_file() and p.suffix in {".xml", ".obj", ".stl", ".npz", ".json", ".zip"}
     )
     for rel in assets:
         assert f"tactile_envs/assets/{rel.as_posix()}" in names, f"asset {rel} missing from wheel"
@@ -65,6 +65,8 @@ def test_wheel_contains_every_asset_and_package(wheel: Path) -> None:
         for p in (REPO / src).rglob("*.py"):
             rel = p.relative_to(REPO / src).as_posix()
             assert f"{dst}/{rel}" in names, f"{src}/{rel} missing from wheel (add its package)"
+    for cfg in (REPO / "scripts" / "configs").glob("*.yaml"):
+        assert f"tactile_scripts/configs/{cfg.name}" in names, f"config {cfg.name} missing"
     entry = [n for n in names if n.endswith("entry_points.txt")]
     assert entry, "no console entry points in the wheel"
     text = zipfile.ZipFile(wheel).read(entry[0]).decode()

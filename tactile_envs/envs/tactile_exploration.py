@@ -30,7 +30,6 @@ CANDIDATE_FEATURES = (
     "mi_gain",
     "surface_variation",
 )
-_SCENE_CACHE_SIZE = 4
 
 
 @dataclass
@@ -152,6 +151,7 @@ class TactileExplorationEnv(gym.Env):
     | render_size | (480, 360) | (width, height) of rendered frames |
     | render_camera | "closeup" | scene camera: "closeup" or "overview" |
     | blas_threads | 1 | BLAS threads inside reset/step (None: leave the process setting) |
+    | scene_cache_size | 8 | MuJoCo scenes kept per env (one per object and scale) |
 
     ``blas_threads=1`` matters: a step does many small factorisations (K x K), and a threaded
     BLAS on a loaded machine (vector envs, parallel evaluation) was measured 100x slower on them.
@@ -189,6 +189,7 @@ class TactileExplorationEnv(gym.Env):
         render_size: tuple[int, int] = (480, 360),
         render_camera: str = "closeup",
         blas_threads: int | None = 1,
+        scene_cache_size: int = 8,
     ) -> None:
         specs = [object] if isinstance(object, str) else list(object)
         if not specs or not all(isinstance(s, str) for s in specs):
@@ -255,6 +256,7 @@ class TactileExplorationEnv(gym.Env):
         if blas_threads is not None:
             blas_threads = _int_at_least(blas_threads, "blas_threads", 1)
         self.blas_threads = blas_threads
+        self.scene_cache_size = _int_at_least(scene_cache_size, "scene_cache_size", 1)
 
         self.n_initial = 6
         self.max_touches = self.n_initial + self.touch_budget
@@ -492,7 +494,7 @@ class TactileExplorationEnv(gym.Env):
         scene = build_scene(obj)
         executor = TouchExecutor(scene, mode=self.touch_model, noise_std=self.contact_noise)
         self._scenes[key] = (scene, executor)
-        while len(self._scenes) > _SCENE_CACHE_SIZE:
+        while len(self._scenes) > self.scene_cache_size:
             _, (old, _) = self._scenes.popitem(last=False)
             old.close()
         return scene, executor
@@ -529,7 +531,8 @@ class TactileExplorationEnv(gym.Env):
         u = u / max(float(np.linalg.norm(u)), 1e-12)
         t_in, t_out = _line_box(target, u, ep.region.lo, ep.region.hi)
         standoff = max(-t_in, 1e-3)
-        max_travel = standoff + max(t_out, 0.0)
+        # A target on (or beyond) the far face of the region still gets a short line past it.
+        max_travel = standoff + max(t_out, 1e-3)
         executor = self._executor
         if mode == "ray" and executor.mode != "ray":
             from tactile_envs.sim import TouchExecutor
