@@ -235,14 +235,18 @@ def test_physics_touch_model_runs_short_episode() -> None:
     assert info["n_touches"] >= 6
 
 
-def test_target_on_the_far_face_of_the_region_is_a_miss_not_an_error() -> None:
+def test_target_on_the_far_face_of_the_region_still_gets_a_line() -> None:
+    """Regression: a target where the line leaves the region used to give max_travel = standoff."""
     env = TactileExplorationEnv(**SMALL)
     env.reset(seed=0)
     region = env.region
+    lo, hi = env.reference_points.min(0), env.reference_points.max(0)
     target = region.centre.copy()
-    target[0] = region.hi[0]  # the line leaves the region exactly at the target
+    target[0] = region.hi[0]  # the +x line leaves the region exactly at the target
     res = env.simulate_touch(target, np.array([1.0, 0.0, 0.0]))
-    assert res["status"] == "miss"
-    # The opposite direction enters at the target's face and meets the object.
+    # It starts on the -x face and passes through the object: contact on the object's -x side.
+    assert res["status"] == "contact"
+    assert res["point"][0] == pytest.approx(lo[0], abs=2e-3)
     res = env.simulate_touch(target, np.array([-1.0, 0.0, 0.0]))
     assert res["status"] == "contact"
+    assert res["point"][0] == pytest.approx(hi[0], abs=2e-3)
