@@ -5,7 +5,7 @@ transportation), 576 in total, clustered by the multi-step SOM (sigma_k = 1) int
 representative grasps. Every (mug, task) job gets its own seed from ``SeedSequence(seed)``, so the
 result does not depend on ``--workers``.
 
-    python scripts/collect_grasps.py --per-mug-task 36 --workers 2 --seed 0 \\
+    python scripts/collect_grasps.py --per-mug-task 36 --workers 2 --seed 0 --attempts-factor 10 \\
         --out assets/grasps/dataset.npz --codebook-out assets/grasps/codebook.npz
     python scripts/collect_grasps.py --fit-only      # refit the codebook from the dataset
 """
@@ -53,7 +53,7 @@ def collect(
     workers: int,
     config: GraspConfig,
     progress: bool = True,
-    attempts_factor: int = 4,
+    attempts_factor: int = 10,
 ) -> tuple[GraspDataset, dict]:
     """Run the demonstrations for every (mug, task) and return the dataset and per-job stats."""
     pairs = [(m, t) for m in mugs for t in TASK_NAMES]
@@ -116,8 +116,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument(
         "--attempts-factor",
         type=int,
-        default=4,
-        help="at most this many trials per wanted grasp (hard mug/task pairs may keep fewer)",
+        default=10,
+        help="at most this many trials per wanted grasp (10 fills every training mug and task)",
     )
     p.add_argument("--out", type=Path, default=Path("assets/grasps/dataset.npz"))
     p.add_argument("--codebook-out", type=Path, default=Path("assets/grasps/codebook.npz"))
