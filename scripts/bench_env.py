@@ -114,10 +114,10 @@ def main(argv: list[str] | None = None) -> int:
             text=True,
             check=True,
         )
-        mb = float(out.stdout.strip().splitlines()[-1])
+        env_mb, peak_mb = (float(v) for v in out.stdout.strip().splitlines()[-1].split())
         print(
-            f"peak memory per env, R=41, {args.memory_touches} touches: {mb:.0f} MB "
-            f"(target < 300 MB)"
+            f"memory per env, R=41, {args.memory_touches} touches: {env_mb:.0f} MB resident "
+            f"(target < 300 MB); whole process peak {peak_mb:.0f} MB"
         )
     print("target: >= 30 steps/s with ray touches at R = 32, K = 128")
     return 0
