@@ -30,6 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
+from policies import MaxVariance, MutualInformation
 from tactile_envs.gpis import (
     GPISPosterior,
     SquaredExponentialKernel,
@@ -82,16 +83,16 @@ def circle_selection(
         post.add_observation(grid[i], float(_implicit(grid2[i : i + 1])[0]))
     taken = np.zeros(len(grid2), bool)
     taken[init] = True
-    den = mi_denominators(grid, kernel, noise_var=mi_noise) if criterion == "mi" else None
+    den = mi_denominators(grid, kernel, noise_var=mi_noise)
+    # The project's policies make the picks, over the whole region (X \ X_sn, not X_o_hat).
+    policy = MaxVariance() if criterion == "variance" else MutualInformation()
     picks = []
     for _ in range(n_select):
         _, var = post.predict(grid)
-        if criterion == "variance":
-            score = var
-        else:
-            score = 0.5 * np.log((var + mi_noise) / den)
-        score = np.where(taken, -np.inf, score)
-        j = int(np.argmax(score))
+        phi = 0.5 * np.log((var + mi_noise) / den)  # Eq. 3.14
+        j = policy.choose(
+            variance=var, mi_gain=phi, surface_variation=np.zeros(len(var)), valid=~taken, nu=0.0
+        )
         taken[j] = True
         picks.append(j)
         post.add_observation(grid[j], float(_implicit(grid2[j : j + 1])[0]))
