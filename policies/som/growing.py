@@ -58,6 +58,7 @@ from ._validation import (
 )
 from .initialization import INIT_METHODS, initial_neurons
 from .som import (
+    NeuronMapMixin,
     batch_som_update,
     best_matching_units,
     cluster_distortions,
@@ -69,7 +70,7 @@ INSERT_RULES: tuple[str, ...] = ("one", "all")
 THRESHOLD_METRICS: tuple[str, ...] = ("euclidean", "squared")
 
 
-class _GrowingBase:
+class _GrowingBase(NeuronMapMixin):
     """Shared outer loop and scikit-learn plumbing of the two growing SOMs."""
 
     _param_names: tuple[str, ...] = ()
@@ -107,34 +108,6 @@ class _GrowingBase:
         self.inertia_ = float(self.distortions_.sum())
         self.max_distance_ = float(np.sqrt(d2.max()))
         self.n_features_in_ = X.shape[1]
-
-    def _check_fitted(self, X: object) -> np.ndarray:
-        if not hasattr(self, "weights_"):
-            raise ValueError(f"this {type(self).__name__} is not fitted yet; call fit(X) first")
-        X = check_data(X)
-        if X.shape[1] != self.n_features_in_:
-            raise ValueError(
-                f"X has {X.shape[1]} features, but {type(self).__name__} was fitted with "
-                f"{self.n_features_in_}"
-            )
-        return X
-
-    def predict(self, X: object) -> np.ndarray:
-        """Index of the winning neuron of every sample (Eq. 4.1)."""
-        return best_matching_units(self._check_fitted(X), self.weights_)[0]
-
-    def fit_predict(self, X: object, y: object = None) -> np.ndarray:
-        """``fit(X)`` then the training labels."""
-        return self.fit(X).labels_
-
-    def transform(self, X: object) -> np.ndarray:
-        """Euclidean distance of every sample to every neuron."""
-        return cdist(self._check_fitted(X), self.weights_)
-
-    def score(self, X: object, y: object = None) -> float:
-        """Minus the total distortion (sum of Eq. 4.12), as ``KMeans.score``."""
-        _, d2 = best_matching_units(self._check_fitted(X), self.weights_)
-        return -float(d2.sum())
 
     def _record(self, X: np.ndarray, w: np.ndarray, hist: dict[str, list[float]]) -> None:
         labels, d2 = best_matching_units(X, w)

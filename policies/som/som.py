@@ -97,7 +97,45 @@ def cluster_distortions(X: np.ndarray, weights: np.ndarray, labels: np.ndarray) 
     return np.bincount(labels, weights=d2, minlength=weights.shape[0])
 
 
-class BatchSOM:
+class NeuronMapMixin:
+    """``predict``/``fit_predict``/``transform``/``score`` shared by every map with ``weights_``."""
+
+    weights_: np.ndarray
+    n_features_in_: int
+
+    def _check_fitted(self, X: object) -> np.ndarray:
+        if not hasattr(self, "weights_"):
+            raise ValueError(f"this {type(self).__name__} is not fitted yet; call fit(X) first")
+        X = check_data(X)
+        if X.shape[1] != self.n_features_in_:
+            raise ValueError(
+                f"X has {X.shape[1]} features, but {type(self).__name__} was fitted with "
+                f"{self.n_features_in_}"
+            )
+        return X
+
+    def predict(self, X: object) -> np.ndarray:
+        """Index of the winning neuron of every sample (Eq. 4.1)."""
+        X = self._check_fitted(X)
+        return best_matching_units(X, self.weights_)[0]
+
+    def fit_predict(self, X: object, y: object = None) -> np.ndarray:
+        """``fit(X)`` then the training labels."""
+        return self.fit(X).labels_
+
+    def transform(self, X: object) -> np.ndarray:
+        """Euclidean distance of every sample to every neuron, shape ``(n_samples, n_neurons)``."""
+        X = self._check_fitted(X)
+        return cdist(X, self.weights_)
+
+    def score(self, X: object, y: object = None) -> float:
+        """Minus the total distortion (sum of Eq. 4.12 over the neurons), as ``KMeans.score``."""
+        X = self._check_fitted(X)
+        _, d2 = best_matching_units(X, self.weights_)
+        return -float(d2.sum())
+
+
+class BatchSOM(NeuronMapMixin):
     """Batch-learning SOM of thesis Section 4.3 (Eq. 4.1-4.4), scikit-learn style.
 
     Parameters
@@ -233,34 +271,3 @@ class BatchSOM:
         self.inertia_ = float(self.distortions_.sum())
         self.n_features_in_ = X.shape[1]
         return self
-
-    def _check_fitted(self, X: object) -> np.ndarray:
-        if not hasattr(self, "weights_"):
-            raise ValueError(f"this {type(self).__name__} is not fitted yet; call fit(X) first")
-        X = check_data(X)
-        if X.shape[1] != self.n_features_in_:
-            raise ValueError(
-                f"X has {X.shape[1]} features, but {type(self).__name__} was fitted with "
-                f"{self.n_features_in_}"
-            )
-        return X
-
-    def predict(self, X: object) -> np.ndarray:
-        """Index of the winning neuron of every sample (Eq. 4.1)."""
-        X = self._check_fitted(X)
-        return best_matching_units(X, self.weights_)[0]
-
-    def fit_predict(self, X: object, y: object = None) -> np.ndarray:
-        """``fit(X)`` then the training labels."""
-        return self.fit(X).labels_
-
-    def transform(self, X: object) -> np.ndarray:
-        """Euclidean distance of every sample to every neuron, shape ``(n_samples, n_neurons)``."""
-        X = self._check_fitted(X)
-        return cdist(X, self.weights_)
-
-    def score(self, X: object, y: object = None) -> float:
-        """Minus the total distortion (sum of Eq. 4.12 over the neurons), as ``KMeans.score``."""
-        X = self._check_fitted(X)
-        _, d2 = best_matching_units(X, self.weights_)
-        return -float(d2.sum())
