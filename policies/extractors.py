@@ -288,9 +288,32 @@ def _candidate_policy_kwargs(observation_space: spaces.Space, kwargs: dict[str, 
 
 
 class _CandidateActorCriticMixin:
-    """Shared ``_build`` logic: logits are the extractor's scores, value head on ``c``."""
+    """Shared construction and ``_build``: logits = the extractor's scores, value head on ``c``."""
 
     vf_arch: list[int]
+
+    def __init__(
+        self,
+        observation_space: spaces.Space,
+        action_space: spaces.Space,
+        lr_schedule: Any,
+        *args: Any,
+        vf_arch: list[int] | None = None,
+        **kwargs: Any,
+    ) -> None:
+        if not isinstance(action_space, spaces.Discrete):
+            raise ValueError(
+                f"{type(self).__name__} needs a Discrete(K) action space (action_type="
+                f"'candidate'), got {action_space}"
+            )
+        self.vf_arch = list(vf_arch) if vf_arch is not None else [64]
+        _candidate_policy_kwargs(observation_space, kwargs)
+        super().__init__(observation_space, action_space, lr_schedule, *args, **kwargs)
+
+    def _get_constructor_parameters(self) -> dict[str, Any]:
+        data = super()._get_constructor_parameters()
+        data["vf_arch"] = self.vf_arch
+        return data
 
     def _build_mlp_extractor(self) -> None:  # type: ignore[override]
         fe = self.features_extractor
@@ -321,29 +344,6 @@ class CandidateActorCriticPolicy(_CandidateActorCriticMixin, ActorCriticPolicy):
     scorer is the actor). Other arguments as SB3's ``ActorCriticPolicy``; ``net_arch`` is unused.
     """
 
-    def __init__(
-        self,
-        observation_space: spaces.Space,
-        action_space: spaces.Space,
-        lr_schedule: Any,
-        *args: Any,
-        vf_arch: list[int] | None = None,
-        **kwargs: Any,
-    ) -> None:
-        if not isinstance(action_space, spaces.Discrete):
-            raise ValueError(
-                f"{type(self).__name__} needs a Discrete(K) action space (action_type="
-                f"'candidate'), got {action_space}"
-            )
-        self.vf_arch = list(vf_arch) if vf_arch is not None else [64]
-        _candidate_policy_kwargs(observation_space, kwargs)
-        super().__init__(observation_space, action_space, lr_schedule, *args, **kwargs)
-
-    def _get_constructor_parameters(self) -> dict[str, Any]:
-        data = super()._get_constructor_parameters()
-        data["vf_arch"] = self.vf_arch
-        return data
-
 
 try:  # sb3-contrib is optional (MaskablePPO)
     from sb3_contrib.common.maskable.policies import MaskableActorCriticPolicy
@@ -354,28 +354,6 @@ if MaskableActorCriticPolicy is not None:
 
     class MaskableCandidateActorCriticPolicy(_CandidateActorCriticMixin, MaskableActorCriticPolicy):
         """The same scorer for sb3-contrib's ``MaskablePPO`` (masks via ``env.action_masks()``)."""
-
-        def __init__(
-            self,
-            observation_space: spaces.Space,
-            action_space: spaces.Space,
-            lr_schedule: Any,
-            *args: Any,
-            vf_arch: list[int] | None = None,
-            **kwargs: Any,
-        ) -> None:
-            if not isinstance(action_space, spaces.Discrete):
-                raise ValueError(
-                    f"{type(self).__name__} needs a Discrete(K) action space, got {action_space}"
-                )
-            self.vf_arch = list(vf_arch) if vf_arch is not None else [64]
-            _candidate_policy_kwargs(observation_space, kwargs)
-            super().__init__(observation_space, action_space, lr_schedule, *args, **kwargs)
-
-        def _get_constructor_parameters(self) -> dict[str, Any]:
-            data = super()._get_constructor_parameters()
-            data["vf_arch"] = self.vf_arch
-            return data
 
 else:  # pragma: no cover
     MaskableCandidateActorCriticPolicy = None  # type: ignore[assignment, misc]
