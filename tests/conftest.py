@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
+import ctypes.util
 import os
 from pathlib import Path
 
-# Headless rendering must be chosen before mujoco is imported anywhere.
-os.environ.setdefault("MUJOCO_GL", "osmesa")
+# Headless rendering must be chosen before mujoco is imported anywhere: OSMesa when Debian's
+# libosmesa6 is installed (CI installs it), else EGL (libegl1 + Mesa, present on most systems).
+if "MUJOCO_GL" not in os.environ:
+    os.environ["MUJOCO_GL"] = "osmesa" if ctypes.util.find_library("OSMesa") else "egl"
 os.environ.setdefault("PYOPENGL_PLATFORM", os.environ["MUJOCO_GL"])
 
 import pytest
