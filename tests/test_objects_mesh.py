@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import trimesh
+from _oracles import parity_inside
 
 from tactile_envs.objects import (
     MeshFileNotFoundError,
@@ -19,27 +20,6 @@ from tactile_envs.objects import (
 )
 
 HAVE_DECIMATION = importlib.util.find_spec("fast_simplification") is not None
-
-
-def parity_inside(vertices: np.ndarray, faces: np.ndarray, points: np.ndarray) -> np.ndarray:
-    """Brute-force inside test: crossings of the vertical ray above each point (odd = inside)."""
-    tri = vertices[faces]
-    ax, ay, az = tri[:, 0].T
-    bx, by, bz = tri[:, 1].T
-    cx, cy, cz = tri[:, 2].T
-    det = (bx - ax) * (cy - ay) - (cx - ax) * (by - ay)
-    out = np.zeros(len(points), dtype=bool)
-    for s in range(0, len(points), 50):
-        p = points[s : s + 50]
-        qx, qy = p[:, :1], p[:, 1:2]
-        with np.errstate(divide="ignore", invalid="ignore"):
-            wb = ((qx - ax) * (cy - ay) - (cx - ax) * (qy - ay)) / det
-            wc = ((bx - ax) * (qy - ay) - (qx - ax) * (by - ay)) / det
-            wa = 1 - wb - wc
-            z = wa * az + wb * bz + wc * cz
-        hit = (det != 0) & (wa >= 0) & (wb >= 0) & (wc >= 0)
-        out[s : s + 50] = (np.sum(hit & (z > p[:, 2:3]), axis=1) % 2) == 1
-    return out
 
 
 @pytest.fixture(scope="module")

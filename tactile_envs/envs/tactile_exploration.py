@@ -321,7 +321,7 @@ class TactileExplorationEnv(gym.Env):
             )
         obj = self._make_object(spec, scale)
         scene, executor = self._scene_for(obj, spec, scale)
-        pose = _yaw_pose(yaw, executor_default_position(scene) + np.array([*offset, 0.0]))
+        pose = _yaw_pose(yaw, _default_object_position() + np.array([*offset, 0.0]))
         set_object_pose(scene, pose)
         self._executor = executor
 
@@ -752,8 +752,8 @@ def _fibonacci_sphere(n: int) -> np.ndarray:
     return np.stack([np.cos(theta) * np.sin(phi), np.sin(theta) * np.sin(phi), np.cos(phi)], 1)
 
 
-def executor_default_position(scene: Any) -> np.ndarray:
-    """Default object position of the scene (where the arm reaches top and four sides)."""
+def _default_object_position() -> np.ndarray:
+    """Default object position (where the arm reaches the object's top and four sides)."""
     from tactile_envs.sim import DEFAULT_OBJECT_POSITION
 
     return np.asarray(DEFAULT_OBJECT_POSITION, dtype=np.float64)
