@@ -11,6 +11,11 @@ Actions are deterministic by default (argmax of the logits or Q-values; the mean
 continuous policy) and invalid candidates (``obs["candidate_mask"] == 0``) are never chosen,
 whatever the algorithm: the logits are masked here, not only inside the network.
 
+:class:`LearnedGraspPlanner` turns a ``TaskGrasp-v0`` model (one codebook grasp per episode) into a
+grasp planner for ``scripts/evaluate_grasp.py``: for a trial (mug, task, yaw) it builds the env's
+own observation and returns the chosen codebook grasp's record, so it is scored on the same trials
+and by the same physics as the SOM, k-means and nearest-neighbour planners.
+
 Models built on :class:`policies.extractors.CandidateSetExtractor` are size-agnostic: the shared
 per-candidate scorer and the adaptive grid pooling accept any K and R, so a model trained at
 K=32, R=16 can be run on an env with K=64, R=24 (``size_agnostic`` is then True). Any other
@@ -30,7 +35,7 @@ from gymnasium import spaces
 
 from .exploration import Policy
 
-__all__ = ["LearnedPolicy", "load_sb3_model", "read_manifest"]
+__all__ = ["LearnedGraspPlanner", "LearnedPolicy", "load_sb3_model", "read_manifest"]
 
 
 def _algos() -> dict[str, type]:
@@ -274,3 +279,70 @@ def _has_candidate_extractor(model: Any) -> bool:
         else getattr(policy, "features_extractor", None)
     )
     return isinstance(fe, CandidateSetExtractor) and fe.include_scores
+
+
+class LearnedGraspPlanner:
+    """A ``TaskGrasp-v0`` model as a grasp planner: trial -> 25-number grasp record (Eq. 4.5).
+
+    ``plan_trial({"mug": name, "task": name, "yaw": rad})`` resets a private ``TaskGraspEnv``
+    with those options (so the observation, psi^T one-hot, psi^O dims and the handle direction,
+    is exactly what the model saw in training), asks the policy for a codebook index and returns
+    that codebook grasp. The env is built with the codebook of the training manifest (the shipped
+    one by default); its size must equal the model's ``Discrete`` action space.
+    """
+
+    name = "learned"
+
+    def __init__(self, policy: LearnedPolicy, env_kwargs: dict[str, Any] | None = None) -> None:
+        from tactile_envs.envs.task_grasp import TaskGraspEnv
+
+        kwargs = dict(env_kwargs or {})
+        kwargs.pop("action_type", None)
+        kwargs.setdefault("mugs", "novel")
+        self.env = TaskGraspEnv(action_type="codebook", **kwargs)
+        model_space = policy.model.action_space
+        if not isinstance(model_space, spaces.Discrete) or model_space.n != self.env.action_space.n:
+            raise ValueError(
+                f"the model's action space {model_space} does not match the codebook's "
+                f"{self.env.action_space}: train it on TaskGrasp-v0 with the same codebook"
+            )
+        policy.check_observation_space(self.env.observation_space)
+        self.policy = policy
+
+    @classmethod
+    def load(
+        cls, path: str | os.PathLike, env_kwargs: dict[str, Any] | None = None, **kwargs: Any
+    ) -> LearnedGraspPlanner:
+        """Load a model (``NAME.zip`` / ``NAME.json``); env kwargs default to the manifest's.
+
+        The manifest's ``mugs`` (the training mugs) is replaced by ``env_kwargs``' (default
+        ``"novel"``): only the codebook and the task set matter for planning.
+        """
+        policy = LearnedPolicy.load(path, **kwargs)
+        manifest = policy.manifest or {}
+        if manifest.get("env_id") not in (None, "TaskGrasp-v0"):
+            raise ValueError(
+                f"{str(path)!r} was trained on {manifest['env_id']!r}, not TaskGrasp-v0"
+            )
+        base = {
+            k: v
+            for k, v in (manifest.get("env_kwargs") or {}).items()
+            if k in ("codebook", "tasks")
+        }
+        return cls(policy, {**base, **(env_kwargs or {})})
+
+    def choose_index(self, trial: dict[str, Any]) -> int:
+        """The codebook index the model picks for ``trial`` (mug, task, yaw)."""
+        options = {k: trial[k] for k in ("mug", "task", "yaw") if k in trial}
+        obs, _ = self.env.reset(seed=0, options=options)
+        return int(self.policy.act(obs))
+
+    def plan_trial(self, trial: dict[str, Any]) -> np.ndarray:
+        """The 25-number record of the chosen codebook grasp (task, dims, psi^G, gauges)."""
+        return np.asarray(self.env.codebook_records[self.choose_index(trial)], dtype=float).copy()
+
+    def close(self) -> None:
+        self.env.close()
+
+    def __repr__(self) -> str:
+        return f"LearnedGraspPlanner({self.policy!r}, codebook={self.env.action_space.n} grasps)"

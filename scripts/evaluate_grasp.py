@@ -8,7 +8,10 @@ Planners (all fitted on the same grasp training set, all asked the same queries)
   (:func:`tactile_envs.sim.grasp.preferred_approach`);
 * ``kmeans``: a flat k-means codebook with as many clusters as the SOM has leaves;
 * ``nearest``: the nearest training grasp (no clustering);
-* ``random``: a uniformly random representative grasp of the SOM codebook of the right task.
+* ``random``: a uniformly random representative grasp of the SOM codebook of the right task;
+* ``learned:PATH``: a stable-baselines3 model trained on ``TaskGrasp-v0`` by ``scripts/train.py``
+  (:class:`policies.learned.LearnedGraspPlanner`): it sees the env's observation of the trial and
+  picks one grasp of the codebook it was trained with.
 
 Every planner is run on the same trials (same mugs, tasks, yaws) in ``TaskGrasp-v0`` with raw
 actions (the chosen grasp's 14 kinematic numbers), so the physics and the scoring are identical.
@@ -92,6 +95,8 @@ def handle_direction(mug: str, yaw: float) -> np.ndarray:
 
 def plan(planner: Any, trial: dict[str, Any]) -> np.ndarray:
     """The 25-number grasp record a planner chooses for a trial (task, dims, approach query)."""
+    if hasattr(planner, "plan_trial"):  # a learned planner sees the env's own observation
+        return np.asarray(planner.plan_trial(trial), dtype=float)
     dims = make_object(trial["mug"]).dims
     approach = preferred_approach(trial["task"], handle_direction(trial["mug"], trial["yaw"]))
     cand = planner.select(trial["task"], dims, approach=approach, n_candidates=1)
@@ -112,8 +117,12 @@ def fit_planners(
             out[name] = NearestNeighbourGrasp().fit(dataset)
         elif name == "random":
             out[name] = RandomCodebookGrasp(random_state=seed).fit(codebook)
+        elif name.startswith("learned:"):
+            from policies.learned import LearnedGraspPlanner
+
+            out[name] = LearnedGraspPlanner.load(name.split(":", 1)[1])
         else:
-            raise ValueError(f"unknown planner {name!r}; choose from {PLANNERS}")
+            raise ValueError(f"unknown planner {name!r}; choose from {PLANNERS} or learned:PATH")
     return out
 
 
@@ -284,6 +293,19 @@ def grasp_figure(codebook: GraspCodebook, path: Path, seed: int, env_kwargs: dic
     return notes
 
 
+def _planner_name(value: str) -> str:
+    if value in PLANNERS:
+        return value
+    if value.startswith("learned:"):
+        path = Path(value.split(":", 1)[1])
+        if not (path.is_file() or path.with_suffix(".zip").is_file()):
+            raise argparse.ArgumentTypeError(f"no saved model at {str(path)!r} in {value!r}")
+        return value
+    raise argparse.ArgumentTypeError(
+        f"unknown planner {value!r}; choose from {', '.join(PLANNERS)} or learned:PATH"
+    )
+
+
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     p.add_argument("--trials", type=int, default=10, help="trials per novel mug and task")
@@ -291,7 +313,13 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--dataset", type=Path, default=assets_dir() / "grasps" / "dataset.npz")
     p.add_argument("--codebook", type=Path, default=assets_dir() / "grasps" / "codebook.npz")
-    p.add_argument("--planners", nargs="*", default=list(PLANNERS), choices=PLANNERS)
+    p.add_argument(
+        "--planners",
+        nargs="*",
+        default=list(PLANNERS),
+        type=_planner_name,
+        help=f"any of {', '.join(PLANNERS)}, learned:PATH (a TaskGrasp-v0 model)",
+    )
     p.add_argument("--disturbance-scale", type=float, default=2.0)
     p.add_argument("--curve-trials", type=int, default=0, help="0: no learning curve")
     p.add_argument("--figure", type=Path, default=None, help="PNG of the SOM's novel-mug grasps")

@@ -9,6 +9,13 @@ its name and the allowed ones, before anything is built.
     python scripts/train.py --config scripts/configs/exploration_smoke.yaml --seed 0
     python scripts/train.py --config scripts/configs/exploration_full.yaml \\
         --out assets/checkpoints --name exploration_ppo --n-timesteps 20000
+    python scripts/train.py --config scripts/configs/exploration_full.yaml \\
+        --init-from assets/checkpoints/exploration_ppo.zip --n-timesteps 60000 --name more
+
+``--init-from`` (rl-zoo3's ``--trained-agent``) starts from the weights and optimizer state of a
+saved model of the same algorithm and architecture and trains ``n_timesteps`` more; the
+learning-rate schedule starts again, and the manifest records the parent model's file, SHA-256
+and timesteps (``init_from``) and the total (``total_timesteps``).
 
 Outputs: ``OUT/NAME.zip`` (the SB3 model) and ``OUT/NAME.json`` (the manifest: command, seed,
 config, package versions, wall time, final evaluation against a random policy: final normalised
@@ -463,11 +470,14 @@ def train(
     verbose: int = 0,
     command: str | None = None,
     time_limit_s: float | None = None,
+    init_from: str | os.PathLike | None = None,
 ) -> TrainResult:
     """Train from a config; returns the manifest (also written to ``OUT/NAME.json``).
 
     ``time_limit_s`` stops training after that much wall time (a shared machine's budget); the
     manifest then records ``stopped_by_time_limit`` and the timesteps actually done.
+    ``init_from`` is a saved model (``.zip``) of the same algorithm and policy architecture to
+    continue from (see the module docstring).
     """
     import torch
 
@@ -487,6 +497,7 @@ def train(
     if time_limit_s is not None and not (np.isfinite(time_limit_s) and time_limit_s > 0):
         raise ValueError(f"time_limit_s must be a finite number > 0, got {time_limit_s!r}")
     torch.set_num_threads(1)
+    parent = _parent_model(init_from, cfg["algo"]) if init_from is not None else None
 
     algo_cls = ALGOS[cfg["algo"]]
     env_kwargs = dict(cfg["env_kwargs"])
@@ -508,6 +519,8 @@ def train(
         model = build_model(
             cfg, env, seed=seed, device=device, verbose=verbose, tensorboard_log=tb_dir
         )
+        if parent is not None:
+            _load_parent(model, parent)
         callbacks = []
         limit = _time_limit_callback(time_limit_s) if time_limit_s is not None else None
         if limit is not None:
@@ -570,13 +583,15 @@ def train(
         seed=seed,
         n_timesteps=cfg["n_timesteps"],
         num_timesteps_done=int(model.num_timesteps),
+        init_from=parent and {k: v for k, v in parent.items() if k != "resolved"},
+        total_timesteps=int(model.num_timesteps) + (parent["num_timesteps"] if parent else 0),
         time_limit_s=time_limit_s,
         stopped_by_time_limit=bool(limit is not None and limit.stopped),
         episodes_cut_by_touch_errors=touch_errors,
         wall_time_s=round(wall, 1),
         command=command
         or _equivalent_command(
-            config_path, env_id, seed, n_timesteps, out, name, log_dir, time_limit_s
+            config_path, env_id, seed, n_timesteps, out, name, log_dir, time_limit_s, init_from
         ),
         config_path=str(config_path),
         config=_jsonable(cfg),
@@ -594,6 +609,55 @@ def train(
     manifest["model_path"] = str(model_path)
     manifest["manifest_path"] = str(manifest_path)
     return manifest
+
+
+def _parent_model(path: str | os.PathLike, algo: str) -> dict[str, Any]:
+    """Facts of the model ``--init-from`` names; clear errors for a missing or foreign file."""
+    import zipfile
+
+    p = Path(path)
+    if not p.is_file():
+        raise FileNotFoundError(f"--init-from: no model file at {str(p)!r}")
+    try:
+        with zipfile.ZipFile(p) as zf:
+            data = json.loads(zf.read("data").decode())
+    except (zipfile.BadZipFile, KeyError, ValueError, UnicodeDecodeError):
+        raise ValueError(
+            f"--init-from: {str(p)!r} is not a stable-baselines3 model file (a .zip with 'data')"
+        ) from None
+    done = data.get("num_timesteps", 0)
+    info: dict[str, Any] = {
+        "path": str(p),
+        "sha256": _sha256(p),
+        "num_timesteps": int(done) if isinstance(done, int) else 0,
+        "resolved": p,
+    }
+    manifest = p.with_suffix(".json")
+    if manifest.is_file():
+        try:
+            m = json.loads(manifest.read_text())
+            info["num_timesteps"] = int(m.get("total_timesteps", m["num_timesteps_done"]))
+            info["command"] = m.get("command")  # how the parent itself was made
+            if m.get("init_from"):
+                info["parent"] = m["init_from"]  # the whole lineage
+            if m.get("algo") not in (None, algo):
+                raise ValueError(
+                    f"--init-from: {str(p)!r} is a {m['algo']!r} model, the config trains {algo!r}"
+                )
+        except (KeyError, TypeError, json.JSONDecodeError):
+            pass  # the model file itself is what counts
+    return info
+
+
+def _load_parent(model: Any, parent: dict[str, Any]) -> None:
+    """Copy the parent's policy (and optimizer) parameters into ``model``; shapes must match."""
+    try:
+        model.set_parameters(str(parent["resolved"]), exact_match=True, device=model.device)
+    except (RuntimeError, ValueError, KeyError) as exc:
+        raise ValueError(
+            f"--init-from: {parent['path']!r} does not match the config's algorithm and policy "
+            f"architecture ({type(exc).__name__}: {str(exc).splitlines()[0][:300]})"
+        ) from None
 
 
 def _has_tensorboard() -> bool:
@@ -770,6 +834,7 @@ def _equivalent_command(
     name: str,
     log_dir: Path,
     time_limit_s: float | None,
+    init_from: Any = None,
 ) -> str:
     """The ``scripts/train.py`` command line that repeats a :func:`train` call."""
     args = ["python", "scripts/train.py", "--config", str(config_path), "--env", env_id]
@@ -779,6 +844,8 @@ def _equivalent_command(
     args += ["--out", str(out), "--name", name, "--log-dir", str(log_dir)]
     if time_limit_s is not None:
         args += ["--time-limit-min", f"{time_limit_s / 60.0:g}"]
+    if init_from is not None:
+        args += ["--init-from", str(init_from)]
     return shlex.join(args)
 
 
@@ -802,6 +869,11 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--device", default="cpu")
     p.add_argument(
         "--time-limit-min", type=float, default=None, help="stop after this many minutes"
+    )
+    p.add_argument(
+        "--init-from",
+        default=None,
+        help="saved model (.zip) of the same algorithm and architecture to continue training",
     )
     p.add_argument("--no-progress", action="store_true")
     p.add_argument("--verbose", type=int, default=0)
@@ -828,6 +900,7 @@ def main(argv: list[str] | None = None) -> int:
         verbose=args.verbose,
         command=command,
         time_limit_s=None if args.time_limit_min is None else 60.0 * args.time_limit_min,
+        init_from=args.init_from,
     )
     fe = result["final_eval"]
     print(f"model: {result.model_path} ({result['model_bytes'] / 1024:.0f} KiB)")

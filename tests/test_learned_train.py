@@ -167,3 +167,79 @@ def test_smoke_training_beats_random_on_its_training_object(tmp_path: Path) -> N
     )
     assert learned_err.mean() < random_err.mean()
     assert learned_err.mean() < untrained_err.mean()
+
+
+def _tiny_settings(**over) -> dict:
+    s = _smoke_settings()
+    s.update(
+        n_timesteps=32,
+        n_steps=16,
+        batch_size=16,
+        n_epochs=1,
+        n_envs=1,
+        eval_freq=0,
+        save_freq=0,
+        final_eval_episodes=0,
+    )
+    s["env_kwargs"] = {**s["env_kwargs"], "R": 12, "K": 8, "touch_budget": 4}
+    s.update(over)
+    return s
+
+
+def test_init_from_continues_from_the_parent_weights(tmp_path: Path) -> None:
+    """``--init-from`` loads the parent's parameters exactly and records the lineage."""
+    import torch
+
+    cfg = _write(tmp_path, _tiny_settings())
+    parent = train_mod.train(cfg, seed=0, out=tmp_path / "a", name="a", progress=False)
+    # loading into a freshly built model (another seed, so other initial weights) copies them all
+    _, c = train_mod.load_config(cfg)
+    env = train_mod.make_env("TactileExploration-v0", c["env_kwargs"], n_envs=1, seed=0)
+    try:
+        fresh = train_mod.build_model(c, env, seed=7)
+        from stable_baselines3 import PPO
+
+        ref = PPO.load(parent.model_path, device="cpu").policy.state_dict()
+        before = fresh.policy.state_dict()
+        assert any(not torch.equal(before[k], ref[k]) for k in ref)
+        train_mod._load_parent(fresh, train_mod._parent_model(parent.model_path, "ppo"))
+        after = fresh.policy.state_dict()
+        assert all(torch.equal(after[k], ref[k]) for k in ref)
+    finally:
+        env.close()
+
+    child = train_mod.main(
+        [
+            "--config",
+            str(cfg),
+            "--out",
+            str(tmp_path / "b"),
+            "--name",
+            "b",
+            "--no-progress",
+            "--init-from",
+            str(parent.model_path),
+            "--log-dir",
+            str(tmp_path / "logs_b"),
+        ]
+    )
+    assert child == 0
+    m = json.loads((tmp_path / "b" / "b.json").read_text())
+    assert m["init_from"]["sha256"] == parent["model_sha256"]
+    assert m["init_from"]["num_timesteps"] == parent["num_timesteps_done"]
+    assert m["total_timesteps"] == parent["num_timesteps_done"] + m["num_timesteps_done"]
+    assert "--init-from" in m["command"]
+
+
+def test_init_from_bad_files_raise_clear_errors(tmp_path: Path) -> None:
+    cfg = _write(tmp_path, _tiny_settings())
+    with pytest.raises(FileNotFoundError, match="no model file"):
+        train_mod.train(cfg, out=tmp_path / "x", init_from=tmp_path / "missing.zip")
+    junk = tmp_path / "junk.zip"
+    junk.write_bytes(b"not a zip")
+    with pytest.raises(ValueError, match="not a stable-baselines3 model"):
+        train_mod.train(cfg, out=tmp_path / "x", init_from=junk)
+    # another architecture: the shipped 64-wide exploration model into the 32-wide tiny config
+    shipped = REPO / "assets" / "checkpoints" / "exploration_ppo.zip"
+    with pytest.raises(ValueError, match="does not match the config's algorithm and policy"):
+        train_mod.train(cfg, out=tmp_path / "x", init_from=shipped, progress=False)

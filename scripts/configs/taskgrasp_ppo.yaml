@@ -4,7 +4,7 @@
 #   python scripts/train.py --config scripts/configs/taskgrasp_ppo.yaml --seed 0
 TaskGrasp-v0:
   algo: ppo
-  n_timesteps: 4000
+  n_timesteps: 8000
   policy: MultiInputPolicy
   policy_kwargs:
     net_arch: [64, 64]
@@ -15,10 +15,10 @@ TaskGrasp-v0:
   eval_env_kwargs:
     mugs: novel
   eval_freq: 1000
-  n_eval_episodes: 6
+  n_eval_episodes: 12
   save_freq: 1000
-  final_eval_episodes: 6
-  learning_rate: 0.0003
+  final_eval_episodes: 12
+  learning_rate: 0.001
   n_steps: 64
   batch_size: 64
   n_epochs: 10

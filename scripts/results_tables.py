@@ -1,0 +1,271 @@
+"""Markdown tables of exploration results from one or more ``scripts/evaluate.py`` runs.
+
+Reads the ``runs.csv`` of each evaluation folder (one row per run and touch) and prints, per
+metric, mean +- std over seeds at the chosen touch counts (after the initial touches), one row per
+object x policy, and a table of how many touches each policy needs to reach a reference policy's
+error at its last touch count (thesis question of issue #7: does a learned agent reach the
+multi-fidelity sampler's 50-touch error in fewer touches?). Several folders can be combined, e.g.
+a 50-touch run of most policies and a 20-touch run of the slow oracle with the same seeds: the
+same seeds give the same placements, so their rows line up. A (policy, object, seed) found in two
+folders is an error (the tables would otherwise silently mix runs).
+
+    python scripts/results_tables.py outputs/eval_learned/budget50 outputs/eval_learned/oracle20 \\
+        --steps 0 10 20 50 --reference multi_fidelity --out docs/results_learned_tables.md
+
+The touch counts are policy touches: step 0 is the state after the initial touches (the first
+row of each run in ``runs.csv``). Distances are the env's normalised ones (divided by the object's
+bounding-box diagonal).
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import math
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["load_runs", "metric_table", "reach_table", "main"]
+
+METRIC_TITLES = {
+    "chamfer_norm": "Normalised Chamfer distance (lower is better)",
+    "hausdorff_norm": "Normalised Hausdorff distance (Eq. 3.35; lower is better)",
+    "featured_hausdorff_norm": "Normalised featured-area Hausdorff distance (lower is better)",
+    "fscore": "F-score (higher is better)",
+    "iou": "Volumetric IoU (higher is better)",
+}
+
+#: runs[(policy, object)][seed] = {metric: curve (steps,)}
+Runs = dict[tuple[str, str], dict[int, dict[str, np.ndarray]]]
+
+
+def _object_label(obj: str) -> str:
+    """A mesh path's stem (``../meshes/bunny.obj`` -> ``bunny``); a built-in name as it is."""
+    p = Path(obj)
+    return p.stem if p.suffix else obj
+
+
+def load_runs(folders: Sequence[str | Path], noise: float = 0.0) -> Runs:
+    """Curves per (policy, object) and seed from the ``runs.csv`` of each folder.
+
+    Raises ``FileNotFoundError`` for a folder without ``runs.csv`` and ``ValueError`` naming the
+    file and the problem for a malformed one or a run present in two folders.
+    """
+    runs: Runs = {}
+    origin: dict[tuple[str, str, int], Path] = {}
+    for folder in folders:
+        path = Path(folder)
+        path = path if path.suffix == ".csv" else path / "runs.csv"
+        if not path.is_file():
+            raise FileNotFoundError(f"no evaluate.py output at {str(path)!r}")
+        rows: dict[tuple[str, str, int], list[dict[str, str]]] = {}
+        with open(path, newline="") as f:
+            reader = csv.DictReader(f)
+            need = {"policy", "object", "seed", "noise", "step"}
+            missing = need - set(reader.fieldnames or ())
+            if missing:
+                raise ValueError(f"{path}: not an evaluate.py runs.csv (lacks {sorted(missing)})")
+            for row in reader:
+                try:
+                    if not math.isclose(float(row["noise"]), noise, abs_tol=1e-12):
+                        continue
+                    key = (row["policy"], _object_label(row["object"]), int(row["seed"]))
+                except ValueError:
+                    raise ValueError(f"{path}: bad seed or noise in row {row}") from None
+                rows.setdefault(key, []).append(row)
+        for key, rs in rows.items():
+            if key in origin:
+                raise ValueError(
+                    f"run {key} is in both {str(origin[key])!r} and {str(path)!r}; give each "
+                    "(policy, object, seed) once"
+                )
+            origin[key] = path
+            rs.sort(key=lambda r: int(r["step"]))
+            curves = {}
+            for metric in METRIC_TITLES:
+                if metric in rs[0]:
+                    curves[metric] = np.array(
+                        [float(r[metric]) if r[metric] != "" else np.nan for r in rs]
+                    )
+            runs.setdefault(key[:2], {})[key[2]] = curves
+    if not runs:
+        raise ValueError(f"no runs with noise {noise} in {[str(f) for f in folders]}")
+    return runs
+
+
+def _stack(per_seed: dict[int, dict[str, np.ndarray]], metric: str) -> tuple[list[int], list]:
+    seeds = sorted(per_seed)
+    return seeds, [per_seed[s][metric] for s in seeds]
+
+
+def _cell(curves: list[np.ndarray], step: int) -> tuple[float, float] | None:
+    if any(len(c) <= step for c in curves):
+        return None
+    vals = np.array([c[step] for c in curves])
+    return float(vals.mean()), float(vals.std())
+
+
+def _ordered(runs: Runs, policies: Sequence[str] | None) -> list[tuple[str, str]]:
+    objects = list(dict.fromkeys(o for _, o in runs))
+    pols = list(policies) if policies else list(dict.fromkeys(p for p, _ in runs))
+    return [(p, o) for o in objects for p in pols if (p, o) in runs]
+
+
+def metric_table(
+    runs: Runs,
+    metric: str,
+    steps: Sequence[int],
+    policies: Sequence[str] | None = None,
+    labels: dict[str, str] | None = None,
+) -> str:
+    """Markdown table: object | policy | mean +- std at each step ("—" past a run's budget).
+
+    The best mean per object and step is in bold.
+    """
+    labels = labels or {}
+    keys = _ordered(runs, policies)
+    cells = {k: [_cell(_stack(runs[k], metric)[1], s) for s in steps] for k in keys}
+    lower_better = metric not in ("fscore", "iou")
+    best: dict[tuple[str, int], float] = {}
+    for (_, obj), row in cells.items():
+        for j, c in enumerate(row):
+            if c is not None:
+                cur = best.get((obj, j))
+                better = cur is None or (c[0] < cur if lower_better else c[0] > cur)
+                best[(obj, j)] = c[0] if better else cur
+    lines = [
+        "| object | policy | " + " | ".join(str(s) for s in steps) + " |",
+        "|---|---|" + "---|" * len(steps),
+    ]
+    for (pol, obj), row in cells.items():
+        out = []
+        for j, c in enumerate(row):
+            if c is None:
+                out.append("—")
+                continue
+            txt = f"{c[0]:.4f} ± {c[1]:.4f}"
+            if j > 0 and math.isclose(c[0], best[(obj, j)]) and len(keys) > 1:
+                txt = f"**{txt}**"
+            out.append(txt)
+        lines.append(f"| {obj} | {labels.get(pol, pol)} | " + " | ".join(out) + " |")
+    return "\n".join(lines)
+
+
+def first_reach(curve: np.ndarray, target: float) -> int | None:
+    """The first step at which ``curve <= target`` (None if never)."""
+    hit = np.flatnonzero(np.asarray(curve) <= target)
+    return int(hit[0]) if hit.size else None
+
+
+def reach_table(
+    runs: Runs,
+    reference: str,
+    policies: Sequence[str] | None = None,
+    metric: str = "chamfer_norm",
+    labels: dict[str, str] | None = None,
+) -> str:
+    """Touches each policy needs to reach ``reference``'s error at the reference's last step.
+
+    Two ways: on the mean curve over seeds against the reference's mean, and per seed against
+    that seed's own reference value (same placement). "—" means never within the run's budget.
+    """
+    labels = labels or {}
+    objects = list(dict.fromkeys(o for _, o in runs))
+    pols = [
+        p
+        for p in (policies or dict.fromkeys(p for p, _ in runs))
+        if any((p, o) in runs for o in objects)
+    ]
+    fmt = lambda v: "—" if v is None else str(v)  # noqa: E731
+    head = f"| object | {reference} at last step |"
+    sep = "|---|---|"
+    for p in pols:
+        head += f" {labels.get(p, p)}: mean curve | per seed |"
+        sep += "---|---|"
+    lines = [head, sep]
+    for obj in objects:
+        if (reference, obj) not in runs:
+            raise ValueError(f"reference policy {reference!r} has no runs on {obj!r}")
+        ref = runs[(reference, obj)]
+        ref_seeds, ref_curves = _stack(ref, metric)
+        last = min(len(c) for c in ref_curves) - 1
+        ref_mean = float(np.mean([c[last] for c in ref_curves]))
+        row = f"| {obj} | {ref_mean:.4f} (step {last}) |"
+        for p in pols:
+            if (p, obj) not in runs:
+                row += " | |"
+                continue
+            seeds, curves = _stack(runs[(p, obj)], metric)
+            n = min(len(c) for c in curves)
+            mean_curve = np.mean([c[:n] for c in curves], axis=0)
+            per_seed = [
+                fmt(first_reach(runs[(p, obj)][s][metric], ref[s][metric][last]))
+                for s in seeds
+                if s in ref
+            ]
+            row += f" {fmt(first_reach(mean_curve, ref_mean))} | {', '.join(per_seed)} |"
+        lines.append(row)
+    return "\n".join(lines)
+
+
+def _labels(pairs: Sequence[str]) -> dict[str, str]:
+    out = {}
+    for item in pairs:
+        if "=" not in item:
+            raise ValueError(f"--label must be POLICY=TEXT, got {item!r}")
+        k, v = item.split("=", 1)
+        out[k] = v
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
+    p.add_argument("folders", nargs="+", help="evaluate.py output folders (or runs.csv files)")
+    p.add_argument("--steps", type=int, nargs="+", default=[0, 10, 20, 50])
+    p.add_argument(
+        "--metrics",
+        nargs="+",
+        default=["chamfer_norm", "hausdorff_norm"],
+        choices=sorted(METRIC_TITLES),
+    )
+    p.add_argument("--policies", nargs="+", default=None, help="row order (default: as found)")
+    p.add_argument("--reference", default=None, help="policy for the touches-to-reach table")
+    p.add_argument("--label", nargs="*", default=[], help="POLICY=TEXT row labels")
+    p.add_argument("--noise", type=float, default=0.0)
+    p.add_argument("--out", type=Path, default=None, help="also write the tables here (atomic)")
+    a = p.parse_args(argv)
+    if any(s < 0 for s in a.steps):
+        p.error(f"--steps must be >= 0, got {a.steps}")
+    try:
+        runs = load_runs(a.folders, a.noise)
+        labels = _labels(a.label)
+        parts = []
+        for metric in a.metrics:
+            parts.append(f"### {METRIC_TITLES[metric]}\n\n")
+            parts.append(metric_table(runs, metric, a.steps, a.policies, labels) + "\n\n")
+        if a.reference:
+            parts.append(
+                f"### Touches to reach {a.reference}'s error at its last touch count "
+                "(normalised Chamfer)\n\n"
+            )
+            others = [pol for pol in (a.policies or []) if pol != a.reference] or None
+            if others is None:
+                others = [pol for pol in dict.fromkeys(q for q, _ in runs) if pol != a.reference]
+            parts.append(reach_table(runs, a.reference, others, labels=labels) + "\n")
+    except (FileNotFoundError, ValueError) as exc:
+        print(f"results_tables.py: {exc}", file=sys.stderr)
+        return 2
+    text = "".join(parts)
+    print(text, end="")
+    if a.out is not None:
+        from tactile_envs.io import atomic_write_text
+
+        atomic_write_text(a.out, text)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,90 @@
+"""policies.learned.LearnedGraspPlanner: a TaskGrasp-v0 model as a planner of evaluate_grasp.py."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from policies.learned import LearnedGraspPlanner, LearnedPolicy
+from tactile_envs.envs.task_grasp import TaskGraspEnv
+from tactile_envs.objects import NOVEL_MUGS
+from tactile_envs.sim.grasp import TASK_NAMES
+from tactile_scripts import evaluate_grasp
+from tactile_scripts import train as train_mod
+
+REPO = Path(__file__).resolve().parent.parent
+CONFIG = REPO / "scripts" / "configs" / "taskgrasp_ppo.yaml"
+
+
+@pytest.fixture(scope="module")
+def untrained(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """An untrained PPO of the TaskGrasp config, saved with a manifest like train.py's."""
+    env_id, cfg = train_mod.load_config(CONFIG)
+    env = train_mod.make_env(env_id, cfg["env_kwargs"], n_envs=1, seed=0)
+    try:
+        model = train_mod.build_model(cfg, env, seed=3)
+    finally:
+        env.close()
+    out = tmp_path_factory.mktemp("tg")
+    model.save(out / "tg.zip")
+    (out / "tg.json").write_text(
+        json.dumps({"algo": "ppo", "env_id": env_id, "env_kwargs": cfg["env_kwargs"]})
+    )
+    return out / "tg.zip"
+
+
+def test_plans_the_codebook_grasp_the_policy_picks_in_the_env(untrained: Path) -> None:
+    planner = LearnedGraspPlanner.load(untrained)
+    policy = LearnedPolicy.load(untrained)
+    env = TaskGraspEnv(mugs="novel")
+    try:
+        # different tasks and handle directions give the policy different observations
+        trials = evaluate_grasp.make_trials(NOVEL_MUGS, TASK_NAMES, 2, seed=4)
+        picked = set()
+        for tr in trials:
+            obs, _ = env.reset(seed=0, options=tr)
+            idx = policy.act(obs)
+            assert planner.choose_index(tr) == idx
+            np.testing.assert_array_equal(planner.plan_trial(tr), env.codebook_records[idx])
+            picked.add(idx)
+        assert len(picked) >= 2, picked
+    finally:
+        env.close()
+        planner.close()
+
+
+def test_evaluate_grasp_scores_it_like_the_env_scores_the_index(untrained: Path) -> None:
+    """The raw-action path of evaluate_grasp and the env's codebook action give the same grasp."""
+    name = f"learned:{untrained}"
+    planners = evaluate_grasp.fit_planners(None, None, 0, (name,))
+    trials = evaluate_grasp.make_trials(NOVEL_MUGS[:1], TASK_NAMES, 1, seed=2)
+    res = evaluate_grasp.evaluate(planners, trials, workers=1, env_kwargs={"mugs": "novel"})
+    env = TaskGraspEnv(mugs="novel")
+    try:
+        for tr, r in zip(trials, res[name]):
+            env.reset(seed=0, options=tr)
+            _, reward, _, _, info = env.step(planners[name].choose_index(tr))
+            assert r["reward"] == pytest.approx(reward, abs=1e-9)
+            assert r["success"] == info["is_success"]
+    finally:
+        env.close()
+
+
+def test_bad_models_and_names_raise_clear_errors(tmp_path: Path, untrained: Path) -> None:
+    shipped = REPO / "assets" / "checkpoints" / "exploration_ppo.zip"
+    with pytest.raises(ValueError, match="'TactileExploration-v0', not TaskGrasp-v0"):
+        LearnedGraspPlanner.load(shipped)
+    with pytest.raises(ValueError, match="no saved model"):
+        LearnedGraspPlanner.load(tmp_path / "none.zip")
+    # a model of another codebook size cannot index this codebook
+    with pytest.raises(ValueError, match="does not match the codebook"):
+        LearnedGraspPlanner(
+            LearnedPolicy.load(untrained), {"codebook": TaskGraspEnv().codebook_records[:5]}
+        )
+    with pytest.raises(SystemExit):
+        evaluate_grasp.main(["--planners", f"learned:{tmp_path / 'missing.zip'}"])
+    with pytest.raises(ValueError, match="learned:PATH"):
+        evaluate_grasp.fit_planners(None, None, 0, ("bogus",))
