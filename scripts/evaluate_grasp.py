@@ -11,7 +11,11 @@ Planners (all fitted on the same grasp training set, all asked the same queries)
 * ``random``: a uniformly random representative grasp of the SOM codebook of the right task;
 * ``learned:PATH``: a stable-baselines3 model trained on ``TaskGrasp-v0`` by ``scripts/train.py``
   (:class:`policies.learned.LearnedGraspPlanner`): it sees the env's observation of the trial and
-  picks one grasp of the codebook it was trained with.
+  picks one grasp of the codebook it was trained with;
+* ``oracle`` (not run by default): the codebook in hindsight, the upper bound of any planner that
+  picks one grasp of the SOM codebook. Every codebook grasp of the trial's task is executed on the
+  trial (nearest approach directions first, stopping at the first success); the trial counts as a
+  success if any grasp succeeds. Its ``attempts`` column says how many grasps that took.
 
 Every planner is run on the same trials (same mugs, tasks, yaws) in ``TaskGrasp-v0`` with raw
 actions (the chosen grasp's 14 kinematic numbers), so the physics and the scoring are identical.
@@ -58,6 +62,8 @@ from tactile_envs.sim.grasp import (
 )
 
 PLANNERS = ("som", "kmeans", "nearest", "random")
+#: Planners that are run only when named (costly).
+EXTRA_PLANNERS = ("oracle",)
 
 
 def wilson_interval(successes: int, n: int, z: float = 1.959964) -> tuple[float, float]:
@@ -117,13 +123,45 @@ def fit_planners(
             out[name] = NearestNeighbourGrasp().fit(dataset)
         elif name == "random":
             out[name] = RandomCodebookGrasp(random_state=seed).fit(codebook)
+        elif name == "oracle":
+            out[name] = CodebookOracle(codebook)
         elif name.startswith("learned:"):
             from policies.learned import LearnedGraspPlanner
 
             out[name] = LearnedGraspPlanner.load(name.split(":", 1)[1])
         else:
-            raise ValueError(f"unknown planner {name!r}; choose from {PLANNERS} or learned:PATH")
+            raise ValueError(
+                f"unknown planner {name!r}; choose from {PLANNERS + EXTRA_PLANNERS} or learned:PATH"
+            )
     return out
+
+
+class CodebookOracle:
+    """Every codebook grasp of the task, in the order of :meth:`ranked_records` (hindsight)."""
+
+    name = "oracle"
+
+    def __init__(self, codebook: GraspCodebook) -> None:
+        self.codebook = codebook
+
+    def ranked_records(self, trial: dict[str, Any]) -> list[np.ndarray]:
+        """All leaves of the trial's task: nearest approach direction first, then by dims."""
+        dims = make_object(trial["mug"]).dims
+        approach = preferred_approach(trial["task"], handle_direction(trial["mug"], trial["yaw"]))
+        every = 10**6
+        n_all = len(self.codebook.select(trial["task"], dims, None, n_candidates=every))
+        seen: set[int] = set()
+        out: list[np.ndarray] = []
+        k = 0
+        while len(out) < n_all:
+            k += 1
+            for cand in self.codebook.select(
+                trial["task"], dims, approach=approach, n_candidates=every, n_directions=k
+            ):
+                if cand.leaf_index not in seen:
+                    seen.add(cand.leaf_index)
+                    out.append(np.asarray(cand.record, dtype=float))
+        return out
 
 
 _ENV: TaskGraspEnv | None = None
@@ -148,6 +186,36 @@ def _run_trial(job: tuple[dict[str, Any], np.ndarray]) -> dict[str, Any]:
     }
 
 
+def _run_oracle_trial(job: tuple[dict[str, Any], list[np.ndarray]]) -> dict[str, Any]:
+    trial, records = job
+    best: dict[str, Any] | None = None
+    attempts = 0
+    for rec in records:
+        r = _run_trial((trial, rec))
+        attempts += 1
+        if best is None or r["reward"] > best["reward"]:
+            best = r
+        if r["success"]:
+            break
+    assert best is not None
+    return {**best, "attempts": attempts}
+
+
+def run_oracle(
+    oracle: CodebookOracle,
+    trials: list[dict[str, Any]],
+    workers: int,
+    env_kwargs: dict[str, Any],
+) -> list[dict[str, Any]]:
+    """:class:`CodebookOracle` on each trial (the best grasp's result and the attempts used)."""
+    jobs = [(tr, oracle.ranked_records(tr)) for tr in trials]
+    if workers <= 1:
+        _init_worker(env_kwargs)
+        return [_run_oracle_trial(j) for j in jobs]
+    with mp.get_context("spawn").Pool(workers, _init_worker, (env_kwargs,)) as pool:
+        return pool.map(_run_oracle_trial, jobs, chunksize=1)
+
+
 def run_trials(
     jobs: list[tuple[dict[str, Any], np.ndarray]], workers: int, env_kwargs: dict[str, Any]
 ) -> list[dict[str, Any]]:
@@ -169,6 +237,8 @@ def evaluate(
     env_kwargs = dict(env_kwargs or {})
     jobs, owner = [], []
     for name, planner in planners.items():
+        if isinstance(planner, CodebookOracle):
+            continue
         for tr in trials:
             jobs.append((tr, plan(planner, tr)))
             owner.append(name)
@@ -176,6 +246,9 @@ def evaluate(
     out: dict[str, list[dict[str, Any]]] = {n: [] for n in planners}
     for n, r in zip(owner, res):
         out[n].append(r)
+    for name, planner in planners.items():
+        if isinstance(planner, CodebookOracle):
+            out[name] = run_oracle(planner, trials, workers, env_kwargs)
     return out
 
 
@@ -294,7 +367,7 @@ def grasp_figure(codebook: GraspCodebook, path: Path, seed: int, env_kwargs: dic
 
 
 def _planner_name(value: str) -> str:
-    if value in PLANNERS:
+    if value in PLANNERS + EXTRA_PLANNERS:
         return value
     if value.startswith("learned:"):
         path = Path(value.split(":", 1)[1])
@@ -302,7 +375,8 @@ def _planner_name(value: str) -> str:
             raise argparse.ArgumentTypeError(f"no saved model at {str(path)!r} in {value!r}")
         return value
     raise argparse.ArgumentTypeError(
-        f"unknown planner {value!r}; choose from {', '.join(PLANNERS)} or learned:PATH"
+        f"unknown planner {value!r}; choose from {', '.join(PLANNERS + EXTRA_PLANNERS)} or "
+        "learned:PATH"
     )
 
 
@@ -318,7 +392,8 @@ def main(argv: list[str] | None = None) -> int:
         nargs="*",
         default=list(PLANNERS),
         type=_planner_name,
-        help=f"any of {', '.join(PLANNERS)}, learned:PATH (a TaskGrasp-v0 model)",
+        help=f"any of {', '.join(PLANNERS + EXTRA_PLANNERS)}, learned:PATH (a TaskGrasp-v0 "
+        "model); default: " + " ".join(PLANNERS),
     )
     p.add_argument("--disturbance-scale", type=float, default=2.0)
     p.add_argument("--curve-trials", type=int, default=0, help="0: no learning curve")
@@ -338,6 +413,10 @@ def main(argv: list[str] | None = None) -> int:
         f"(codebook: {codebook.n_leaves} grasps; disturbance {a.disturbance_scale} x weight)"
     )
     print(summary_table(trials, results))
+    for name, res in results.items():
+        if res and "attempts" in res[0]:
+            att = np.array([r["attempts"] for r in res])
+            print(f"{name}: {att.sum()} grasps executed, {att.mean():.1f} per trial")
     if a.curve_trials:
         curve = learning_curve(codebook, a.curve_trials, a.seed, a.workers, env_kwargs)
         for key, succ in curve.items():

@@ -37,3 +37,27 @@ def test_som_planner_beats_random_codebook_grasps_on_novel_mugs():
     rnd = np.array([r["success"] for r in res["random"]])
     assert som.sum() >= 8, som
     assert som.sum() > rnd.sum() + 3, (som, rnd)
+
+
+def test_codebook_oracle_tries_every_task_grasp_and_bounds_the_som():
+    from tactile_scripts.evaluate_grasp import CodebookOracle, plan
+
+    codebook = GraspCodebook.load(assets_dir() / "grasps" / "codebook.npz")
+    oracle = fit_planners(None, codebook, seed=0, names=("oracle",))["oracle"]
+    assert isinstance(oracle, CodebookOracle)
+    trials = make_trials(NOVEL_MUGS, TASK_NAMES, 1, seed=1)
+    for tr in trials:
+        recs = np.array(oracle.ranked_records(tr))
+        # a record starts with the task one-hot psi^T (Eq. 4.5)
+        one_hot = np.eye(2)[codebook.task_names.index(tr["task"])]
+        n_task = int(np.all(codebook.leaf_records[:, :2] == one_hot, axis=1).sum())
+        assert len(recs) == n_task and len(np.unique(recs, axis=0)) == n_task  # each leaf once
+        np.testing.assert_array_equal(recs[0], plan(codebook, tr))  # the SOM's own choice first
+    # on the same trials the oracle succeeds wherever the SOM does, at its first attempt
+    res = evaluate(
+        {"som": codebook, "oracle": oracle}, trials[:2], workers=1, env_kwargs={"mugs": "novel"}
+    )
+    for s, o in zip(res["som"], res["oracle"]):
+        assert o["success"] >= s["success"]
+        if s["success"]:
+            assert o["attempts"] == 1 and o["reward"] == s["reward"]

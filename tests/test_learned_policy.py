@@ -40,8 +40,18 @@ def test_checkpoint_is_small_and_its_manifest_reproducible(manifest: dict) -> No
     assert manifest["command"].startswith("python scripts/train.py --config scripts/configs/")
     assert isinstance(manifest["seed"], int)
     assert manifest["algo"] in ("ppo", "maskable_ppo", "dqn", "sac", "a2c")
-    assert manifest["num_timesteps_done"] >= manifest["n_timesteps"]
+    # trained to the end, or stopped by the wall-clock limit the manifest records
+    assert manifest["num_timesteps_done"] >= manifest["n_timesteps"] or (
+        manifest["stopped_by_time_limit"] and manifest["time_limit_s"] > 0
+    )
     assert (REPO / manifest["config_path"]).is_file()
+    parent = manifest.get("init_from")
+    if parent:  # continued from an earlier run: the lineage can be repeated command by command
+        assert parent["command"].startswith("python scripts/train.py --config scripts/configs/")
+        assert len(parent["sha256"]) == 64
+        assert (
+            manifest["total_timesteps"] == parent["num_timesteps"] + manifest["num_timesteps_done"]
+        )
     for obj in ("duck", "bunny", "spot"):  # held out for evaluation
         assert obj not in json.dumps(manifest["env_kwargs"]["object"])
 
