@@ -256,7 +256,8 @@ def summary_table(trials: list[dict[str, Any]], results: dict[str, list[dict[str
     """Success rate [95% Wilson CI] per mug x task and overall, one column per planner."""
     cells = sorted({(t["mug"], t["task"]) for t in trials}, key=lambda c: (c[0], c[1]))
     names = list(results)
-    head = f"{'mug':16s} {'task':15s}" + "".join(f"{n:>26s}" for n in names)
+    width = {n: max(26, len(n) + 2) for n in names}
+    head = f"{'mug':16s} {'task':15s}" + "".join(f"{n:>{width[n]}s}" for n in names)
     lines = [head, "-" * len(head)]
 
     def fmt(succ: list[bool]) -> str:
@@ -267,11 +268,13 @@ def summary_table(trials: list[dict[str, Any]], results: dict[str, list[dict[str
     for mug, task in cells:
         idx = [i for i, t in enumerate(trials) if t["mug"] == mug and t["task"] == task]
         row = f"{mug:16s} {task:15s}"
-        row += "".join(f"{fmt([results[n][i]['success'] for i in idx]):>26s}" for n in names)
+        row += "".join(
+            f"{fmt([results[n][i]['success'] for i in idx]):>{width[n]}s}" for n in names
+        )
         lines.append(row)
     lines.append("-" * len(head))
     row = f"{'all':16s} {'both':15s}"
-    row += "".join(f"{fmt([r['success'] for r in results[n]]):>26s}" for n in names)
+    row += "".join(f"{fmt([r['success'] for r in results[n]]):>{width[n]}s}" for n in names)
     lines.append(row)
     return "\n".join(lines)
 

@@ -170,7 +170,8 @@ def reach_table(
     """Touches each policy needs to reach ``reference``'s error at the reference's last step.
 
     Two ways: on the mean curve over seeds against the reference's mean, and per seed against
-    that seed's own reference value (same placement). "—" means never within the run's budget.
+    that seed's own reference value (same placement): the list of touch counts for fewer than 5
+    seeds, else how many seeds got there and their median. "—" means never within the budget.
     """
     labels = labels or {}
     objects = list(dict.fromkeys(o for _, o in runs))
@@ -202,13 +203,23 @@ def reach_table(
             n = min(len(c) for c in curves)
             mean_curve = np.mean([c[:n] for c in curves], axis=0)
             per_seed = [
-                fmt(first_reach(runs[(p, obj)][s][metric], ref[s][metric][last]))
+                first_reach(runs[(p, obj)][s][metric], ref[s][metric][last])
                 for s in seeds
                 if s in ref
             ]
-            row += f" {fmt(first_reach(mean_curve, ref_mean))} | {', '.join(per_seed)} |"
+            row += f" {fmt(first_reach(mean_curve, ref_mean))} | {_per_seed_text(per_seed)} |"
         lines.append(row)
     return "\n".join(lines)
+
+
+def _per_seed_text(hits: list[int | None]) -> str:
+    """``"k/N, median m"`` (runs that got there, median touches among them) or the list if N < 5."""
+    if len(hits) < 5:
+        return ", ".join("—" if h is None else str(h) for h in hits)
+    got = [h for h in hits if h is not None]
+    if not got:
+        return f"0/{len(hits)}"
+    return f"{len(got)}/{len(hits)}, median {float(np.median(got)):g}"
 
 
 def _labels(pairs: Sequence[str]) -> dict[str, str]:

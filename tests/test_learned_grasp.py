@@ -88,3 +88,27 @@ def test_bad_models_and_names_raise_clear_errors(tmp_path: Path, untrained: Path
         evaluate_grasp.main(["--planners", f"learned:{tmp_path / 'missing.zip'}"])
     with pytest.raises(ValueError, match="learned:PATH"):
         evaluate_grasp.fit_planners(None, None, 0, ("bogus",))
+
+
+SHIPPED = REPO / "assets" / "checkpoints" / "taskgrasp_ppo.zip"
+
+
+def test_shipped_taskgrasp_agent_beats_random_codebook_grasps_on_novel_mugs() -> None:
+    """The shipped PPO agent (trained on the training mugs) vs random grasps of the right task.
+
+    Same 18 trials (3 novel mugs x 2 tasks x 3 yaws), executed in MuJoCo (measured: 12 vs 3).
+    The full 120-trial comparison is in the README (learned 71/120, random 19/120).
+    """
+    from policies.som import GraspCodebook
+    from tactile_envs._paths import assets_dir
+
+    codebook = GraspCodebook.load(assets_dir() / "grasps" / "codebook.npz")
+    name = f"learned:{SHIPPED}"
+    planners = evaluate_grasp.fit_planners(None, codebook, 0, (name, "random"))
+    trials = evaluate_grasp.make_trials(NOVEL_MUGS, TASK_NAMES, 3, seed=1)
+    res = evaluate_grasp.evaluate(planners, trials, workers=1, env_kwargs={"mugs": "novel"})
+    learned = np.array([r["success"] for r in res[name]])
+    rnd = np.array([r["success"] for r in res["random"]])
+    print(f"successes on 18 novel-mug trials: learned {learned.sum()}, random {rnd.sum()}")
+    assert learned.sum() >= rnd.sum() + 5, (learned, rnd)
+    assert learned.sum() >= 9, learned

@@ -1,4 +1,4 @@
-"""policies.learned.LearnedPolicy on the shipped exploration checkpoint."""
+"""policies.learned.LearnedPolicy on the shipped checkpoints (one per env)."""
 
 from __future__ import annotations
 
@@ -34,9 +34,21 @@ def env(manifest: dict) -> gym.Env:
     e.close()
 
 
-def test_checkpoint_is_small_and_its_manifest_reproducible(manifest: dict) -> None:
-    assert CHECKPOINT.stat().st_size < 2 * 1024 * 1024
-    assert manifest["model_sha256"] == hashlib.sha256(CHECKPOINT.read_bytes()).hexdigest()
+#: One shipped checkpoint per env (issue #7), each with the manifest train.py wrote.
+CHECKPOINTS = {
+    "TactileExploration-v0": CHECKPOINT,
+    "TaskGrasp-v0": REPO / "assets" / "checkpoints" / "taskgrasp_ppo.zip",
+}
+
+
+@pytest.mark.parametrize("env_id", sorted(CHECKPOINTS))
+def test_checkpoint_is_small_and_its_manifest_reproducible(env_id: str) -> None:
+    path = CHECKPOINTS[env_id]
+    manifest = read_manifest(path)
+    assert manifest is not None, f"no manifest beside {path}"
+    assert manifest["env_id"] == env_id
+    assert path.stat().st_size < 2 * 1024 * 1024
+    assert manifest["model_sha256"] == hashlib.sha256(path.read_bytes()).hexdigest()
     assert manifest["command"].startswith("python scripts/train.py --config scripts/configs/")
     assert isinstance(manifest["seed"], int)
     assert manifest["algo"] in ("ppo", "maskable_ppo", "dqn", "sac", "a2c")
@@ -52,8 +64,12 @@ def test_checkpoint_is_small_and_its_manifest_reproducible(manifest: dict) -> No
         assert (
             manifest["total_timesteps"] == parent["num_timesteps"] + manifest["num_timesteps_done"]
         )
-    for obj in ("duck", "bunny", "spot"):  # held out for evaluation
-        assert obj not in json.dumps(manifest["env_kwargs"]["object"])
+    if env_id == "TactileExploration-v0":
+        for obj in ("duck", "bunny", "spot"):  # held out for evaluation
+            assert obj not in json.dumps(manifest["env_kwargs"]["object"])
+    else:  # trained on the training mugs, evaluated on the novel ones
+        assert manifest["env_kwargs"]["mugs"] == "training"
+        assert manifest["eval_env_kwargs"]["mugs"] == "novel"
 
 
 def test_loads_and_returns_valid_deterministic_actions(env: gym.Env, manifest: dict) -> None:

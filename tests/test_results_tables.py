@@ -89,6 +89,8 @@ def test_touches_to_reach_the_reference_error(runs) -> None:
     assert cells[2] == str(mean_hit) and cells[3] == ", ".join(per_seed)
     assert mean_hit < 50
     assert cells[4] == "—" and cells[5] == "—, —, —"  # random never gets there
+    assert rt._per_seed_text([3, None, 5, 7, None, 9]) == "4/6, median 6"
+    assert rt._per_seed_text([None] * 5) == "0/5"
     assert rt.first_reach(np.array([3.0, 2.0, 1.0]), 2.0) == 1
     assert rt.first_reach(np.array([3.0, 2.0]), 1.0) is None
 
