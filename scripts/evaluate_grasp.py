@@ -209,22 +209,25 @@ def run_oracle(
 ) -> list[dict[str, Any]]:
     """:class:`CodebookOracle` on each trial (the best grasp's result and the attempts used)."""
     jobs = [(tr, oracle.ranked_records(tr)) for tr in trials]
-    if workers <= 1:
-        _init_worker(env_kwargs)
-        return [_run_oracle_trial(j) for j in jobs]
-    with mp.get_context("spawn").Pool(workers, _init_worker, (env_kwargs,)) as pool:
-        return pool.map(_run_oracle_trial, jobs, chunksize=1)
+    return _map_in_workers(_run_oracle_trial, jobs, workers, env_kwargs)
 
 
 def run_trials(
     jobs: list[tuple[dict[str, Any], np.ndarray]], workers: int, env_kwargs: dict[str, Any]
 ) -> list[dict[str, Any]]:
     """Execute (trial, record) jobs in ``TaskGrasp-v0`` (raw actions), in order."""
+    return _map_in_workers(_run_trial, jobs, workers, env_kwargs)
+
+
+def _map_in_workers(
+    fn: Any, jobs: list[Any], workers: int, env_kwargs: dict[str, Any]
+) -> list[dict[str, Any]]:
+    """``fn`` over ``jobs`` in order, in this process or a pool of env-holding workers."""
     if workers <= 1:
         _init_worker(env_kwargs)
-        return [_run_trial(j) for j in jobs]
+        return [fn(j) for j in jobs]
     with mp.get_context("spawn").Pool(workers, _init_worker, (env_kwargs,)) as pool:
-        return pool.map(_run_trial, jobs, chunksize=1)
+        return pool.map(fn, jobs, chunksize=1)
 
 
 def evaluate(
