@@ -262,9 +262,8 @@ def main(argv: list[str] | None = None) -> int:
                 f"### Touches to reach {a.reference}'s error at its last touch count "
                 "(normalised Chamfer)\n\n"
             )
-            others = [pol for pol in (a.policies or []) if pol != a.reference] or None
-            if others is None:
-                others = [pol for pol in dict.fromkeys(q for q, _ in runs) if pol != a.reference]
+            order = a.policies or list(dict.fromkeys(q for q, _ in runs))
+            others = [pol for pol in order if pol != a.reference]
             parts.append(reach_table(runs, a.reference, others, labels=labels) + "\n")
     except (FileNotFoundError, ValueError) as exc:
         print(f"results_tables.py: {exc}", file=sys.stderr)

@@ -583,7 +583,7 @@ def train(
         seed=seed,
         n_timesteps=cfg["n_timesteps"],
         num_timesteps_done=int(model.num_timesteps),
-        init_from=parent and {k: v for k, v in parent.items() if k != "resolved"},
+        init_from=parent,
         total_timesteps=int(model.num_timesteps) + (parent["num_timesteps"] if parent else 0),
         time_limit_s=time_limit_s,
         stopped_by_time_limit=bool(limit is not None and limit.stopped),
@@ -630,7 +630,6 @@ def _parent_model(path: str | os.PathLike, algo: str) -> dict[str, Any]:
         "path": str(p),
         "sha256": _sha256(p),
         "num_timesteps": int(done) if isinstance(done, int) else 0,
-        "resolved": p,
     }
     manifest = p.with_suffix(".json")
     if manifest.is_file():
@@ -652,7 +651,7 @@ def _parent_model(path: str | os.PathLike, algo: str) -> dict[str, Any]:
 def _load_parent(model: Any, parent: dict[str, Any]) -> None:
     """Copy the parent's policy (and optimizer) parameters into ``model``; shapes must match."""
     try:
-        model.set_parameters(str(parent["resolved"]), exact_match=True, device=model.device)
+        model.set_parameters(parent["path"], exact_match=True, device=model.device)
     except (RuntimeError, ValueError, KeyError) as exc:
         raise ValueError(
             f"--init-from: {parent['path']!r} does not match the config's algorithm and policy "
