@@ -12,7 +12,7 @@ import numpy as np
 import scipy.linalg
 from scipy.linalg import lapack
 
-from ._validation import points_array, positive_float
+from ..validation import points_array, positive_float
 from .kernel import SquaredExponentialKernel
 from .posterior import GPISPosterior, robust_cholesky
 

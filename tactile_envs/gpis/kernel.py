@@ -14,7 +14,7 @@ import numpy as np
 import scipy.linalg
 import scipy.optimize
 
-from ._validation import points_array, positive_float, positive_int, values_array
+from ..validation import points_array, positive_float, positive_int, values_array
 
 __all__ = [
     "SquaredExponentialKernel",

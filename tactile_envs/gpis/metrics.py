@@ -12,7 +12,7 @@ from collections.abc import Callable
 import numpy as np
 from scipy.spatial import cKDTree
 
-from ._validation import points_array, positive_float, positive_int
+from ..validation import points_array, positive_float, positive_int
 from .region import RegularGrid
 from .surface import surface_variation
 

@@ -34,7 +34,7 @@ from typing import Literal
 import numpy as np
 import scipy.linalg
 
-from ._validation import point_array, points_array, positive_float, positive_int, values_array
+from ..validation import point_array, points_array, positive_float, positive_int, values_array
 from .kernel import SquaredExponentialKernel
 from .prior import ConstantMean, PriorMean, SphereMean, fit_sphere
 from .region import Region, RegularGrid

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._validation import finite_float, point_array, points_array, positive_float
+from ..validation import finite_float, point_array, points_array, positive_float
 
 __all__ = ["ConstantMean", "PriorMean", "SphereMean", "fit_sphere"]
 

@@ -7,7 +7,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ._validation import points_array, positive_int
+from ..validation import points_array, positive_int
 
 __all__ = ["Region", "RegularGrid"]
 

@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._validation import finite_float, point_array, points_array
+from ..validation import finite_float, point_array, points_array
 from .kernel import SquaredExponentialKernel
 
 __all__ = ["SequentialGPR", "sequential_mean_update", "sequential_variance_update"]

@@ -9,7 +9,7 @@ import numpy as np
 import scipy.ndimage
 from scipy.spatial import cKDTree
 
-from ._validation import finite_float, points_array, positive_int
+from ..validation import finite_float, points_array, positive_int
 from .region import Region, RegularGrid
 
 __all__ = ["EstimatedSurface", "estimate_surface", "surface_variation"]

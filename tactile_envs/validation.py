@@ -1,4 +1,5 @@
-"""Input checks of the GPIS core: clear errors naming the bad value, not a crash deep in NumPy."""
+"""Input checks shared by the whole package: clear errors naming the bad value and what is allowed,
+not a crash deep inside NumPy (numpy only; every layer may import it)."""
 
 from __future__ import annotations
 
