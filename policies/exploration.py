@@ -23,6 +23,7 @@ import numpy as np
 from gymnasium import spaces
 
 from tactile_envs.estimation import ShapeEstimator, farthest_point_sampling
+from tactile_envs.exploration import FEATURE_INDEX, feature_column
 from tactile_envs.gpis import multi_fidelity_weight, normalise_criterion
 
 __all__ = [
@@ -35,7 +36,7 @@ __all__ = [
     "thesis_candidates",
 ]
 
-_F_VAR, _F_MI, _F_GAMMA = 6, 7, 8  # columns of obs["candidates"]
+_POSITION = slice(FEATURE_INDEX["x"], FEATURE_INDEX["z"] + 1)
 
 
 def thesis_candidates(
@@ -89,15 +90,14 @@ class Policy(ABC):
         if not mask.any():
             mask = np.ones(len(cand), dtype=bool)
         nu = float(np.mean(obs["variance"]))
-        k = self.choose(
-            variance=cand[:, _F_VAR],
-            mi_gain=cand[:, _F_MI],
-            surface_variation=cand[:, _F_GAMMA],
-            valid=mask,
-            nu=nu,
-        )
+        scores = {n: feature_column(cand, n) for n in ("variance", "mi_gain", "surface_variation")}
+        return self._action(obs, self.choose(**scores, valid=mask, nu=nu))
+
+    def _action(self, obs: dict[str, np.ndarray], k: int) -> Any:
+        """Candidate ``k`` as an action of :attr:`action_space` (its position for a Box)."""
         if isinstance(self.action_space, spaces.Box):
-            return np.clip(cand[k, :3], -1.0, 1.0).astype(np.float32)
+            cand = np.asarray(obs["candidates"], dtype=np.float64)
+            return np.clip(cand[k, _POSITION], -1.0, 1.0).astype(np.float32)
         return int(k)
 
     def select(self, estimator: ShapeEstimator, points: np.ndarray | None = None) -> int:
@@ -236,14 +236,15 @@ class MultiFidelity(Policy):
 
 
 class GreedyOracle(Policy):
-    """One-step look-ahead on the ground truth: the touch whose contact most lowers the error.
+    """One-step look-ahead on the ground truth: the touch whose outcome most lowers the error.
 
-    For every valid candidate the contact is simulated (ray model, no state change), added to a
-    copy of the posterior, and the resulting ``metric`` is computed against the true surface. An
-    upper bound in the sense of Active-3D-Vision-and-Touch's greedy oracle; it needs the env
-    (``env.unwrapped`` of a :class:`~tactile_envs.envs.TactileExplorationEnv`), and costs K
-    posterior copies + surface extractions per step. ``max_evaluations`` thins the candidates by
-    taking every j-th one.
+    For every valid candidate the touch is simulated (a noise-free ray touch, no state change),
+    applied to a copy of the episode (``task.copy().apply(line, result)``, the env's own rule for
+    contacts, repeats and misses) and the resulting ``metric`` is computed against the true
+    surface. An upper bound in the sense of Active-3D-Vision-and-Touch's greedy oracle; it needs
+    the env (``env.unwrapped`` of a :class:`~tactile_envs.envs.TactileExplorationEnv`), and
+    costs one posterior copy + surface extraction per evaluated candidate. ``max_evaluations``
+    thins the candidates by taking every j-th one.
     """
 
     name = "greedy_oracle"
@@ -266,28 +267,22 @@ class GreedyOracle(Policy):
     def for_env(cls, env: Any, seed: int | None = None, **kwargs: Any) -> GreedyOracle:
         return cls(env, seed, **kwargs)
 
+    def lookahead(self, k: int) -> float:
+        """The ``metric`` after touching candidate ``k`` (the env's episode is not changed)."""
+        task = self.env.task
+        line = task.line_for_candidate(k)
+        after = task.copy()
+        after.apply(line, self.env.simulate_touch(line))
+        return float(after.metrics[self.metric])
+
     def act(self, obs: dict[str, np.ndarray]) -> Any:
-        env = self.env
-        pts, normals, mask = env.candidate_targets()
-        valid = np.flatnonzero(mask.astype(bool))
+        valid = np.flatnonzero(self.env.task.candidates.mask.astype(bool))
         if len(valid) == 0:
-            valid = np.arange(len(pts))
+            valid = np.arange(len(self.env.task.candidates))
         if self.max_evaluations is not None and len(valid) > self.max_evaluations:
             valid = valid[:: int(np.ceil(len(valid) / self.max_evaluations))]
-        best_k, best = int(valid[0]), np.inf
-        for k in valid:
-            res = env.simulate_touch(pts[k], -normals[k])
-            if res["status"] != "contact":
-                continue
-            est = env.estimator.copy()
-            est.add_touch(res["point"], free_space=res["start"])
-            err = env.evaluate(est)[self.metric]
-            if err < best:
-                best, best_k = err, int(k)
-        if isinstance(self.action_space, spaces.Box):
-            cand = np.asarray(obs["candidates"], dtype=np.float64)
-            return np.clip(cand[best_k, :3], -1.0, 1.0).astype(np.float32)
-        return best_k
+        errors = [self.lookahead(int(k)) for k in valid]
+        return self._action(obs, int(valid[int(np.argmin(errors))]))
 
     def choose(self, **_: Any) -> int:  # pragma: no cover - act() is overridden
         raise NotImplementedError("GreedyOracle needs the env; use act(obs)")

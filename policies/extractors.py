@@ -55,6 +55,8 @@ from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
 from stable_baselines3.dqn.policies import DQNPolicy, QNetwork
 from torch import nn
 
+from tactile_envs.exploration import CANDIDATE_FEATURES, FEATURE_INDEX
+
 __all__ = [
     "MASK_LOGIT",
     "CandidateActorCriticPolicy",
@@ -68,8 +70,9 @@ __all__ = [
 #: Logit given to masked candidates (sb3-contrib's ``MaskableCategorical`` uses the same value).
 MASK_LOGIT = -1e8
 _REQUIRED_KEYS = ("mean", "variance", "touches", "touch_count", "candidates", "candidate_mask")
-_N_ENV_FEATURES = 9  # columns of obs["candidates"] (tactile_envs.envs.CANDIDATE_FEATURES)
-_F_VAR, _F_MI, _F_GAMMA = 6, 7, 8
+_N_ENV_FEATURES = len(CANDIDATE_FEATURES)  # columns of obs["candidates"]
+_SCORE_COLUMNS = tuple(FEATURE_INDEX[n] for n in ("variance", "mi_gain", "surface_variation"))
+_POSITION = slice(FEATURE_INDEX["x"], FEATURE_INDEX["z"] + 1)
 _N_DERIVED = 4  # Phi-style normalised variance, MI, gamma (Eq. 3.19/3.20), distance to touches
 _N_GLOBAL_SCALARS = 3  # nu, inside fraction, touch_count / touch_scale
 
@@ -204,12 +207,12 @@ class CandidateSetExtractor(BaseFeaturesExtractor):
         mask = obs["candidate_mask"].float() > 0.5
         # A set with no valid entry (never produced by the env) is treated as all valid.
         mask = mask | ~mask.any(dim=1, keepdim=True)
-        norm = [_masked_minmax(cand[..., j], mask) for j in (_F_VAR, _F_MI, _F_GAMMA)]
+        norm = [_masked_minmax(cand[..., j], mask) for j in _SCORE_COLUMNS]
         touches = obs["touches"].float()
         count = obs["touch_count"].float().reshape(-1, 1)
         n = touches.shape[1]
         valid_t = th.arange(n, device=touches.device).reshape(1, n) < count  # (B, N)
-        d = th.cdist(cand[..., :3], touches)  # (B, K, N)
+        d = th.cdist(cand[..., _POSITION], touches)  # (B, K, N)
         d = th.where(valid_t[:, None, :], d, th.full_like(d, 4.0))
         nearest = d.amin(dim=2).clamp(max=4.0) if n else th.full_like(cand[..., 0], 4.0)
         x = th.cat([cand, th.stack([*norm, nearest], dim=-1)], dim=-1)

@@ -100,7 +100,7 @@ def run_one(job: tuple[str, str, int, float, dict[str, Any], bool]) -> dict[str,
                 "surface": est.surface_points.tolist(),
                 "faces": est.surface.faces.tolist(),
                 "touches": est.touches.tolist(),
-                "reference": base.reference_points[::4].tolist(),
+                "reference": base.task.reference.points[::4].tolist(),
             }
     finally:
         env.close()

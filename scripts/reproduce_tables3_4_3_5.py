@@ -100,9 +100,9 @@ def run_one(job: tuple) -> tuple:
         est = base.estimator
         pts, _ = thesis_candidates(est, max_cand)
         k = policy.select(est, pts)
-        action = np.clip(base.region.to_normalised(pts[k]), -1, 1).astype(np.float32)
+        action = np.clip(base.task.region.to_normalised(pts[k]), -1, 1).astype(np.float32)
         obs, _, terminated, truncated, info = env.step(action)
-    side = float(np.max(base.region.hi - base.region.lo))
+    side = float(np.max(base.task.region.hi - base.task.region.lo))
     env.close()
     return (
         obj,

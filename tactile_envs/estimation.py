@@ -268,6 +268,15 @@ class ShapeEstimator:
         """Number of surface contacts conditioned on."""
         return len(self._touches)
 
+    @property
+    def grid_shape(self) -> tuple[int, int, int]:
+        """Shape ``(R, R, R)`` of the posterior grids."""
+        return tuple(self.posterior.grid.shape)
+
+    def grid_points(self) -> np.ndarray:
+        """World coordinates of the posterior grid points, shape (R^3, 3) in grid order."""
+        return self.region.to_world(self.posterior.grid.points)
+
     def mean_grid(self) -> np.ndarray:
         """Posterior mean ``mu`` of Eq. (3.7) on the R^3 grid (a fresh array)."""
         return self.posterior.mean_grid()
@@ -306,19 +315,25 @@ class ShapeEstimator:
         return multi_fidelity_weight(self.mean_variance(), self.kernel.sigma_0)
 
     # ------------------------------------------------------------------ candidates
-    def candidate_indices(self, k: int) -> np.ndarray:
+    def candidate_indices(self, k: int, *, pool: np.ndarray | None = None) -> np.ndarray:
         """Indices into :attr:`surface_points` of ``k`` candidates by farthest-point sampling.
 
         FPS spreads candidates evenly over the estimated surface and is deterministic: it starts
-        from the surface point of highest posterior variance.
+        from the surface point of highest posterior variance. ``pool`` (indices) restricts the
+        choice to those surface points.
         """
         surf = self.surface
         if surf.is_empty:
             return np.zeros(0, dtype=np.int64)
-        if "start" not in self._cache.extra:
+        if "vertex_variance" not in self._cache.extra:
             _, var = self.posterior.predict(surf.vertices)
-            self._cache.extra["start"] = int(np.argmax(var))
-        return farthest_point_sampling(surf.vertices, k, start=self._cache.extra["start"])
+            self._cache.extra["vertex_variance"] = var
+        var = self._cache.extra["vertex_variance"]
+        if pool is None:
+            return farthest_point_sampling(surf.vertices, k, start=int(np.argmax(var)))
+        pool = np.asarray(pool, dtype=np.int64)
+        start = int(np.argmax(var[pool]))
+        return pool[farthest_point_sampling(surf.vertices[pool], k, start=start)]
 
     def candidate_features(
         self, points: np.ndarray, *, normalised: bool = False

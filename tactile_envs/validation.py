@@ -87,3 +87,10 @@ def values_array(values: object, n: int, name: str) -> np.ndarray:
         i = int(np.argwhere(~np.isfinite(arr))[0, 0])
         raise ValueError(f"{name} must be finite; entry {i} is {arr[i]!r}")
     return arr
+
+
+def check_choice(value: object, name: str, allowed: tuple[str, ...]) -> str:
+    """Return ``value`` if it is one of the ``allowed`` strings, else ValueError listing them."""
+    if not isinstance(value, str) or value not in allowed:
+        raise ValueError(f"{name} must be one of {allowed}, got {value!r}")
+    return value

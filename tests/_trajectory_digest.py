@@ -30,7 +30,11 @@ ENV_KWARGS = dict(object="duck", R=20, K=32, touch_budget=8)
 
 def _summary(a: np.ndarray) -> list[float]:
     a = np.asarray(a, dtype=np.float64)
-    return [float(a.sum()), float(np.abs(a).sum()), float((a * np.arange(a.size).reshape(a.shape) % 7).sum())]
+    return [
+        float(a.sum()),
+        float(np.abs(a).sum()),
+        float((a * np.arange(a.size).reshape(a.shape) % 7).sum()),
+    ]
 
 
 def record() -> dict:
@@ -45,7 +49,9 @@ def record() -> dict:
         policy = make_policy(name, env, seed=seed)
         policy.reset(seed)
         obs, info = env.reset(seed=seed)
-        rows = [{"obs": {k: _summary(obs[k]) for k in OBS_KEYS}, "chamfer_norm": info["chamfer_norm"]}]
+        rows = [
+            {"obs": {k: _summary(obs[k]) for k in OBS_KEYS}, "chamfer_norm": info["chamfer_norm"]}
+        ]
         for _ in range(steps):
             action = policy.act(obs)
             obs, reward, term, trunc, info = env.step(action)

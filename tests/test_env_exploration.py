@@ -217,9 +217,10 @@ def test_save_reconstruction_png(tmp_path) -> None:
 def test_extremes_protocol_uses_true_extreme_points() -> None:
     env = TactileExplorationEnv(**SMALL, initial_touches="extremes")
     env.reset(seed=0)
-    obj = env.current_object
+    obj = env.task.obj
     touches = env.estimator.touches
-    expected = obj.extreme_points() + (env.reference_points.mean(0) - obj.reference_points.mean(0))
+    ref = env.task.reference.points
+    expected = obj.extreme_points() + (ref.mean(0) - obj.reference_points.mean(0))
     np.testing.assert_allclose(touches, expected, atol=1e-9)
 
 
@@ -239,14 +240,15 @@ def test_target_on_the_far_face_of_the_region_still_gets_a_line() -> None:
     """Regression: a target where the line leaves the region used to give max_travel = standoff."""
     env = TactileExplorationEnv(**SMALL)
     env.reset(seed=0)
-    region = env.region
-    lo, hi = env.reference_points.min(0), env.reference_points.max(0)
+    task = env.task
+    region = task.region
+    lo, hi = task.reference.points.min(0), task.reference.points.max(0)
     target = region.centre.copy()
     target[0] = region.hi[0]  # the +x line leaves the region exactly at the target
-    res = env.simulate_touch(target, np.array([1.0, 0.0, 0.0]))
+    res = env.simulate_touch(task.line(target, np.array([1.0, 0.0, 0.0])))
     # It starts on the -x face and passes through the object: contact on the object's -x side.
-    assert res["status"] == "contact"
-    assert res["point"][0] == pytest.approx(lo[0], abs=2e-3)
-    res = env.simulate_touch(target, np.array([-1.0, 0.0, 0.0]))
-    assert res["status"] == "contact"
-    assert res["point"][0] == pytest.approx(hi[0], abs=2e-3)
+    assert res.status == "contact"
+    assert res.point[0] == pytest.approx(lo[0], abs=2e-3)
+    res = env.simulate_touch(task.line(target, np.array([-1.0, 0.0, 0.0])))
+    assert res.status == "contact"
+    assert res.point[0] == pytest.approx(hi[0], abs=2e-3)

@@ -41,15 +41,22 @@ def test_greedy_oracle_valid_and_not_worse_than_random_one_step() -> None:
     obs, info = env.reset(seed=0)
     a = oracle.act(obs)
     assert env.action_space.contains(a)
-    base = env.unwrapped
+    task = env.unwrapped.task
+    # Direct: every candidate's ray contact added to a copy of the GPIS by hand (contact: y = 0
+    # at the contact and y = +1 at the line's start; miss: y = +1 at the target and midpoint).
     errs = []
-    pts, normals, mask = base.candidate_targets()
-    for k in np.flatnonzero(mask)[:24]:
-        res = base.simulate_touch(pts[k], -normals[k])
-        if res["status"] == "contact":
-            est = base.estimator.copy()
-            est.add_touch(res["point"], free_space=res["start"])
-            errs.append(base.evaluate(est)["chamfer_norm"])
+    cand = task.candidates
+    for k in np.flatnonzero(cand.mask)[:24]:
+        line = task.line(cand.points[k], -cand.normals[k])
+        res = env.unwrapped.simulate_touch(line)
+        est = task.estimator.copy()
+        if res.status == "contact":
+            est.add_touch(res.point, free_space=line.start)
+        else:
+            est.add_free_space(
+                np.stack([line.target, line.start + 0.5 * line.length * line.direction])
+            )
+        errs.append(task.evaluate(est)["chamfer_norm"])
     _, _, _, _, info = env.step(a)
     assert info["chamfer_norm"] == pytest.approx(min(errs), rel=1e-9)
 

@@ -1,0 +1,79 @@
+"""Checks of ``TactileExploration-v0``'s arguments and actions, and its BLAS thread limit.
+
+Each check raises ``ValueError`` naming the bad value and what is allowed, before any work.
+"""
+
+from __future__ import annotations
+
+import contextlib
+from typing import Any
+
+import numpy as np
+
+TOUCH_MODELS = ("ray", "physics")
+REWARD_METRICS = ("chamfer_norm", "hausdorff_norm", "featured_hausdorff_norm", "chamfer")
+#: Memory the posterior grids of one env may take before ``R`` is refused (bytes).
+MEMORY_LIMIT = 8 * 2**30
+_BLAS_CONTROLLER: Any = None
+
+
+def blas_limit(threads: int | None) -> Any:
+    """Context limiting BLAS threads (a cached threadpoolctl controller: ~30 us per use)."""
+    global _BLAS_CONTROLLER
+    if threads is None:
+        return contextlib.nullcontext()
+    if _BLAS_CONTROLLER is None:
+        from threadpoolctl import ThreadpoolController
+
+        _BLAS_CONTROLLER = ThreadpoolController()
+    return _BLAS_CONTROLLER.limit(limits=threads, user_api="blas")
+
+
+def check_grid_memory(r: int, n_obs: int) -> None:
+    """Refuse an ``R`` whose grids would not fit: about 120 bytes per grid point (mean, variance,
+    grid coordinates, observation copies, marching-cubes scratch) plus the per-observation kernel
+    factors (n R^2 floats)."""
+    need = 120 * r**3 + 8 * 4 * n_obs * (r * r + r)
+    if need > MEMORY_LIMIT:
+        max_r = int((MEMORY_LIMIT / 120) ** (1 / 3))
+        raise ValueError(
+            f"R={r} needs about {need / 2**30:.1f} GiB for the posterior grids ({r}^3 points); "
+            f"the limit is {MEMORY_LIMIT / 2**30:.0f} GiB (R <= {max_r})"
+        )
+
+
+def discrete_action(action: Any, k: int) -> int:
+    a = np.asarray(action)
+    if a.size != 1 or not (
+        np.issubdtype(a.dtype, np.integer) or np.issubdtype(a.dtype, np.floating)
+    ):
+        raise ValueError(f"candidate action must be one integer in [0, {k}), got {action!r}")
+    v = a.reshape(()).item()
+    if isinstance(v, float) and (not np.isfinite(v) or v != int(v)):
+        raise ValueError(f"candidate action must be an integer in [0, {k}), got {action!r}")
+    v = int(v)
+    if not 0 <= v < k:
+        raise ValueError(f"candidate action must be in [0, {k}), got {v}")
+    return v
+
+
+def point_action(action: Any) -> np.ndarray:
+    """A point action: exactly 3 finite real numbers in [-1, 1] (shape (3,))."""
+    a = np.asarray(action)
+    real = np.issubdtype(a.dtype, np.integer) or np.issubdtype(a.dtype, np.floating)
+    if a.shape != (3,) or not real or not np.all(np.isfinite(a)):
+        raise ValueError(
+            f"point action must be 3 finite real numbers of shape (3,), got {action!r} "
+            f"(shape {a.shape}, dtype {a.dtype})"
+        )
+    a = a.astype(np.float64)
+    if np.any(np.abs(a) > 1.0 + 1e-6):
+        raise ValueError(f"point action must lie in [-1, 1]^3, got {a.tolist()}")
+    return a
+
+
+def default_object_position() -> np.ndarray:
+    """Default object position (where the arm reaches the object's top and four sides)."""
+    from tactile_envs.sim import DEFAULT_OBJECT_POSITION
+
+    return np.asarray(DEFAULT_OBJECT_POSITION, dtype=np.float64)

@@ -1,0 +1,44 @@
+"""The tactile exploration episode without physics: task, candidate set, approach lines.
+
+:class:`ExplorationTask` owns one episode (region, GPIS estimate, ground truth, initial touches,
+candidates, the one contact/miss/unreachable rule, metrics); ``TactileExploration-v0`` wraps it
+with Gymnasium spaces and a MuJoCo touch executor, and look-ahead oracles copy it.
+"""
+
+from .candidates import (
+    CANDIDATE_FEATURES,
+    FEATURE_INDEX,
+    CandidateSet,
+    build_candidates,
+    feature_bounds,
+    feature_column,
+    fibonacci_sphere,
+)
+from .lines import ApproachLine, approach_line, line_box
+from .task import (
+    INITIAL_PROTOCOLS,
+    TOUCH_OUTCOMES,
+    ExplorationTask,
+    TouchLike,
+    transform_points,
+    yaw_pose,
+)
+
+__all__ = [
+    "CANDIDATE_FEATURES",
+    "FEATURE_INDEX",
+    "INITIAL_PROTOCOLS",
+    "TOUCH_OUTCOMES",
+    "ApproachLine",
+    "CandidateSet",
+    "ExplorationTask",
+    "TouchLike",
+    "approach_line",
+    "build_candidates",
+    "feature_bounds",
+    "feature_column",
+    "fibonacci_sphere",
+    "line_box",
+    "transform_points",
+    "yaw_pose",
+]

@@ -1,0 +1,339 @@
+"""One tactile exploration episode, free of physics: the thesis's loop of Table 3.2, steps 3-9.
+
+:class:`ExplorationTask` owns everything an episode knows about one object: the region of
+interest ``Upsilon`` (Section 3.2.1), the GPIS shape estimate (:class:`ShapeEstimator`), the ground
+truth used only for scoring (reference surface points and the true inside-mask on the grid), the
+initial touches (Section 3.5.3/3.5.4), the candidate set of the next decision, and the metrics
+(Hausdorff Eq. 3.35, Chamfer, featured Hausdorff, F-score, IoU). Touches are executed elsewhere
+(a MuJoCo touch executor, a ray caster, a robot): the task says which approach line to try
+(:meth:`line_for_candidate`, :meth:`line_for_point`) and :meth:`apply` is the one place where the
+outcome of a touch becomes evidence:
+
+==============  ==========================================================================
+outcome         evidence
+==============  ==========================================================================
+contact         ``f(contact) = 0``; the start of the approach line is free space (``f > 0``)
+repeat          a contact within ``repeat_radius`` of an earlier one: the same evidence, and
+                the target is excluded from later candidate sets (it teaches nothing new)
+miss            the whole line is free space: its target and midpoint get ``f > 0``
+unreachable     no evidence (the arm could not get there); the target is excluded
+==============  ==========================================================================
+
+Excluded targets take every estimated-surface point within ``exclusion_radius`` out of the later
+candidate pools (:func:`~tactile_envs.exploration.candidates.build_candidates`), so no policy can
+choose the same dead end twice, and the outcome of the last touch is part of what the next
+decision sees (:attr:`last_outcome`).
+
+:meth:`copy` gives an independent episode for look-ahead (the posterior is copied, the ground truth
+shared): ``task.copy().apply(line, simulated)`` is exactly what the real touch would do, which is
+how :class:`policies.GreedyOracle` bounds the env it runs in. Metrics and candidates are computed
+lazily, once per change, so a look-ahead that reads only the metrics never builds a candidate set.
+
+Coordinates: world (metres) unless a name says ``normalised`` (the region's normalised frame, its
+longest side spanning [-1, 1], in which the GPIS works).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any, Literal, Protocol
+
+import numpy as np
+
+from ..estimation import EstimatorConfig, ReferenceSurface, ShapeEstimator
+from ..gpis import Region
+from ..objects import ShapeObject
+from .candidates import CandidateSet, build_candidates
+from .lines import ApproachLine, approach_line
+
+__all__ = [
+    "INITIAL_PROTOCOLS",
+    "TOUCH_OUTCOMES",
+    "ExplorationTask",
+    "TouchLike",
+    "transform_points",
+    "yaw_pose",
+]
+
+#: Outcomes of a touch as :meth:`ExplorationTask.apply` classifies them (one-hot in
+#: ``obs["last_touch"]`` of ``TactileExploration-v0``).
+TOUCH_OUTCOMES: tuple[str, ...] = ("contact", "repeat", "miss", "unreachable")
+#: Initial-touch protocols: ``"axes"`` (what a robot can do) and ``"extremes"`` (the thesis's
+#: simulations, which give the true extreme points).
+INITIAL_PROTOCOLS: tuple[str, ...] = ("axes", "extremes")
+
+
+class TouchLike(Protocol):
+    """What :meth:`ExplorationTask.apply` reads of a touch result (e.g. the sim's TouchResult)."""
+
+    status: str  # "contact", "miss" or "unreachable"
+    point: np.ndarray | None  # world contact point when status == "contact"
+
+
+class _Given:
+    """A touch whose contact is known without executing it (the thesis's extreme points)."""
+
+    status = "contact"
+
+    def __init__(self, point: np.ndarray) -> None:
+        self.point = point
+
+
+def yaw_pose(yaw: float, position: np.ndarray) -> np.ndarray:
+    """(4, 4) pose: a rotation by ``yaw`` about the world z axis, then a translation."""
+    c, s = np.cos(yaw), np.sin(yaw)
+    pose = np.eye(4)
+    pose[:3, :3] = [[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]
+    pose[:3, 3] = position
+    return pose
+
+
+def transform_points(points: np.ndarray, pose: np.ndarray) -> np.ndarray:
+    """``points`` (n, 3) in the object's frame mapped to the world by ``pose`` (4, 4)."""
+    return np.asarray(points, dtype=np.float64) @ pose[:3, :3].T + pose[:3, 3]
+
+
+def _inverse_transform(points: np.ndarray, pose: np.ndarray) -> np.ndarray:
+    return (np.asarray(points, dtype=np.float64) - pose[:3, 3]) @ pose[:3, :3]
+
+
+class ExplorationTask:
+    """One episode of tactile shape estimation of ``obj`` placed at ``pose``.
+
+    Parameters
+    ----------
+    obj:
+        The object (its resting frame: z up, standing on z = 0).
+    pose:
+        (4, 4) world pose of the object's resting frame.
+    config:
+        GPIS hyperparameters and grid resolution (:class:`EstimatorConfig`).
+    n_candidates:
+        ``K``, candidates per decision.
+    region_margin:
+        Margin of the region of interest around the object's bounding box, as a fraction of its
+        largest extent (the region is known to the robot; the object inside it is not).
+    repeat_radius:
+        A contact closer than this to an earlier contact (normalised units) is a *repeat*.
+        Default ``0.1 sigma_l``.
+    exclusion_radius:
+        Surface points closer than this to an excluded target (normalised units) leave later
+        candidate pools. Default ``0.5 sigma_l``, about half the spacing of 128 candidates on an
+        object of the region's size.
+    """
+
+    def __init__(
+        self,
+        obj: ShapeObject,
+        pose: np.ndarray,
+        config: EstimatorConfig,
+        *,
+        n_candidates: int = 128,
+        region_margin: float = 0.2,
+        repeat_radius: float | None = None,
+        exclusion_radius: float | None = None,
+    ) -> None:
+        self.obj = obj
+        self.pose = np.asarray(pose, dtype=np.float64)
+        self.n_candidates = int(n_candidates)
+        self.repeat_radius = 0.1 * config.sigma_l if repeat_radius is None else repeat_radius
+        self.exclusion_radius = (
+            0.5 * config.sigma_l if exclusion_radius is None else exclusion_radius
+        )
+        verts = transform_points(obj.mesh.vertices, self.pose)
+        self.bounds = (verts.min(axis=0), verts.max(axis=0))
+        lo, hi = self.bounds
+        margin = float(region_margin) * float(np.max(hi - lo))
+        region = Region(lo - margin, hi + margin)
+        self.estimator = ShapeEstimator(region, config, interior_anchor=0.5 * (lo + hi))
+        self.reference = ReferenceSurface(transform_points(obj.reference_points, self.pose))
+        grid = self.estimator.grid_points()
+        self.occupancy = obj.contains(_inverse_transform(grid, self.pose)).reshape(
+            self.estimator.grid_shape
+        )
+        self.touches_taken = 0
+        self.last_outcome: str | None = None
+        self._excluded: list[np.ndarray] = []  # normalised targets
+        self._clear_cache()
+
+    # ------------------------------------------------------------------ state
+    @property
+    def region(self) -> Region:
+        """The region of interest (world coordinates)."""
+        return self.estimator.region
+
+    @property
+    def excluded_targets(self) -> np.ndarray:
+        """Targets excluded from later candidate sets, world coordinates (n, 3)."""
+        pts = np.array(self._excluded).reshape(-1, 3)
+        return self.region.to_world(pts) if len(pts) else pts
+
+    @property
+    def candidates(self) -> CandidateSet:
+        """The K candidates of the next decision (built once per change)."""
+        if self._candidates is None:
+            self._candidates = build_candidates(
+                self.estimator,
+                self.n_candidates,
+                excluded=np.array(self._excluded).reshape(-1, 3),
+                exclusion_radius=self.exclusion_radius,
+            )
+        return self._candidates
+
+    def mean_grid(self) -> np.ndarray:
+        """Posterior mean on the R^3 grid (Eq. 3.7); one array per change, do not modify."""
+        if self._mean is None:
+            self._mean = self.estimator.mean_grid()
+        return self._mean
+
+    @property
+    def metrics(self) -> dict[str, float]:
+        """Reconstruction errors of the current estimate against the ground truth."""
+        if self._metrics is None:
+            occupancy = (self.occupancy, self.mean_grid() < 0.0)
+            self._metrics = self.reference.metrics(self.estimator.surface_points, occupancy)
+        return self._metrics
+
+    def evaluate(self, estimator: ShapeEstimator) -> dict[str, float]:
+        """Metrics of any estimator on this task's grid (e.g. one a user built) vs the truth."""
+        return estimator.metrics(self.reference, reference_occupancy=self.occupancy)
+
+    # ------------------------------------------------------------------ touches
+    def line_for_candidate(self, k: int) -> ApproachLine:
+        """The approach to candidate ``k``: along its inward normal, from the region boundary."""
+        cand = self.candidates
+        return approach_line(self.region, cand.points[k], -cand.normals[k])
+
+    def line_for_point(self, point_normalised: np.ndarray) -> ApproachLine:
+        """The approach to the estimated-surface point nearest ``point_normalised``.
+
+        The target is projected to the nearest estimated-surface point and approached along that
+        point's inward normal (Section 3.3.3); without any estimated surface, along the line
+        towards the region centre.
+        """
+        point = self.region.to_world(np.asarray(point_normalised, dtype=np.float64))
+        est = self.estimator
+        pts = est.surface_points
+        if len(pts) == 0:
+            n = point - self.region.centre
+            norm = float(np.linalg.norm(n))
+            normal = n / norm if norm > 1e-9 else np.array([0.0, 0.0, 1.0])
+            return approach_line(self.region, point, -normal)
+        i = int(np.argmin(np.sum((pts - point) ** 2, axis=1)))
+        return approach_line(self.region, pts[i], -est.surface_normals[i])
+
+    def line(self, target: np.ndarray, direction: np.ndarray) -> ApproachLine:
+        """The approach through ``target`` (world) along ``direction``."""
+        return approach_line(self.region, target, direction)
+
+    def apply(self, line: ApproachLine, result: TouchLike, *, count: bool = True) -> str:
+        """Turn the outcome of a touch along ``line`` into evidence (the table above).
+
+        Returns the outcome (one of :data:`TOUCH_OUTCOMES`). ``count=False`` leaves
+        :attr:`touches_taken` alone (initial touches).
+        """
+        est = self.estimator
+        status = result.status
+        if status == "contact":
+            point = np.asarray(result.point, dtype=np.float64)
+            outcome = "repeat" if self._is_repeat(point) else "contact"
+            est.add_touch(point, free_space=line.start)
+            if outcome == "repeat":
+                self._excluded.append(self.region.to_normalised(line.target))
+        elif status == "miss":
+            # The whole line is free space: the target itself and the line's midpoint.
+            est.add_free_space(np.stack([line.target, line.midpoint]))
+            outcome = "miss"
+        elif status == "unreachable":
+            self._excluded.append(self.region.to_normalised(line.target))
+            outcome = "unreachable"
+        else:
+            raise ValueError(
+                f"touch status must be 'contact', 'miss' or 'unreachable', got {status!r}"
+            )
+        if count:
+            self.touches_taken += 1
+        self.last_outcome = outcome
+        self._clear_cache()
+        return outcome
+
+    def add_given_contact(self, point: np.ndarray) -> None:
+        """A contact known without a touch (an extreme point, the bottom point on the table)."""
+        self.estimator.add_touch(np.asarray(point, dtype=np.float64))
+        self._clear_cache()
+
+    def make_initial_touches(
+        self,
+        protocol: Literal["axes", "extremes"],
+        execute: Callable[[ApproachLine], TouchLike],
+    ) -> list[dict[str, Any]]:
+        """The six initial touches; ``execute(line)`` performs one touch (unused by "extremes").
+
+        ``"axes"``: approach lines through the centre of the object's bounding box along -z from
+        above, then +-x and +-y at mid height (half-way between the table and the top contact),
+        plus the bottom point under the top one at table height, where it stands
+        (Section 3.5.4). ``"extremes"``: the object's true extreme points along +-x, +-y, +-z, as
+        in the thesis's simulations (Section 3.5.3). Returns one ``{"status", "point"}`` per touch.
+        """
+        if protocol not in INITIAL_PROTOCOLS:
+            raise ValueError(
+                f"initial touches must be one of {INITIAL_PROTOCOLS}, got {protocol!r}"
+            )
+        out: list[dict[str, Any]] = []
+        if protocol == "extremes":
+            for p in transform_points(self.obj.extreme_points(), self.pose):
+                self.add_given_contact(p)
+                out.append({"status": "given", "point": p})
+            return out
+
+        def touch(target: np.ndarray, direction: np.ndarray) -> TouchLike:
+            line = self.line(target, direction)
+            res = execute(line)
+            self.apply(line, res, count=False)
+            out.append({"status": res.status, "point": res.point})
+            return res
+
+        lo, hi = self.bounds
+        c = 0.5 * (lo + hi)
+        top = touch(np.array([c[0], c[1], hi[2]]), np.array([0.0, 0.0, -1.0]))
+        top_hit = top.status == "contact"
+        mid_z = 0.5 * (lo[2] + (top.point[2] if top_hit else hi[2]))
+        for axis in (0, 1):
+            for sign in (1.0, -1.0):
+                u = np.zeros(3)
+                u[axis] = -sign
+                touch(np.array([c[0], c[1], mid_z]), u)
+        xy = top.point[:2] if top_hit else c[:2]
+        bottom = np.array([xy[0], xy[1], lo[2]])
+        self.add_given_contact(bottom)
+        out.append({"status": "given", "point": bottom})
+        self.last_outcome = None
+        return out
+
+    # ------------------------------------------------------------------ look-ahead
+    def copy(self) -> ExplorationTask:
+        """An independent episode: the estimate copied, the object and ground truth shared."""
+        new = object.__new__(ExplorationTask)
+        new.__dict__.update(self.__dict__)
+        new.estimator = self.estimator.copy()
+        new._excluded = list(self._excluded)
+        new._clear_cache()
+        return new
+
+    # ------------------------------------------------------------------ internals
+    def _is_repeat(self, point: np.ndarray) -> bool:
+        prior = self.estimator.touches
+        if len(prior) == 0:
+            return False
+        d = np.linalg.norm(prior - point, axis=1).min() * self.region.scale
+        return bool(d < self.repeat_radius)
+
+    def _clear_cache(self) -> None:
+        self._candidates: CandidateSet | None = None
+        self._metrics: dict[str, float] | None = None
+        self._mean: np.ndarray | None = None
+
+    def __getstate__(self) -> dict[str, Any]:
+        state = self.__dict__.copy()
+        state.update(_candidates=None, _metrics=None, _mean=None)
+        return state
