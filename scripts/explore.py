@@ -85,7 +85,9 @@ def main(argv: list[str] | None = None) -> int:
             rows = run_episode(env, policy, seed=args.seed)
             results[name] = rows
             if not args.no_plots:
-                env.unwrapped.save_reconstruction(str(out / f"reconstruction_{name}.png"))
+                env.unwrapped.save_reconstruction(
+                    str(out / f"reconstruction_{name}.png"), policy=name
+                )
             last = rows[-1]
             print(
                 f"{name:>20s}: {last['step']} touches, Hausdorff {last['hausdorff_norm']:.4f}, "

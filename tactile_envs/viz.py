@@ -13,8 +13,15 @@ from tactile_envs.io import atomic_write
 
 if TYPE_CHECKING:
     from tactile_envs.estimation import ShapeEstimator
+    from tactile_envs.exploration import ExplorationTask
 
-__all__ = ["atomic_savefig", "plot_error_curves", "plot_estimate", "save_reconstruction_png"]
+__all__ = [
+    "atomic_savefig",
+    "plot_error_curves",
+    "plot_estimate",
+    "save_episode_png",
+    "save_reconstruction_png",
+]
 
 
 def atomic_savefig(fig, path: str | os.PathLike, **kwargs) -> str:
@@ -104,6 +111,19 @@ def save_reconstruction_png(
         return atomic_savefig(fig, path, dpi=dpi)
     finally:
         plt.close(fig)
+
+
+def save_episode_png(
+    path: str | os.PathLike, task: ExplorationTask, *, policy: str | None = None
+) -> str:
+    """:func:`save_reconstruction_png` of an exploration episode, its counts in the title."""
+    est = task.estimator
+    who = f" ({policy})" if policy else ""
+    title = (
+        f"{task.obj.name}{who}: {est.n_touches} contacts ({task.initial_contacts} initial, then "
+        f"{task.touches_taken} touches); Hausdorff {task.metrics['hausdorff_norm']:.3f} (norm.)"
+    )
+    return save_reconstruction_png(path, est, task.reference.points, title=title)
 
 
 def plot_error_curves(

@@ -16,11 +16,11 @@ from tactile_envs.exploration import (
     TOUCH_OUTCOMES,
     ApproachLine,
     ExplorationTask,
+    TaskSettings,
     feature_bounds,
     yaw_pose,
 )
 from tactile_envs.exploration.placement import ObjectSampler
-from tactile_envs.objects import ShapeObject
 from tactile_envs.validation import check_choice, positive_float, positive_int
 
 from .arguments import (
@@ -224,17 +224,7 @@ class TactileExplorationEnv(gym.Env):
         self.success_threshold = positive_float(
             success_threshold, "success_threshold", allow_zero=True
         )
-        self.region_margin = positive_float(region_margin, "region_margin", allow_zero=True)
-        self.repeat_radius = (
-            None
-            if repeat_radius is None
-            else positive_float(repeat_radius, "repeat_radius", allow_zero=True)
-        )
-        self.exclusion_radius = (
-            None
-            if exclusion_radius is None
-            else positive_float(exclusion_radius, "exclusion_radius", allow_zero=True)
-        )
+        self.settings = TaskSettings(K, region_margin, repeat_radius, exclusion_radius)
         self.render_mode = render_mode
         self.render_size = (int(render_size[0]), int(render_size[1]))
         self.render_camera = render_camera
@@ -245,8 +235,7 @@ class TactileExplorationEnv(gym.Env):
 
         self.n_initial = 6
         self.max_touches = self.n_initial + self.touch_budget
-        k, r, n = self.K, resolution, self.max_touches
-        s0 = self.config.sigma_0**2
+        k, r, n, s0 = self.K, resolution, self.max_touches, self.config.sigma_0**2
         feat_lo, feat_hi = feature_bounds(self.config)
         nf = len(CANDIDATE_FEATURES)
         self.observation_space = spaces.Dict(
@@ -295,18 +284,10 @@ class TactileExplorationEnv(gym.Env):
     def _reset(self, options: dict[str, Any]) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
         placement = self.objects.sample(self.np_random, options)
         obj = self.objects.make_object(placement)
-        scene = self._scene_for(obj, placement.key)
+        self._scene_key = placement.key
         pose = yaw_pose(placement.yaw, default_object_position() + np.r_[placement.offset, 0.0])
-        scene.set_object_pose(pose)
-        self._task = ExplorationTask(
-            obj,
-            pose,
-            self.config,
-            n_candidates=self.K,
-            region_margin=self.region_margin,
-            repeat_radius=self.repeat_radius,
-            exclusion_radius=self.exclusion_radius,
-        )
+        self._scenes.get(placement.key, obj)[0].set_object_pose(pose)
+        self._task = ExplorationTask(obj, pose, self.config, self.settings)
         contacts = self._task.make_initial_touches(self.initial_touches, self._execute)
         info = self._info()
         info["initial_contacts"] = contacts
@@ -402,37 +383,20 @@ class TactileExplorationEnv(gym.Env):
 
     def save_reconstruction(self, path: str, *, policy: str | None = None) -> str:
         """Save a PNG of the estimated surface beside the ground truth, contacts marked."""
-        from tactile_envs.viz import save_reconstruction_png
+        from tactile_envs.viz import save_episode_png
 
-        task = self.task
-        est = task.estimator
-        who = f" ({policy})" if policy else ""
-        return save_reconstruction_png(
-            path,
-            est,
-            task.reference.points,
-            title=f"{task.obj.name}{who}: {est.n_touches} contacts ({self.n_initial} initial + "
-            f"{task.touches_taken} touches), Hausdorff {task.metrics['hausdorff_norm']:.3f} "
-            "(norm.)",
-        )
+        return save_episode_png(path, self.task, policy=policy)
 
     # ------------------------------------------------------------------ internals
-    def _scene_for(self, obj: ShapeObject, key: tuple) -> Any:
-        self._scene_key = key
-        return self._scenes.get(key, obj)[0]
-
     def _scene(self) -> Any:
         return self._scenes.get(self._scene_key, self._task.obj)[0]
 
     def _execute(self, line: ApproachLine) -> Any:
         """Touch along ``line`` with the env's touch model (the region boundary is free space)."""
-        executor = self._scenes.get(self._scene_key, self._task.obj)[1]["own"]
-        return executor.touch(
-            line.target,
-            line.direction,
-            rng=self.np_random,
-            standoff=line.standoff,
-            max_travel=line.length,
+        own = self._scenes.get(self._scene_key, self._task.obj)[1]["own"]
+        rng = self.np_random
+        return own.touch(
+            line.target, line.direction, rng, standoff=line.standoff, max_travel=line.length
         )
 
     def _obs(self) -> dict[str, np.ndarray]:

@@ -36,6 +36,7 @@ longest side spanning [-1, 1], in which the GPIS works).
 from __future__ import annotations
 
 from collections.abc import Callable
+from dataclasses import dataclass
 from typing import Any, Literal, Protocol
 
 import numpy as np
@@ -43,6 +44,7 @@ import numpy as np
 from ..estimation import EstimatorConfig, ReferenceSurface, ShapeEstimator
 from ..gpis import Region
 from ..objects import ShapeObject
+from ..validation import positive_float, positive_int
 from .candidates import CandidateSet, build_candidates
 from .lines import ApproachLine, approach_line
 
@@ -50,6 +52,7 @@ __all__ = [
     "INITIAL_PROTOCOLS",
     "TOUCH_OUTCOMES",
     "ExplorationTask",
+    "TaskSettings",
     "TouchLike",
     "transform_points",
     "yaw_pose",
@@ -97,6 +100,39 @@ def _inverse_transform(points: np.ndarray, pose: np.ndarray) -> np.ndarray:
     return (np.asarray(points, dtype=np.float64) - pose[:3, 3]) @ pose[:3, :3]
 
 
+@dataclass(frozen=True)
+class TaskSettings:
+    """How an :class:`ExplorationTask` runs its episodes (checked when made).
+
+    Attributes
+    ----------
+    n_candidates:
+        ``K``, candidates per decision.
+    region_margin:
+        Margin of the region of interest around the object's bounding box, as a fraction of its
+        largest extent (the region is known to the robot; the object inside it is not).
+    repeat_radius:
+        A contact closer than this to an earlier contact (normalised units) is a *repeat*.
+        ``None``: ``0.1 sigma_l``.
+    exclusion_radius:
+        Surface points closer than this to an excluded target (normalised units) leave later
+        candidate pools. ``None``: ``0.5 sigma_l``, about half the spacing of 128 candidates on
+        an object of the region's size.
+    """
+
+    n_candidates: int = 128
+    region_margin: float = 0.2
+    repeat_radius: float | None = None
+    exclusion_radius: float | None = None
+
+    def __post_init__(self) -> None:
+        positive_int(self.n_candidates, "K", minimum=2)
+        positive_float(self.region_margin, "region_margin", allow_zero=True)
+        for name in ("repeat_radius", "exclusion_radius"):
+            if getattr(self, name) is not None:
+                positive_float(getattr(self, name), name, allow_zero=True)
+
+
 class ExplorationTask:
     """One episode of tactile shape estimation of ``obj`` placed at ``pose``.
 
@@ -108,18 +144,9 @@ class ExplorationTask:
         (4, 4) world pose of the object's resting frame.
     config:
         GPIS hyperparameters and grid resolution (:class:`EstimatorConfig`).
-    n_candidates:
-        ``K``, candidates per decision.
-    region_margin:
-        Margin of the region of interest around the object's bounding box, as a fraction of its
-        largest extent (the region is known to the robot; the object inside it is not).
-    repeat_radius:
-        A contact closer than this to an earlier contact (normalised units) is a *repeat*.
-        Default ``0.1 sigma_l``.
-    exclusion_radius:
-        Surface points closer than this to an excluded target (normalised units) leave later
-        candidate pools. Default ``0.5 sigma_l``, about half the spacing of 128 candidates on an
-        object of the region's size.
+    settings:
+        :class:`TaskSettings` (candidates per decision, region margin, repeat and exclusion
+        radii).
     """
 
     def __init__(
@@ -127,23 +154,22 @@ class ExplorationTask:
         obj: ShapeObject,
         pose: np.ndarray,
         config: EstimatorConfig,
-        *,
-        n_candidates: int = 128,
-        region_margin: float = 0.2,
-        repeat_radius: float | None = None,
-        exclusion_radius: float | None = None,
+        settings: TaskSettings | None = None,
     ) -> None:
+        settings = TaskSettings() if settings is None else settings
         self.obj = obj
         self.pose = np.asarray(pose, dtype=np.float64)
-        self.n_candidates = int(n_candidates)
-        self.repeat_radius = 0.1 * config.sigma_l if repeat_radius is None else repeat_radius
-        self.exclusion_radius = (
-            0.5 * config.sigma_l if exclusion_radius is None else exclusion_radius
-        )
+        self.n_candidates = int(settings.n_candidates)
+        self.repeat_radius = settings.repeat_radius
+        if self.repeat_radius is None:
+            self.repeat_radius = 0.1 * config.sigma_l
+        self.exclusion_radius = settings.exclusion_radius
+        if self.exclusion_radius is None:
+            self.exclusion_radius = 0.5 * config.sigma_l
         verts = transform_points(obj.mesh.vertices, self.pose)
         self.bounds = (verts.min(axis=0), verts.max(axis=0))
         lo, hi = self.bounds
-        margin = float(region_margin) * float(np.max(hi - lo))
+        margin = float(settings.region_margin) * float(np.max(hi - lo))
         region = Region(lo - margin, hi + margin)
         self.estimator = ShapeEstimator(region, config, interior_anchor=0.5 * (lo + hi))
         self.reference = ReferenceSurface(transform_points(obj.reference_points, self.pose))
@@ -152,6 +178,7 @@ class ExplorationTask:
             self.estimator.grid_shape
         )
         self.touches_taken = 0
+        self.initial_contacts = 0  # contacts made by the initial touches
         self.last_outcome: str | None = None
         self._excluded: list[np.ndarray] = []  # normalised targets
         self._clear_cache()
@@ -284,6 +311,7 @@ class ExplorationTask:
             for p in transform_points(self.obj.extreme_points(), self.pose):
                 self.add_given_contact(p)
                 out.append({"status": "given", "point": p})
+            self.initial_contacts = self.estimator.n_touches
             return out
 
         def touch(target: np.ndarray, direction: np.ndarray) -> TouchLike:
@@ -308,6 +336,7 @@ class ExplorationTask:
         self.add_given_contact(bottom)
         out.append({"status": "given", "point": bottom})
         self.last_outcome = None
+        self.initial_contacts = self.estimator.n_touches
         return out
 
     # ------------------------------------------------------------------ look-ahead
