@@ -12,6 +12,12 @@ K = 128; < 300 MB per env at R = 41 after 300 touches.
 
     python scripts/bench_env.py                 # full table
     python scripts/bench_env.py --quick         # ray only, R in {16, 32}
+    python scripts/bench_env.py --quick --compare-with ../old-checkout   # before/after
+
+``--compare-with DIR`` measures every row twice more in fresh processes, once importing this
+checkout and once the checkout at ``DIR`` (e.g. a ``git worktree`` of an older commit),
+alternating ``--repeats`` times, and prints the best steps/s of each side and their ratio: a
+before/after figure measured side by side in one run on the same (possibly loaded) machine.
 """
 
 from __future__ import annotations
@@ -21,6 +27,7 @@ import os
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
@@ -86,27 +93,74 @@ def bench_steps(
     return steps / total, (t_reset / n_reset if n_reset else float("nan"))
 
 
+_ROOT = Path(__file__).resolve().parent.parent
+_STEPS_CHILD = r"""
+import sys
+root = sys.argv[1]
+sys.path[:0] = [root, root + "/scripts"]
+import bench_env
+sps, _ = bench_env.bench_steps(sys.argv[2], sys.argv[3], int(sys.argv[4]), int(sys.argv[5]),
+                               int(sys.argv[6]))
+print(sps)
+"""
+
+
+def steps_in(root: Path, *args: object) -> float:
+    """:func:`bench_steps` (steps/s) run in a fresh process importing the checkout at ``root``."""
+    out = subprocess.run(
+        [sys.executable, "-c", _STEPS_CHILD, str(root), *map(str, args)],
+        capture_output=True,
+        text=True,
+        check=True,
+    )
+    return float(out.stdout.strip().splitlines()[-1])
+
+
+def compare(other: Path, args: tuple, repeats: int) -> tuple[float, float]:
+    """Best steps/s of this checkout and of ``other``, measured alternately ``repeats`` times."""
+    here, there = [], []
+    for _ in range(repeats):
+        here.append(steps_in(_ROOT, *args))
+        there.append(steps_in(other, *args))
+    return max(here), max(there)
+
+
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--steps", type=int, default=100)
     p.add_argument("--physics-steps", type=int, default=5)
     p.add_argument("--K", type=int, default=128)
     p.add_argument("--memory-touches", type=int, default=300)
-    p.add_argument("--quick", action="store_true")
+    p.add_argument("--quick", action="store_true", help="ray touches only, R in {16, 32}")
+    p.add_argument(
+        "--compare-with",
+        type=Path,
+        default=None,
+        metavar="DIR",
+        help="another checkout of the project to measure side by side (before/after)",
+    )
+    p.add_argument("--repeats", type=int, default=3, help="alternations for --compare-with")
     args = p.parse_args(argv)
+    if args.compare_with is not None and not (args.compare_with / "tactile_envs").is_dir():
+        p.error(f"--compare-with {str(args.compare_with)!r} is not a tactile-envs checkout")
     rs = (16, 32) if args.quick else (16, 32, 41)
     models = ("ray",) if args.quick else ("ray", "physics")
     print(f"TactileExploration-v0 on 'duck', K={args.K}, random actions")
-    print(f"{'action':>10s} {'touch':>8s} {'R':>4s} {'steps/s':>9s} {'reset s':>8s}")
+    head = f"{'action':>10s} {'touch':>8s} {'R':>4s} {'steps/s':>9s} {'reset s':>8s}"
+    if args.compare_with is not None:
+        head += f" {'this':>8s} {'other':>8s} {'ratio':>6s}"
+    print(head)
     for touch_model in models:
         for action_type in ("candidate", "point"):
             for r in rs if touch_model == "ray" else (32,):
                 n = args.steps if touch_model == "ray" else args.physics_steps
                 sps, t_reset = bench_steps(action_type, touch_model, r, args.K, n)
-                print(
-                    f"{action_type:>10s} {touch_model:>8s} {r:>4d} {sps:>9.1f} {t_reset:>8.2f}",
-                    flush=True,
-                )
+                row = f"{action_type:>10s} {touch_model:>8s} {r:>4d} {sps:>9.1f} {t_reset:>8.2f}"
+                if args.compare_with is not None:
+                    job = (action_type, touch_model, r, args.K, n)
+                    here, there = compare(args.compare_with.resolve(), job, args.repeats)
+                    row += f" {here:>8.1f} {there:>8.1f} {here / there:>6.2f}"
+                print(row, flush=True)
     if not args.quick:
         out = subprocess.run(
             [sys.executable, "-c", _MEMORY_CHILD, str(args.memory_touches)],

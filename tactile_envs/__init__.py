@@ -1,12 +1,23 @@
 """tactile-envs: Gymnasium environments for tactile shape estimation and task-oriented grasping.
 
-Layers (imports point down only)::
+Layers (imports point down only; ``docs/design.md`` in the repository has the whole design)::
 
-    scripts/  ->  policies/  ->  tactile_envs.envs  ->  tactile_envs.sim  ->  tactile_envs.objects
-                                                                           ->  tactile_envs.gpis
+    scripts/  ->  policies/  ->  tactile_envs.envs  ->  tactile_envs.sim
+                                        |                     |
+                                        v                     v
+                              tactile_envs.exploration  (one episode without physics)
+                                        |
+                                        v
+                              tactile_envs.estimation   (the GPIS shape estimate)
+                                        |
+                                        v
+                      tactile_envs.objects, tactile_envs.gpis
+    tactile_envs.validation, tactile_envs.io, tactile_envs.viz: used by every layer
 
-The physics-free core (:mod:`tactile_envs.gpis`, :mod:`tactile_envs.objects`) never imports MuJoCo
-or Gymnasium, so the thesis algorithms can be used and tested on their own.
+Importing this package registers ``TactileExploration-v0`` and ``TaskGrasp-v0`` with Gymnasium
+(:data:`ENV_IDS`) without loading MuJoCo or the env modules; ``tactile_envs.gpis``, ``.objects``,
+``.estimation`` and ``.exploration`` never import MuJoCo, so the thesis's algorithms and the
+look-ahead oracle run and are tested without a simulator.
 """
 
 from __future__ import annotations
@@ -22,7 +33,7 @@ __version__ = "0.1.0"
 
 from gymnasium.envs.registration import register, registry
 
-#: Every environment id this package registers (tests parametrize over it).
+#: Every environment id this package registers.
 ENV_IDS: tuple[str, ...] = ("TactileExploration-v0", "TaskGrasp-v0")
 
 if "TactileExploration-v0" not in registry:
