@@ -25,20 +25,29 @@ raises ``ValueError`` naming the mismatch.
 
 from __future__ import annotations
 
-import json
 import os
+import zipfile
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 from gymnasium import spaces
 
+from tactile_envs.io import read_pair_manifest
+
 from .exploration import Policy
 
-__all__ = ["LearnedGraspPlanner", "LearnedPolicy", "load_sb3_model", "read_manifest"]
+__all__ = [
+    "LearnedGraspPlanner",
+    "LearnedPolicy",
+    "load_sb3_model",
+    "read_manifest",
+    "sb3_algorithms",
+]
 
 
-def _algos() -> dict[str, type]:
+def sb3_algorithms() -> dict[str, type]:
+    """The stable-baselines3 (and, if installed, sb3-contrib) algorithms by config name."""
     from stable_baselines3 import A2C, DQN, PPO, SAC, TD3
 
     algos: dict[str, type] = {"ppo": PPO, "a2c": A2C, "dqn": DQN, "sac": SAC, "td3": TD3}
@@ -60,32 +69,66 @@ def _model_paths(path: str | os.PathLike) -> tuple[Path, Path]:
     return p, p.with_suffix(".json")
 
 
-def read_manifest(path: str | os.PathLike) -> dict[str, Any] | None:
-    """The manifest beside a model (``NAME.json`` for ``NAME.zip``), or None if there is none."""
-    _, mpath = _model_paths(path)
-    if not mpath.is_file():
-        return None
-    with open(mpath) as f:
-        data = json.load(f)
-    if not isinstance(data, dict):
-        raise ValueError(f"manifest {str(mpath)!r} must be a JSON object")
-    return data
+def read_manifest(path: str | os.PathLike, *, verify: bool = True) -> dict[str, Any] | None:
+    """The manifest beside a model (``NAME.json`` for ``NAME.zip``), or None if there is none.
+
+    With ``verify`` (default) the model file's SHA-256 must equal the manifest's ``model_sha256``,
+    else ``ValueError`` naming the file and both hashes; ``verify=False`` only warns. A manifest
+    that is not valid JSON raises ``ValueError`` naming it (see
+    :func:`tactile_envs.io.read_pair_manifest`).
+    """
+    zpath, mpath = _model_paths(path)
+    return read_pair_manifest(zpath, mpath, verify=verify)
+
+
+def _check_zip(zpath: Path) -> None:
+    """``ValueError`` naming ``zpath`` unless it is an intact stable-baselines3 archive.
+
+    A truncated file may still parse as a zip: the ``.pth`` members are zips themselves, and
+    ``zipfile`` then finds an inner archive's directory; so SB3's ``data`` member must be listed.
+    """
+    damaged = f"model file {str(zpath)!r} is not a readable stable-baselines3 model (damaged or "
+    try:
+        with zipfile.ZipFile(zpath) as zf:
+            names = zf.namelist()
+            bad = zf.testzip()
+    except (zipfile.BadZipFile, OSError, EOFError, ValueError) as exc:
+        raise ValueError(f"{damaged}truncated .zip: {exc})") from None
+    if "data" not in names:
+        raise ValueError(f"{damaged}truncated: the archive has no 'data' member)")
+    if bad is not None:
+        raise ValueError(f"{damaged}truncated: the archive member {bad!r} fails its CRC check)")
 
 
 def load_sb3_model(
-    path: str | os.PathLike, *, algo: str | None = None, device: str = "cpu"
+    path: str | os.PathLike,
+    *,
+    algo: str | None = None,
+    device: str = "cpu",
+    verify: bool = True,
 ) -> tuple[Any, dict[str, Any] | None]:
-    """Load a saved SB3 model; the algorithm comes from ``algo``, the manifest, or by trying."""
+    """Load a saved SB3 model; the algorithm comes from ``algo``, the manifest, or by trying.
+
+    ``verify`` checks the model against the manifest's SHA-256 (see :func:`read_manifest`);
+    ``verify=False`` skips that check with a loud warning. A damaged or truncated model file
+    raises ``ValueError`` naming it.
+    """
     zpath, _ = _model_paths(path)
     if not zpath.is_file():
         raise ValueError(f"no saved model at {str(zpath)!r}")
-    manifest = read_manifest(zpath)
-    algos = _algos()
+    manifest = read_manifest(zpath, verify=verify)
+    _check_zip(zpath)
+    algos = sb3_algorithms()
     name = algo or (manifest or {}).get("algo")
     if name is not None:
         if name not in algos:
             raise ValueError(f"algo must be one of {sorted(algos)}, got {name!r}")
-        return algos[name].load(zpath, device=device), manifest
+        try:
+            return algos[name].load(zpath, device=device), manifest
+        except (AssertionError, KeyError, ValueError, zipfile.BadZipFile, EOFError) as exc:
+            raise ValueError(
+                f"could not load model file {str(zpath)!r} as {name!r}: {type(exc).__name__}: {exc}"
+            ) from None
     errors = []
     for key, cls in algos.items():
         try:
@@ -154,18 +197,21 @@ class LearnedPolicy(Policy):
         deterministic: bool = True,
         device: str = "cpu",
         torch_threads: int | None = 1,
+        verify: bool = True,
     ) -> LearnedPolicy:
         """Load ``path`` (``NAME.zip`` or its manifest ``NAME.json``) for ``env`` (optional).
 
         With ``env`` the observation and action spaces are checked. ``torch_threads=1`` (like
         the env's ``blas_threads=1``) keeps inference from fighting parallel episodes for cores;
-        ``None`` leaves torch's setting alone.
+        ``None`` leaves torch's setting alone. ``verify`` (default) checks the model file against
+        the manifest's ``model_sha256`` and raises ``ValueError`` naming the file and both hashes
+        on a mismatch; ``verify=False`` skips the check with a loud warning.
         """
         if torch_threads is not None:
             import torch
 
             torch.set_num_threads(int(torch_threads))
-        model, manifest = load_sb3_model(path, algo=algo, device=device)
+        model, manifest = load_sb3_model(path, algo=algo, device=device, verify=verify)
         action_space = env.action_space if env is not None else None
         policy = cls(model, action_space, seed, deterministic=deterministic, manifest=manifest)
         if env is not None:

@@ -17,10 +17,8 @@ shared and noisy). Finishes in well under a minute on a 2-core machine.
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import sys
-import tempfile
 import time
 from pathlib import Path
 
@@ -31,6 +29,7 @@ try:
 except ImportError:  # running from a checkout without installing
     sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
     import tactile_envs.gpis as gp
+from tactile_envs.io import atomic_write_json
 
 KERNEL = gp.SquaredExponentialKernel(sigma_0=1.0, sigma_l=0.25, noise_var=0.05)
 
@@ -194,19 +193,6 @@ def bench_env_step(rng: np.random.Generator, steps: int = 40) -> dict:
     }
 
 
-def write_json_atomic(path: Path, data: dict) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w") as fh:
-            json.dump(data, fh, indent=2)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-
-
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seed", type=int, default=0, help="numpy Generator seed")
@@ -310,7 +296,7 @@ def main(argv: list[str] | None = None) -> int:
     results["targets"] = targets
     print("Targets: " + ", ".join(f"{k}: {'met' if v else 'MISSED'}" for k, v in targets.items()))
     if args.json is not None:
-        write_json_atomic(args.json, results)
+        atomic_write_json(args.json, results)
     return 0
 
 

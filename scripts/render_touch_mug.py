@@ -7,7 +7,6 @@ from __future__ import annotations
 
 import argparse
 import os
-import tempfile
 from pathlib import Path
 
 os.environ.setdefault("MUJOCO_GL", "osmesa")
@@ -16,6 +15,7 @@ import matplotlib.pyplot as plt
 import mujoco
 import numpy as np
 
+from tactile_envs.io import atomic_write
 from tactile_envs.objects import make_object
 from tactile_envs.sim import TouchExecutor, build_scene
 
@@ -48,15 +48,8 @@ def main(argv: list[str] | None = None) -> None:
     img = scene.render(args.width, args.height, camera=cam)
     scene.close()
     out = Path(args.out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=out.parent, suffix=".png")
-    os.close(fd)
-    try:
-        plt.imsave(tmp, img)
-        os.replace(tmp, out)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
+    with atomic_write(out, "wb") as fh:
+        plt.imsave(fh, img, format="png")
     print(f"wrote {out}")
 
 

@@ -26,6 +26,7 @@ import numpy as np
 
 from policies.som import AutoGrowingSOM, DensityGrowingSOM
 from policies.som.synthetic import concentric_circles, flower
+from tactile_envs.io import atomic_savefig
 
 DATASETS = {
     "circles": {
@@ -177,7 +178,7 @@ def plot(path: Path, fits: dict, mc: dict) -> None:
             ax.set_xticks([1, 2], ["density-based", "proposed"])
             ax.set_title(f"{name}: {label} (MC)")
     fig.tight_layout()
-    fig.savefig(path, dpi=80)
+    atomic_savefig(fig, path, dpi=80)
     plt.close(fig)
 
 

@@ -24,6 +24,7 @@ from policies.som import (
     sigma_h_schedule,
 )
 from policies.som.synthetic import outlier_dataset_1, outlier_dataset_2, outlier_dataset_3
+from tactile_envs.io import atomic_savefig
 
 # (figure, dataset, K, number of outlier regions, first outlier region label)
 CASES = (
@@ -175,7 +176,7 @@ def plot(path: Path, seed: int) -> None:
     )
     axes[3].legend(loc="lower right", fontsize=8)
     fig.tight_layout()
-    fig.savefig(path, dpi=90)
+    atomic_savefig(fig, path, dpi=90)
     plt.close(fig)
 
 

@@ -1,4 +1,4 @@
-"""Train a stable-baselines3 agent on a tactile-envs environment from a YAML config (issue #7).
+"""Train a stable-baselines3 agent on a tactile-envs environment from a YAML config.
 
 The config follows rl-baselines3-zoo's hyperparameter files: one mapping per env id with
 ``n_timesteps``, ``policy``, ``n_envs``, ``env_kwargs``, ``policy_kwargs`` and the algorithm's
@@ -19,9 +19,11 @@ and timesteps (``init_from``) and the total (``total_timesteps``).
 
 Outputs: ``OUT/NAME.zip`` (the SB3 model) and ``OUT/NAME.json`` (the manifest: command, seed,
 config, package versions, wall time, final evaluation against a random policy: final normalised
-Chamfer/Hausdorff on ``TactileExploration-v0``, mean return on other envs), both written
-atomically; TensorBoard logs, periodic checkpoints and the EvalCallback's best model and
-``evaluations.npz`` under ``--log-dir``.
+Chamfer/Hausdorff on ``TactileExploration-v0``, mean return on other envs), written as one
+consistent pair by :func:`tactile_envs.io.atomic_save_pair` (a kill at any moment leaves the old
+pair or the new one; the manifest's ``model_sha256`` is checked on loading); TensorBoard logs,
+periodic checkpoints and the EvalCallback's best model and ``evaluations.npz`` under
+``--log-dir``.
 
 Config keys (besides the algorithm's constructor arguments, e.g. ``learning_rate``, ``n_steps``,
 ``batch_size``, ``gamma``, ``buffer_size``):
@@ -50,14 +52,12 @@ from __future__ import annotations
 
 import argparse
 import functools
-import hashlib
 import inspect
 import json
 import os
 import platform
 import shlex
 import sys
-import tempfile
 import time
 from collections.abc import Callable
 from datetime import UTC, datetime
@@ -70,6 +70,9 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 import gymnasium as gym
 import numpy as np
 import yaml
+
+from policies.learned import sb3_algorithms
+from tactile_envs.io import atomic_save_pair, atomic_write_json, read_pair_manifest, sha256_file
 
 __all__ = [
     "ALGOS",
@@ -105,20 +108,7 @@ class ConfigError(ValueError):
     """A malformed training config; the message names the bad key and what is allowed."""
 
 
-def _algos() -> dict[str, type]:
-    from stable_baselines3 import A2C, DQN, PPO, SAC, TD3
-
-    algos: dict[str, type] = {"ppo": PPO, "a2c": A2C, "dqn": DQN, "sac": SAC, "td3": TD3}
-    try:
-        from sb3_contrib import MaskablePPO
-
-        algos["maskable_ppo"] = MaskablePPO
-    except ImportError:  # pragma: no cover - sb3-contrib is optional
-        pass
-    return algos
-
-
-ALGOS: dict[str, type] = _algos()
+ALGOS: dict[str, type] = sb3_algorithms()
 
 
 # ---------------------------------------------------------------------- config
@@ -471,13 +461,15 @@ def train(
     command: str | None = None,
     time_limit_s: float | None = None,
     init_from: str | os.PathLike | None = None,
+    verify: bool = True,
 ) -> TrainResult:
     """Train from a config; returns the manifest (also written to ``OUT/NAME.json``).
 
     ``time_limit_s`` stops training after that much wall time (a shared machine's budget); the
     manifest then records ``stopped_by_time_limit`` and the timesteps actually done.
     ``init_from`` is a saved model (``.zip``) of the same algorithm and policy architecture to
-    continue from (see the module docstring).
+    continue from (see the module docstring); ``verify=False`` (``--no-verify``) skips checking
+    it against its manifest's SHA-256.
     """
     import torch
 
@@ -497,7 +489,15 @@ def train(
     if time_limit_s is not None and not (np.isfinite(time_limit_s) and time_limit_s > 0):
         raise ValueError(f"time_limit_s must be a finite number > 0, got {time_limit_s!r}")
     torch.set_num_threads(1)
-    parent = _parent_model(init_from, cfg["algo"]) if init_from is not None else None
+    parent = None
+    if init_from is not None:
+        if not verify:
+            print(
+                f"train.py: WARNING: --no-verify: {str(init_from)!r} is NOT checked against its "
+                "manifest's SHA-256",
+                file=sys.stderr,
+            )
+        parent = _parent_model(init_from, cfg["algo"], verify=verify)
 
     algo_cls = ALGOS[cfg["algo"]]
     env_kwargs = dict(cfg["env_kwargs"])
@@ -566,12 +566,7 @@ def train(
             eval_env.close()
 
     model_path = out / f"{name}.zip"
-    _atomic_model_save(model, model_path)
-    final_eval = None
-    if cfg["final_eval_episodes"]:
-        final_eval = evaluate_against_random(
-            model, env_id, eval_kwargs, seeds=range(cfg["final_eval_episodes"])
-        )
+    manifest_path = out / f"{name}.json"
     manifest = TrainResult(
         format="tactile-envs/sb3-model",
         format_version=1,
@@ -597,22 +592,28 @@ def train(
         config=_jsonable(cfg),
         versions=_versions(),
         created_utc=datetime.now(UTC).isoformat(timespec="seconds"),
-        model_file=model_path.name,
-        model_sha256=_sha256(model_path),
-        model_bytes=model_path.stat().st_size,
         log_dir=str(log_dir),
         tensorboard_log=tb_dir,
-        final_eval=final_eval,
+        final_eval=None,
     )
-    manifest_path = out / f"{name}.json"
-    _atomic_json(manifest_path, dict(manifest))
+    # The model and its manifest as one pair (a kill leaves the old pair or the new one); the
+    # final evaluation is added to the manifest afterwards (same model, same SHA-256).
+    manifest.update(atomic_save_pair(model_path, model.save, dict(manifest), manifest_path))
+    if cfg["final_eval_episodes"]:
+        manifest["final_eval"] = evaluate_against_random(
+            model, env_id, eval_kwargs, seeds=range(cfg["final_eval_episodes"])
+        )
+        atomic_write_json(manifest_path, dict(manifest), indent=1)
     manifest["model_path"] = str(model_path)
     manifest["manifest_path"] = str(manifest_path)
     return manifest
 
 
-def _parent_model(path: str | os.PathLike, algo: str) -> dict[str, Any]:
-    """Facts of the model ``--init-from`` names; clear errors for a missing or foreign file."""
+def _parent_model(path: str | os.PathLike, algo: str, *, verify: bool = True) -> dict[str, Any]:
+    """Facts of the model ``--init-from`` names; clear errors for a missing or foreign file.
+
+    With ``verify`` the model must match its manifest's SHA-256 (when it has a manifest).
+    """
     import zipfile
 
     p = Path(path)
@@ -628,23 +629,22 @@ def _parent_model(path: str | os.PathLike, algo: str) -> dict[str, Any]:
     done = data.get("num_timesteps", 0)
     info: dict[str, Any] = {
         "path": str(p),
-        "sha256": _sha256(p),
+        "sha256": sha256_file(p),
         "num_timesteps": int(done) if isinstance(done, int) else 0,
     }
-    manifest = p.with_suffix(".json")
-    if manifest.is_file():
+    m = read_pair_manifest(p, verify=verify)  # ValueError naming the file: bad JSON, bad SHA
+    if m is not None:
         try:
-            m = json.loads(manifest.read_text())
             info["num_timesteps"] = int(m.get("total_timesteps", m["num_timesteps_done"]))
             info["command"] = m.get("command")  # how the parent itself was made
             if m.get("init_from"):
                 info["parent"] = m["init_from"]  # the whole lineage
-            if m.get("algo") not in (None, algo):
-                raise ValueError(
-                    f"--init-from: {str(p)!r} is a {m['algo']!r} model, the config trains {algo!r}"
-                )
-        except (KeyError, TypeError, json.JSONDecodeError):
+        except (KeyError, TypeError, ValueError):
             pass  # the model file itself is what counts
+        if m.get("algo") not in (None, algo):
+            raise ValueError(
+                f"--init-from: {str(p)!r} is a {m['algo']!r} model, the config trains {algo!r}"
+            )
     return info
 
 
@@ -762,40 +762,6 @@ def _returns_against_random(
 
 
 # ---------------------------------------------------------------------- files
-_FILE_MODE = 0o644
-
-
-def _atomic_model_save(model: Any, path: Path) -> None:
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}-", suffix=".zip", dir=path.parent)
-    os.close(fd)
-    try:
-        model.save(tmp)
-        os.chmod(tmp, _FILE_MODE)  # mkstemp makes 0600 files; shipped checkpoints are public
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-
-
-def _atomic_json(path: Path, data: dict[str, Any]) -> None:
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}-", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w") as f:
-            json.dump(data, f, indent=1)
-            f.write("\n")
-        os.chmod(tmp, _FILE_MODE)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-
-
-def _sha256(path: Path) -> str:
-    return hashlib.sha256(path.read_bytes()).hexdigest()
-
-
 def _jsonable(v: Any) -> Any:
     if isinstance(v, dict):
         return {str(k): _jsonable(x) for k, x in v.items()}
@@ -874,6 +840,11 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         default=None,
         help="saved model (.zip) of the same algorithm and architecture to continue training",
     )
+    p.add_argument(
+        "--no-verify",
+        action="store_true",
+        help="do not check the --init-from model against its manifest's SHA-256 (warns)",
+    )
     p.add_argument("--no-progress", action="store_true")
     p.add_argument("--verbose", type=int, default=0)
     return p.parse_args(argv)
@@ -900,6 +871,7 @@ def main(argv: list[str] | None = None) -> int:
         command=command,
         time_limit_s=None if args.time_limit_min is None else 60.0 * args.time_limit_min,
         init_from=args.init_from,
+        verify=not args.no_verify,
     )
     fe = result["final_eval"]
     print(f"model: {result.model_path} ({result['model_bytes'] / 1024:.0f} KiB)")

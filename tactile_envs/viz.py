@@ -4,25 +4,16 @@ from __future__ import annotations
 
 import os
 from collections.abc import Sequence
-from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
 
-from tactile_envs.io import atomic_write
+from tactile_envs.io import atomic_savefig
 
 if TYPE_CHECKING:
     from tactile_envs.estimation import ShapeEstimator
 
 __all__ = ["atomic_savefig", "plot_error_curves", "plot_estimate", "save_reconstruction_png"]
-
-
-def atomic_savefig(fig, path: str | os.PathLike, **kwargs) -> str:
-    """``fig.savefig`` through :func:`tactile_envs.io.atomic_write` (never a half-written PNG)."""
-    fmt = kwargs.pop("format", None) or (Path(path).suffix.lstrip(".") or "png")
-    with atomic_write(path, "wb") as fh:
-        fig.savefig(fh, format=fmt, **kwargs)
-    return str(path)
 
 
 def _equal_axes(ax, pts: np.ndarray) -> None:

@@ -139,3 +139,61 @@ def test_bad_uses_raise(tmp_path: Path, manifest: dict) -> None:
     assert man == manifest and model.action_space.n == manifest["env_kwargs"]["K"]
     with pytest.raises(NotImplementedError, match="act"):
         LearnedPolicy(model).choose()
+
+
+# ---------------------------------------------------------------------- checkpoint integrity
+@pytest.fixture()
+def copied_checkpoint(tmp_path: Path) -> Path:
+    import shutil
+
+    for suffix in (".zip", ".json"):
+        shutil.copy(CHECKPOINT.with_suffix(suffix), tmp_path / f"ck{suffix}")
+    return tmp_path / "ck.zip"
+
+
+@pytest.mark.parametrize("path", sorted(CHECKPOINTS.values()), ids=lambda p: p.stem)
+def test_shipped_checkpoints_verify(path: Path) -> None:
+    model, manifest = load_sb3_model(path, verify=True)
+    assert manifest["model_sha256"] == hashlib.sha256(path.read_bytes()).hexdigest()
+    assert model.action_space.n >= 2
+
+
+def test_a_checkpoint_cut_by_100_bytes_is_a_clear_error_naming_it(copied_checkpoint: Path) -> None:
+    data = copied_checkpoint.read_bytes()
+    copied_checkpoint.write_bytes(data[:-100])
+    with pytest.raises(ValueError, match=r"ck\.zip.* has SHA-256 .* records"):
+        LearnedPolicy.load(copied_checkpoint)
+    # without the hash check the damaged archive itself is reported, with the file name
+    with pytest.warns(UserWarning, match="NOT VERIFIED"):
+        with pytest.raises(ValueError, match=r"model file .*ck\.zip.*damaged or truncated"):
+            LearnedPolicy.load(copied_checkpoint, verify=False)
+    copied_checkpoint.with_suffix(".json").unlink()  # and without a manifest at all
+    with pytest.raises(ValueError, match=r"ck\.zip.*damaged or truncated"):
+        LearnedPolicy.load(copied_checkpoint)
+
+
+def test_a_tampered_checkpoint_fails_verification_naming_both_hashes(
+    copied_checkpoint: Path,
+) -> None:
+    import zipfile
+
+    with zipfile.ZipFile(copied_checkpoint, "a") as zf:  # still a valid SB3 archive
+        zf.writestr("extra.txt", "tampered")
+    recorded = json.loads(copied_checkpoint.with_suffix(".json").read_text())["model_sha256"]
+    actual = hashlib.sha256(copied_checkpoint.read_bytes()).hexdigest()
+    with pytest.raises(ValueError) as info:
+        LearnedPolicy.load(copied_checkpoint)
+    assert recorded in str(info.value) and actual in str(info.value)
+    assert str(copied_checkpoint) in str(info.value)
+    with pytest.warns(UserWarning, match="NOT VERIFIED"):
+        policy = LearnedPolicy.load(copied_checkpoint, verify=False)
+    assert policy.manifest["model_sha256"] == recorded
+
+
+def test_a_manifest_with_bad_json_is_an_error_naming_it(copied_checkpoint: Path) -> None:
+    mpath = copied_checkpoint.with_suffix(".json")
+    mpath.write_text(mpath.read_text()[:-40])
+    with pytest.raises(ValueError, match=r"manifest .*ck\.json.* is not valid JSON"):
+        LearnedPolicy.load(copied_checkpoint)
+    with pytest.raises(ValueError, match=r"ck\.json"):
+        read_manifest(copied_checkpoint)

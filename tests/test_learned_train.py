@@ -243,3 +243,29 @@ def test_init_from_bad_files_raise_clear_errors(tmp_path: Path) -> None:
     shipped = REPO / "assets" / "checkpoints" / "exploration_ppo.zip"
     with pytest.raises(ValueError, match="does not match the config's algorithm and policy"):
         train_mod.train(cfg, out=tmp_path / "x", init_from=shipped, progress=False)
+
+
+def test_model_and_manifest_are_one_verified_pair(tmp_path: Path) -> None:
+    """train() leaves exactly NAME.zip + NAME.json, the manifest holding the model's SHA-256; a
+    tampered parent is refused by --init-from unless --no-verify is given."""
+    import hashlib
+    import zipfile
+
+    cfg = _write(tmp_path, _tiny_settings())
+    result = train_mod.train(cfg, seed=0, out=tmp_path / "a", name="a", progress=False)
+    assert sorted(p.name for p in (tmp_path / "a").iterdir()) == ["a.json", "a.zip"]
+    manifest = json.loads(result.manifest_path.read_text())
+    digest = hashlib.sha256(result.model_path.read_bytes()).hexdigest()
+    assert manifest["model_sha256"] == digest == result["model_sha256"]
+    assert manifest["model_bytes"] == result.model_path.stat().st_size
+    assert LearnedPolicy.load(result.model_path).manifest == manifest
+
+    with zipfile.ZipFile(result.model_path, "a") as zf:
+        zf.writestr("extra.txt", "tampered")
+    with pytest.raises(ValueError, match=f"records {digest}"):
+        train_mod.train(cfg, out=tmp_path / "b", init_from=result.model_path, progress=False)
+    with pytest.warns(UserWarning, match="NOT VERIFIED"):
+        child = train_mod.train(
+            cfg, out=tmp_path / "b", init_from=result.model_path, progress=False, verify=False
+        )
+    assert child["init_from"]["sha256"] != digest

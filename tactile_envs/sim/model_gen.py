@@ -38,12 +38,12 @@ BarrettHand BH8-282 (``bhand.xml``)
 from __future__ import annotations
 
 import os
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
+from tactile_envs.io import atomic_write_text
 from tactile_envs.sim.kinematics import (
     WAM_CONTINUOUS_TORQUE,
     WAM_DH,
@@ -383,18 +383,6 @@ def generate_bhand_xml() -> str:
     return "".join(lines)
 
 
-def _write_atomic(path: Path, text: str) -> None:
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w") as fh:
-            fh.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-
-
 def write_assets(directory: str | os.PathLike | None = None) -> list[Path]:
     """Write ``wam7.xml`` and ``bhand.xml`` atomically into ``directory`` (default: assets)."""
     from tactile_envs._paths import assets_dir
@@ -403,7 +391,7 @@ def write_assets(directory: str | os.PathLike | None = None) -> list[Path]:
     paths = []
     for name, text in (("wam7.xml", generate_wam_xml()), ("bhand.xml", generate_bhand_xml())):
         p = out / name
-        _write_atomic(p, text)
+        atomic_write_text(p, text)
         paths.append(p)
     return paths
 
