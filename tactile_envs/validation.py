@@ -1,5 +1,11 @@
-"""Input checks shared by the whole package: clear errors naming the bad value and what is allowed,
-not a crash deep inside NumPy (numpy only; every layer may import it)."""
+"""Input checks shared by the whole project: clear errors naming the bad value and what is allowed,
+not a crash deep inside NumPy (numpy only; every layer, and ``policies``, may import it).
+
+Scalars: :func:`positive_float`, :func:`finite_float`, :func:`positive_int`, :func:`check_choice`.
+Arrays: :func:`points_array`, :func:`point_array` (points in R^dim), :func:`values_array` (one
+value per point), :func:`check_data` (a scikit-learn style ``(n_samples, n_features)`` matrix).
+A wrong type raises ``TypeError``, a wrong value ``ValueError``.
+"""
 
 from __future__ import annotations
 
@@ -33,7 +39,9 @@ def finite_float(value: object, name: str) -> float:
 def positive_int(value: object, name: str, *, minimum: int = 1) -> int:
     """``value`` as an int >= ``minimum``, else ValueError/TypeError."""
     if isinstance(value, bool) or not isinstance(value, numbers.Integral):
-        raise TypeError(f"{name} must be an integer, got {value!r} ({type(value).__name__})")
+        raise TypeError(
+            f"{name} must be an integer >= {minimum}, got {value!r} ({type(value).__name__})"
+        )
     v = int(value)
     if v < minimum:
         raise ValueError(f"{name} must be an integer >= {minimum}, got {value!r}")
@@ -86,4 +94,38 @@ def values_array(values: object, n: int, name: str) -> np.ndarray:
     if not np.all(np.isfinite(arr)):
         i = int(np.argwhere(~np.isfinite(arr))[0, 0])
         raise ValueError(f"{name} must be finite; entry {i} is {arr[i]!r}")
+    return arr
+
+
+def check_choice(value: object, name: str, allowed: tuple[str, ...]) -> str:
+    """``value`` if it is one of the ``allowed`` strings, else ValueError."""
+    if not isinstance(value, str) or value not in allowed:
+        raise ValueError(f"{name} must be one of {allowed}, got {value!r}")
+    return value
+
+
+def check_data(X: object, name: str = "X", min_samples: int = 1) -> np.ndarray:
+    """``X`` as a finite float64 array of shape (n_samples, n_features), n_samples >= min_samples.
+
+    A 1-D array is refused (as scikit-learn does) with a hint to reshape it.
+    """
+    if isinstance(X, str | bytes) or X is None:
+        raise TypeError(f"{name} must be an array-like of numbers, got {type(X).__name__}")
+    try:
+        arr = np.asarray(X, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise TypeError(f"{name} must be an array-like of numbers: {exc}") from None
+    if arr.ndim == 1:
+        raise ValueError(
+            f"{name} must be 2-D (n_samples, n_features), got a 1-D array of shape {arr.shape}; "
+            "reshape(-1, 1) for a single feature or reshape(1, -1) for a single sample"
+        )
+    if arr.ndim != 2:
+        raise ValueError(f"{name} must be 2-D (n_samples, n_features), got shape {arr.shape}")
+    if arr.shape[0] < min_samples:
+        raise ValueError(f"{name} needs at least {min_samples} sample(s), got {arr.shape[0]}")
+    if arr.shape[1] < 1:
+        raise ValueError(f"{name} needs at least one feature, got shape {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{name} contains NaN or infinite values")
     return arr

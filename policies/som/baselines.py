@@ -22,7 +22,8 @@ import numpy as np
 from scipy.spatial.distance import cdist
 from sklearn.cluster import KMeans
 
-from ._validation import check_positive_int
+from tactile_envs.validation import positive_int
+
 from .initialization import gaussian_kernel_init_indices
 from .multistep import (
     GraspCandidate,
@@ -83,7 +84,7 @@ class _FlatSelector:
         self, pool: np.ndarray, task: object, object_dims: object, approach: object, n: object
     ) -> list[GraspCandidate]:
         """The ``n`` records of ``pool`` of the task closest to the query, as candidates."""
-        n = check_positive_int(n, "n_candidates")
+        n = positive_int(n, "n_candidates")
         kt, rows, dist = self._rank(pool, task, object_dims, approach)
         order = np.argsort(dist, kind="stable")[:n]
         return [
@@ -138,7 +139,7 @@ class KMeansCodebook(_FlatSelector):
     def fit(self, records: object, y: object = None) -> KMeansCodebook:
         """Cluster the records with ``KMeans``."""
         R = _records_of(records)
-        k = check_positive_int(self.n_clusters, "n_clusters")
+        k = positive_int(self.n_clusters, "n_clusters")
         if k > R.shape[0]:
             raise ValueError(f"n_clusters={k} exceeds the number of records ({R.shape[0]})")
         self.scaler_ = StepScaler(STEP_FIELDS["object_kinematics"]).fit(R)
@@ -269,7 +270,7 @@ class RandomCodebookGrasp(_FlatSelector):
         """``n_candidates`` distinct random grasps of the task (``distance``: dims distance)."""
         if not hasattr(self, "pool_"):
             raise ValueError("this RandomCodebookGrasp is not fitted yet; call fit first")
-        n = check_positive_int(n_candidates, "n_candidates")
+        n = positive_int(n_candidates, "n_candidates")
         kt, rows, dist = self._rank(self.pool_, task, object_dims, approach)
         pick = self.rng_.permutation(rows.size)[: min(n, rows.size)]
         return [

@@ -50,12 +50,8 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial.distance import cdist
 
-from ._validation import (
-    check_choice,
-    check_data,
-    check_positive_float,
-    check_positive_int,
-)
+from tactile_envs.validation import check_choice, check_data, positive_float, positive_int
+
 from .initialization import INIT_METHODS, initial_neurons
 from .som import (
     NeuronMapMixin,
@@ -85,7 +81,7 @@ class _GrowingBase(NeuronMapMixin):
         return w
 
     def _start(self, X: np.ndarray) -> np.ndarray:
-        k0 = check_positive_int(self.n_initial, "n_initial")
+        k0 = positive_int(self.n_initial, "n_initial")
         if isinstance(self.init, str):
             check_choice(self.init, "init", INIT_METHODS)
             if k0 > X.shape[0]:
@@ -199,10 +195,10 @@ class AutoGrowingSOM(_GrowingBase):
     def fit(self, X: object, y: object = None) -> AutoGrowingSOM:
         """Grow from ``n_initial`` neurons until Table 4.2 neither inserts nor removes."""
         X = check_data(X)
-        lo = check_positive_float(self.iota_low, "iota_low", allow_zero=True)
-        hi = check_positive_float(self.iota_high, "iota_high")
-        max_iter = check_positive_int(self.max_iter, "max_iter")
-        n_batch = check_positive_int(self.n_batch_iter, "n_batch_iter")
+        lo = positive_float(self.iota_low, "iota_low", allow_zero=True)
+        hi = positive_float(self.iota_high, "iota_high")
+        max_iter = positive_int(self.max_iter, "max_iter")
+        n_batch = positive_int(self.n_batch_iter, "n_batch_iter")
         removal = check_choice(self.removal, "removal", REMOVAL_RULES)
         insert = check_choice(self.insert, "insert", INSERT_RULES)
         metric = check_choice(self.threshold_metric, "threshold_metric", THRESHOLD_METRICS)
@@ -210,7 +206,7 @@ class AutoGrowingSOM(_GrowingBase):
         sigma0 = (
             np.sqrt(hi) / 4.0
             if self.sigma_h0 is None
-            else check_positive_float(self.sigma_h0, "sigma_h0")
+            else positive_float(self.sigma_h0, "sigma_h0")
         )
         w = self._start(X)
         hist: dict[str, list[float]] = {"n": [], "J": [], "max": []}
@@ -329,10 +325,10 @@ class DensityGrowingSOM(_GrowingBase):
     def fit(self, X: object, y: object = None) -> DensityGrowingSOM:
         """Grow for ``max_iter`` iterations by the density rule."""
         X = check_data(X)
-        max_iter = check_positive_int(self.max_iter, "max_iter")
-        n_batch = check_positive_int(self.n_batch_iter, "n_batch_iter")
-        sigma0 = check_positive_float(self.sigma_h0, "sigma_h0")
-        frac = check_positive_float(self.removal_fraction, "removal_fraction", allow_zero=True)
+        max_iter = positive_int(self.max_iter, "max_iter")
+        n_batch = positive_int(self.n_batch_iter, "n_batch_iter")
+        sigma0 = positive_float(self.sigma_h0, "sigma_h0")
+        frac = positive_float(self.removal_fraction, "removal_fraction", allow_zero=True)
         w = self._start(X)
         hist: dict[str, list[float]] = {"n": [], "J": [], "max": []}
         n_ins = n_rem = 0

@@ -21,7 +21,7 @@ import numpy as np
 from scipy.spatial.distance import cdist
 from sklearn.cluster import kmeans_plusplus
 
-from ._validation import check_choice, check_data, check_positive_float, check_positive_int
+from tactile_envs.validation import check_choice, check_data, positive_float, positive_int
 
 INIT_METHODS: tuple[str, ...] = (
     "gaussian_kernel",
@@ -36,7 +36,7 @@ _TINY = np.finfo(np.float64).tiny
 
 
 def _check_k(X: np.ndarray, n_neurons: object) -> int:
-    k = check_positive_int(n_neurons, "n_neurons")
+    k = positive_int(n_neurons, "n_neurons")
     if k > X.shape[0]:
         raise ValueError(f"n_neurons={k} exceeds the number of samples ({X.shape[0]})")
     return k
@@ -101,7 +101,7 @@ def gaussian_kernel_init_indices(X: object, n_neurons: int, sigma_k: float = 1.0
     """
     X = check_data(X)
     k = _check_k(X, n_neurons)
-    s = check_positive_float(sigma_k, "sigma_k")
+    s = positive_float(sigma_k, "sigma_k")
     return _greedy_ratio_selection(gaussian_kernel(X, X, s), k, similarity=True)
 
 

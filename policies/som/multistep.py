@@ -37,9 +37,9 @@ import numpy as np
 from scipy.spatial.distance import cdist
 
 from tactile_envs.io import GRASP_CODEBOOK_KIND
+from tactile_envs.validation import check_choice, positive_float, positive_int
 
 from ._io import atomic_save_npz, load_versioned_npz
-from ._validation import check_choice, check_positive_float, check_positive_int
 from .growing import AutoGrowingSOM
 from .initialization import gaussian_kernel_init_indices
 from .records import (
@@ -64,7 +64,7 @@ REPRESENTATIVES: tuple[str, ...] = ("centroid", "medoid")
 
 def two_k_rule(n: int) -> int:
     """Clusters by the 2^K rule (Eq. 4.9/4.10): the least ``K >= 1`` with ``2^K >= n``."""
-    n = check_positive_int(n, "n")
+    n = positive_int(n, "n")
     return max(1, math.ceil(math.log2(n)))
 
 
@@ -248,8 +248,8 @@ class GraspCodebook:
         code = query_task_code(task, self.task_names)
         dims = check_dims(object_dims)
         a = check_approach(approach)
-        n_candidates = check_positive_int(n_candidates, "n_candidates")
-        n_directions = check_positive_int(n_directions, "n_directions")
+        n_candidates = positive_int(n_candidates, "n_candidates")
+        n_directions = positive_int(n_directions, "n_directions")
         kt = self.task_index(code)
         dirs = np.flatnonzero(self.direction_parent == kt)
         if a is not None:
@@ -461,19 +461,19 @@ class MultiStepSOM:
 
     # -- fitting -----------------------------------------------------------------------------
     def _check_params(self) -> None:
-        check_positive_float(self.sigma_k, "sigma_k")
-        check_positive_int(self.max_iter, "max_iter")
-        check_positive_int(self.growing_max_iter, "growing_max_iter")
-        check_positive_int(self.n_batch_iter, "n_batch_iter")
+        positive_float(self.sigma_k, "sigma_k")
+        positive_int(self.max_iter, "max_iter")
+        positive_int(self.growing_max_iter, "growing_max_iter")
+        positive_int(self.n_batch_iter, "n_batch_iter")
         check_choice(self.representative, "representative", REPRESENTATIVES)
         for name in ("iota_direction", "iota_leaf"):
             val = getattr(self, name)
             if not (isinstance(val, tuple | list) and len(val) == 2):
                 raise ValueError(f"{name} must be (iota_low, iota_high), got {val!r}")
-            check_positive_float(val[0], f"{name}[0]", allow_zero=True)
-            check_positive_float(val[1], f"{name}[1]")
+            positive_float(val[0], f"{name}[0]", allow_zero=True)
+            positive_float(val[1], f"{name}[1]")
         if self.sigma_h0 is not None:
-            check_positive_float(self.sigma_h0, "sigma_h0")
+            positive_float(self.sigma_h0, "sigma_h0")
 
     def _cluster(
         self, X: np.ndarray, iota: tuple[float, float], warm: np.ndarray | None

@@ -24,12 +24,8 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial.distance import cdist
 
-from ._validation import (
-    check_choice,
-    check_data,
-    check_positive_float,
-    check_positive_int,
-)
+from tactile_envs.validation import check_choice, check_data, positive_float, positive_int
+
 from .initialization import INIT_METHODS, initial_neurons
 
 NEIGHBOURHOODS: tuple[str, ...] = ("weights", "lattice")
@@ -229,7 +225,7 @@ class BatchSOM(NeuronMapMixin):
 
     def _resolve_sigma(self, X: np.ndarray) -> float:
         if self.sigma_h0 is not None:
-            return check_positive_float(self.sigma_h0, "sigma_h0")
+            return positive_float(self.sigma_h0, "sigma_h0")
         if self.neighbourhood == "lattice":
             return 1.0
         spread = float(np.sqrt(np.sum(np.var(X, axis=0))))
@@ -238,12 +234,12 @@ class BatchSOM(NeuronMapMixin):
     def fit(self, X: object, y: object = None) -> BatchSOM:
         """Initialise the neurons and run up to ``max_iter`` batch iterations (Eq. 4.1-4.4)."""
         X = check_data(X)
-        k = check_positive_int(self.n_neurons, "n_neurons")
+        k = positive_int(self.n_neurons, "n_neurons")
         if k > X.shape[0] and isinstance(self.init, str):
             raise ValueError(f"n_neurons={k} exceeds the number of samples ({X.shape[0]})")
-        t_max = check_positive_int(self.max_iter, "max_iter")
+        t_max = positive_int(self.max_iter, "max_iter")
         check_choice(self.neighbourhood, "neighbourhood", NEIGHBOURHOODS)
-        tol = check_positive_float(self.tol, "tol", allow_zero=True)
+        tol = positive_float(self.tol, "tol", allow_zero=True)
         positions = (
             lattice_positions(k, self.lattice_shape) if self.neighbourhood == "lattice" else None
         )

@@ -8,7 +8,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._validation import check_positive_float, check_positive_int
+from tactile_envs.validation import positive_float, positive_int
+
 from .records import GraspDataset, pack_grasp_record
 
 #: Training mugs of Table 4.5: name -> main-body (length, width, height) in metres.
@@ -84,9 +85,9 @@ def concentric_circles(
     ``spacing = 0.45`` is the one value we calibrated: with it the proposed growing (thresholds
     0.2 / 0.3) converges to about the thesis's 126 centroids. Everything else is then a prediction.
     """
-    n_circles = check_positive_int(n_circles, "n_circles")
-    n_per_circle = check_positive_int(n_per_circle, "n_per_circle")
-    spacing = check_positive_float(spacing, "spacing")
+    n_circles = positive_int(n_circles, "n_circles")
+    n_per_circle = positive_int(n_per_circle, "n_per_circle")
+    spacing = positive_float(spacing, "spacing")
     r = np.repeat(np.arange(1, n_circles + 1) * spacing, n_per_circle)
     theta = rng.uniform(0.0, 2.0 * np.pi, size=r.size)
     return np.column_stack([r * np.cos(theta), r * np.sin(theta)])
@@ -104,9 +105,9 @@ def flower(
     ``R = 1.5`` is our choice, calibrated so that the proposed growing (0.1 / 0.2) ends near the
     thesis's 51 centroids.
     """
-    n = check_positive_int(n, "n")
-    radius = check_positive_float(radius, "radius")
-    petals = check_positive_int(petals, "petals")
+    n = positive_int(n, "n")
+    radius = positive_float(radius, "radius")
+    petals = positive_int(petals, "petals")
     out: list[np.ndarray] = []
     total = 0
     while total < n:
@@ -152,7 +153,7 @@ def synthetic_grasp_dataset(
     dims, so the grasp for the nearest dims is the right answer; ``noise`` is the relative jitter.
     Not physically validated: the MuJoCo demonstrator replaces it.
     """
-    n = check_positive_int(n_per_object_task, "n_per_object_task")
+    n = positive_int(n_per_object_task, "n_per_object_task")
     mugs = TRAINING_MUGS if mugs is None else mugs
     recs: list[np.ndarray] = []
     names: list[str] = []

@@ -21,6 +21,8 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from tactile_envs.validation import point_array, positive_float
+
 FloatArray = NDArray[np.float64]
 
 __all__ = [
@@ -52,20 +54,6 @@ def as_points(points: ArrayLike, name: str = "points") -> FloatArray:
     if arr.ndim != 2 or arr.shape[1] != 3:
         raise ValueError(f"{name} must have shape (N, 3) or (3,), got {np.shape(points)}")
     return arr
-
-
-def _vec3(value: ArrayLike, name: str) -> FloatArray:
-    arr = np.asarray(value, dtype=np.float64).reshape(-1)
-    if arr.shape != (3,) or not np.all(np.isfinite(arr)):
-        raise ValueError(f"{name} must be 3 finite numbers, got {value!r}")
-    return arr
-
-
-def _positive(value: float, name: str) -> float:
-    value = float(value)
-    if not np.isfinite(value) or value <= 0.0:
-        raise ValueError(f"{name} must be a positive finite number, got {value!r}")
-    return value
 
 
 def smooth_min(a: FloatArray, b: FloatArray, k: float) -> FloatArray:
@@ -116,8 +104,8 @@ class Sphere(SDF):
     """Exact sphere ``|p - c| - r``."""
 
     def __init__(self, center: ArrayLike, radius: float) -> None:
-        self.center = _vec3(center, "center")
-        self.radius = _positive(radius, "radius")
+        self.center = point_array(center, "center")
+        self.radius = positive_float(radius, "radius")
 
     def evaluate(self, p: FloatArray) -> FloatArray:
         return np.linalg.norm(p - self.center, axis=1) - self.radius
@@ -127,8 +115,8 @@ class Ellipsoid(SDF):
     """Axis-aligned ellipsoid (Quilez bound ``k0 (k0 - 1) / k1``; exact zero set and sign)."""
 
     def __init__(self, center: ArrayLike, radii: ArrayLike) -> None:
-        self.center = _vec3(center, "center")
-        self.radii = _vec3(radii, "radii")
+        self.center = point_array(center, "center")
+        self.radii = point_array(radii, "radii")
         if np.any(self.radii <= 0):
             raise ValueError(f"radii must be positive, got {radii!r}")
 
@@ -145,8 +133,8 @@ class RoundedBox(SDF):
     """Exact box of half extents ``half`` whose edges are rounded with radius ``radius``."""
 
     def __init__(self, center: ArrayLike, half: ArrayLike, radius: float = 0.0) -> None:
-        self.center = _vec3(center, "center")
-        self.half = _vec3(half, "half")
+        self.center = point_array(center, "center")
+        self.half = point_array(half, "half")
         self.radius = float(radius)
         if np.any(self.half <= 0) or not 0.0 <= self.radius <= self.half.min():
             raise ValueError(
@@ -167,9 +155,9 @@ class Cylinder(SDF):
     def __init__(
         self, center: ArrayLike, radius: float, height: float, edge_radius: float = 0.0
     ) -> None:
-        self.center = _vec3(center, "center")
-        self.radius = _positive(radius, "radius")
-        self.height = _positive(height, "height")
+        self.center = point_array(center, "center")
+        self.radius = positive_float(radius, "radius")
+        self.height = positive_float(height, "height")
         self.edge_radius = float(edge_radius)
         if not 0.0 <= self.edge_radius <= min(self.radius, self.height / 2):
             raise ValueError(
@@ -191,9 +179,9 @@ class Torus(SDF):
     _AXES = {"x": (1, 2, 0), "y": (0, 2, 1), "z": (0, 1, 2)}
 
     def __init__(self, center: ArrayLike, major: float, minor: float, axis: str = "z") -> None:
-        self.center = _vec3(center, "center")
-        self.major = _positive(major, "major")
-        self.minor = _positive(minor, "minor")
+        self.center = point_array(center, "center")
+        self.major = positive_float(major, "major")
+        self.minor = positive_float(minor, "minor")
         if axis not in self._AXES:
             raise ValueError(f"axis must be one of 'x', 'y', 'z', got {axis!r}")
         self.axis = axis
@@ -209,9 +197,9 @@ class Capsule(SDF):
     """Exact capsule: segment ``a``-``b`` swept by a ball of radius ``radius``."""
 
     def __init__(self, a: ArrayLike, b: ArrayLike, radius: float) -> None:
-        self.a = _vec3(a, "a")
-        self.b = _vec3(b, "b")
-        self.radius = _positive(radius, "radius")
+        self.a = point_array(a, "a")
+        self.b = point_array(b, "b")
+        self.radius = positive_float(radius, "radius")
 
     def evaluate(self, p: FloatArray) -> FloatArray:
         pa = p - self.a
@@ -224,10 +212,10 @@ class RoundCone(SDF):
     """Exact round cone (Quilez): the convex hull of balls (``a``, ``ra``) and (``b``, ``rb``)."""
 
     def __init__(self, a: ArrayLike, b: ArrayLike, ra: float, rb: float) -> None:
-        self.a = _vec3(a, "a")
-        self.b = _vec3(b, "b")
-        self.ra = _positive(ra, "ra")
-        self.rb = _positive(rb, "rb")
+        self.a = point_array(a, "a")
+        self.b = point_array(b, "b")
+        self.ra = positive_float(ra, "ra")
+        self.rb = positive_float(rb, "rb")
         if np.linalg.norm(self.b - self.a) <= abs(self.ra - self.rb):
             raise ValueError("round cone degenerates: |b - a| must exceed |ra - rb|")
 
@@ -256,7 +244,7 @@ class HalfSpace(SDF):
     """Half space ``n . p <= offset`` (``n`` normalised; exact signed distance to the plane)."""
 
     def __init__(self, normal: ArrayLike, offset: float) -> None:
-        n = _vec3(normal, "normal")
+        n = point_array(normal, "normal")
         norm = np.linalg.norm(n)
         if norm == 0:
             raise ValueError("normal must be non-zero")
@@ -335,8 +323,8 @@ class Transformed(SDF):
 
     def __init__(self, child: SDF, scale: float = 1.0, offset: ArrayLike = (0.0, 0.0, 0.0)) -> None:
         self.child = child
-        self.scale = _positive(scale, "scale")
-        self.offset = _vec3(offset, "offset")
+        self.scale = positive_float(scale, "scale")
+        self.offset = point_array(offset, "offset")
 
     def evaluate(self, p: FloatArray) -> FloatArray:
         return self.scale * self.child.evaluate((p - self.offset) / self.scale)

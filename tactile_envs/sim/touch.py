@@ -36,6 +36,7 @@ import numpy as np
 
 from tactile_envs.sim.ik import solve_ik
 from tactile_envs.sim.model_gen import PAD_SHAPE
+from tactile_envs.validation import point_array, positive_float
 
 __all__ = ["TOUCH_MODES", "TOUCH_STATUSES", "TouchExecutor", "TouchResult", "default_roll"]
 
@@ -96,13 +97,6 @@ def default_roll(u: np.ndarray, p: np.ndarray) -> np.ndarray:
     return r / n
 
 
-def _vec3(v, name: str) -> np.ndarray:
-    a = np.asarray(v, dtype=float)
-    if a.shape != (3,) or not np.all(np.isfinite(a)):
-        raise ValueError(f"{name} must be a finite 3-vector, got {v!r}")
-    return a
-
-
 class TouchExecutor:
     """Execute touches on ``scene``'s object (see the module docstring).
 
@@ -141,10 +135,8 @@ class TouchExecutor:
             ("force_threshold", force_threshold),
             ("speed", speed),
         ):
-            if not (np.isfinite(val) and val > 0):
-                raise ValueError(f"{name} must be a finite number > 0, got {val!r}")
-        if not (np.isfinite(noise_std) and noise_std >= 0):
-            raise ValueError(f"noise_std must be a finite number >= 0, got {noise_std!r}")
+            positive_float(val, name)
+        positive_float(noise_std, "noise_std", allow_zero=True)
         if max_travel <= standoff:
             raise ValueError(
                 f"max_travel ({max_travel}) must exceed standoff ({standoff}): travel is measured "
@@ -205,8 +197,8 @@ class TouchExecutor:
             self.standoff, self.max_travel = saved
 
     def _touch(self, p: np.ndarray, u: np.ndarray, rng: np.random.Generator | None) -> TouchResult:
-        p = _vec3(p, "p")
-        u = _vec3(u, "u")
+        p = point_array(p, "p")
+        u = point_array(u, "u")
         n = np.linalg.norm(u)
         if n < 1e-9:
             raise ValueError(f"u must be non-zero, got {u!r}")
