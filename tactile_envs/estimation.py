@@ -18,21 +18,18 @@ from dataclasses import dataclass, field, replace
 from typing import Literal
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 from .gpis import (
     EstimatedSurface,
     GPISPosterior,
+    ReferenceSurface,
     Region,
     SquaredExponentialKernel,
-    bounding_box_diagonal,
     estimate_surface,
-    featured_mask,
     mi_denominators,
     multi_fidelity_weight,
     shape_metrics,
     surface_variation,
-    voxel_iou,
 )
 
 __all__ = ["EstimatorConfig", "ReferenceSurface", "ShapeEstimator", "farthest_point_sampling"]
@@ -111,67 +108,6 @@ def farthest_point_sampling(points: np.ndarray, k: int, *, start: int = 0) -> np
         new += sq[c]
         np.minimum(dist, new, out=dist)
     return chosen
-
-
-class ReferenceSurface:
-    """Ground-truth surface points with everything the metrics need precomputed.
-
-    Gives the same values as :func:`tactile_envs.gpis.shape_metrics` (Hausdorff Eq. 3.35, Chamfer,
-    directed featured-area Hausdorff over the top ``featured_share`` of points by surface variation
-    Eq. 3.18, F-score at 2% of the bounding-box diagonal, IoU), but keeps the reference KD-tree and
-    the featured mask, and computes the two directed nearest-distance arrays once per call: an env
-    evaluates the estimate after every touch.
-    """
-
-    def __init__(
-        self,
-        points: np.ndarray,
-        *,
-        k: int = 16,
-        featured_share: float = 0.2,
-        fscore_threshold: float | None = None,
-    ) -> None:
-        pts = np.asarray(points, dtype=np.float64)
-        if pts.ndim != 2 or pts.shape[1] != 3 or len(pts) < k + 1 or not np.all(np.isfinite(pts)):
-            raise ValueError(
-                f"reference points must be a finite (N, 3) array with N > {k}, got shape "
-                f"{pts.shape}"
-            )
-        self.points = pts
-        self.tree = cKDTree(pts)
-        self.gamma = np.asarray(surface_variation(pts, k))
-        self.featured = featured_mask(pts, share=featured_share, gamma=self.gamma)
-        self.featured_share = float(featured_share)
-        self.diagonal = bounding_box_diagonal(pts)
-        self.threshold = 0.02 * self.diagonal if fscore_threshold is None else fscore_threshold
-
-    def metrics(
-        self, estimate: np.ndarray, occupancy: tuple[np.ndarray, np.ndarray] | None = None
-    ) -> dict[str, float]:
-        """Metrics of ``estimate`` (M, 3) points; ``occupancy = (true_mask, posterior_mean)``."""
-        est = np.asarray(estimate, dtype=np.float64).reshape(-1, 3)
-        diag, t = self.diagonal, self.threshold
-        out: dict[str, float] = {"bbox_diagonal": diag, "n_estimate": float(len(est))}
-        if len(est) == 0:
-            inf = float("inf")
-            out.update(hausdorff=inf, chamfer=inf, featured_hausdorff=inf)
-            out.update(fscore=0.0, precision=0.0, recall=0.0)
-        else:
-            d_ref, _ = cKDTree(est).query(self.points, k=1)  # reference -> estimate
-            d_est, _ = self.tree.query(est, k=1)  # estimate -> reference
-            out["hausdorff"] = float(max(d_ref.max(), d_est.max()))
-            out["chamfer"] = 0.5 * (float(d_ref.mean()) + float(d_est.mean()))
-            out["featured_hausdorff"] = float(d_ref[self.featured].max())
-            precision = float(np.mean(d_est <= t))
-            recall = float(np.mean(d_ref <= t))
-            f = 0.0 if precision + recall == 0 else 2 * precision * recall / (precision + recall)
-            out.update(fscore=f, precision=precision, recall=recall)
-        for key in ("hausdorff", "chamfer", "featured_hausdorff"):
-            out[f"{key}_norm"] = out[key] / diag
-        out.update(fscore_threshold=t, fscore_threshold_norm=t / diag)
-        if occupancy is not None:
-            out["iou"] = voxel_iou(occupancy[0], occupancy[1])
-        return out
 
 
 @dataclass

@@ -92,3 +92,22 @@ def test_shape_metrics_normalises_by_bbox_diagonal():
     assert m["hausdorff"] == pytest.approx(hausdorff(ref, est))
     assert m["fscore_threshold"] == pytest.approx(0.02 * diag)
     assert m["fscore"] == 1.0
+
+
+def test_shape_metrics_equal_the_separate_functions_exactly():
+    """shape_metrics (a ReferenceSurface built once) gives the very numbers of the functions."""
+    from tactile_envs.gpis import ReferenceSurface
+
+    rng = np.random.default_rng(5)
+    ref = rng.normal(size=(300, 3))
+    est = ref[:200] + rng.normal(scale=0.02, size=(200, 3))
+    gamma = surface_variation(ref, 16)
+    m = shape_metrics(ref, est)
+    assert m["hausdorff"] == hausdorff(ref, est)
+    assert m["chamfer"] == chamfer(ref, est)
+    assert m["featured_hausdorff"] == featured_hausdorff(ref, est, gamma=gamma)
+    assert (m["fscore"], m["precision"], m["recall"]) == fscore(ref, est, m["fscore_threshold"])
+    again = ReferenceSurface(ref)
+    assert again.metrics(est) == m and again.metrics(est) == m  # reusable, no state kept
+    with pytest.raises(ValueError, match="N > 16"):
+        ReferenceSurface(ref[:10])

@@ -27,6 +27,7 @@ from .information import (
 )
 from .kernel import SquaredExponentialKernel, fit_hyperparameters, log_marginal_likelihood
 from .metrics import (
+    ReferenceSurface,
     bounding_box_diagonal,
     chamfer,
     directed_hausdorff,
@@ -49,6 +50,7 @@ __all__ = [
     "EstimatedSurface",
     "GPISPosterior",
     "PriorMean",
+    "ReferenceSurface",
     "Region",
     "RegularGrid",
     "SequentialGPR",

@@ -1,4 +1,4 @@
-"""Shape metrics between a reference surface and an estimated surface (Section 3.5.3, DESIGN.md).
+"""Shape metrics between a reference surface and an estimated surface (Section 3.5.3).
 
 Points are compared as sets; every distance uses ``scipy.spatial.cKDTree`` nearest neighbours.
 Conventions for empty sets: a distance *to* an empty set is ``inf``; the supremum over an empty
@@ -17,6 +17,7 @@ from .region import RegularGrid
 from .surface import surface_variation
 
 __all__ = [
+    "ReferenceSurface",
     "bounding_box_diagonal",
     "chamfer",
     "directed_hausdorff",
@@ -56,7 +57,7 @@ def hausdorff(a: np.ndarray, b: np.ndarray) -> float:
 def chamfer(a: np.ndarray, b: np.ndarray) -> float:
     """Chamfer distance, *not squared*: ``1/2 (mean_a min_b ||a - b|| + mean_b min_a ||b - a||)``.
 
-    The mean of the two directed mean nearest-neighbour distances (DESIGN.md's choice), in the
+    The mean of the two directed mean nearest-neighbour distances (this project's choice), in the
     points' units. ``inf`` if exactly one set is empty, 0 if both are.
     """
     da = nearest_distances(a, b)
@@ -178,6 +179,80 @@ def bounding_box_diagonal(points: np.ndarray) -> float:
     return float(np.linalg.norm(pts.max(axis=0) - pts.min(axis=0)))
 
 
+class ReferenceSurface:
+    """Ground-truth surface points with everything the metrics need precomputed.
+
+    :meth:`metrics` gives Hausdorff (Eq. 3.35), Chamfer, the directed featured-area Hausdorff over
+    the top ``featured_share`` of points by surface variation (Eq. 3.18, or ``gamma`` if given),
+    F-score at ``fscore_threshold`` (default 2% of the bounding-box diagonal) and IoU, with the
+    same values as the separate functions of this module. It keeps the reference KD-tree and the
+    featured mask, and computes the two directed nearest-distance arrays once per call: an env
+    evaluates the estimate after every touch. :func:`shape_metrics` is the one-shot form.
+    """
+
+    def __init__(
+        self,
+        points: np.ndarray,
+        *,
+        k: int = 16,
+        featured_share: float = 0.2,
+        fscore_threshold: float | None = None,
+        gamma: np.ndarray | None = None,
+    ) -> None:
+        pts = points_array(points, "reference points", allow_empty=False)
+        if gamma is None and len(pts) < k + 1:
+            raise ValueError(
+                f"reference points must be a finite (N, 3) array with N > {k}, got shape "
+                f"{pts.shape}"
+            )
+        self.points = pts
+        self.tree = cKDTree(pts)
+        self.gamma = (
+            np.asarray(surface_variation(pts, k)) if gamma is None else np.asarray(gamma, float)
+        )
+        self.featured = featured_mask(pts, share=featured_share, gamma=self.gamma)
+        self.featured_share = float(featured_share)
+        self.diagonal = bounding_box_diagonal(pts)
+        if self.diagonal <= 0:
+            raise ValueError("reference points must not all coincide (zero bounding-box diagonal)")
+        self.threshold = (
+            0.02 * self.diagonal
+            if fscore_threshold is None
+            else positive_float(fscore_threshold, "fscore_threshold")
+        )
+
+    def metrics(
+        self, estimate: np.ndarray, occupancy: tuple[np.ndarray, np.ndarray] | None = None
+    ) -> dict[str, float]:
+        """Metrics of ``estimate`` (M, 3) points; ``occupancy = (true_mask, posterior_mean)``.
+
+        Keys as in :func:`shape_metrics`.
+        """
+        est = points_array(estimate, "estimate")
+        diag, t = self.diagonal, self.threshold
+        out: dict[str, float] = {"bbox_diagonal": diag, "n_estimate": float(len(est))}
+        if len(est) == 0:
+            inf = float("inf")
+            out.update(hausdorff=inf, chamfer=inf, featured_hausdorff=inf)
+            out.update(fscore=0.0, precision=0.0, recall=0.0)
+        else:
+            d_ref, _ = cKDTree(est).query(self.points, k=1)  # reference -> estimate
+            d_est, _ = self.tree.query(est, k=1)  # estimate -> reference
+            out["hausdorff"] = float(max(d_ref.max(), d_est.max()))
+            out["chamfer"] = 0.5 * (float(d_ref.mean()) + float(d_est.mean()))
+            out["featured_hausdorff"] = float(d_ref[self.featured].max())
+            precision = float(np.mean(d_est <= t))
+            recall = float(np.mean(d_ref <= t))
+            f = 0.0 if precision + recall == 0 else 2 * precision * recall / (precision + recall)
+            out.update(fscore=f, precision=precision, recall=recall)
+        for key in ("hausdorff", "chamfer", "featured_hausdorff"):
+            out[f"{key}_norm"] = out[key] / diag
+        out.update(fscore_threshold=t, fscore_threshold_norm=t / diag)
+        if occupancy is not None:
+            out["iou"] = voxel_iou(occupancy[0], occupancy[1])
+        return out
+
+
 def shape_metrics(
     reference: np.ndarray,
     estimate: np.ndarray,
@@ -196,28 +271,14 @@ def shape_metrics(
     the threshold used is ``fscore_threshold`` and ``fscore_threshold_norm``), ``bbox_diagonal``,
     ``n_estimate``, and ``iou`` when
     ``occupancy = (reference_occupancy, estimate_occupancy_or_mean)`` is given. An empty estimate
-    gives ``inf`` distances and zero F-score.
+    gives ``inf`` distances and zero F-score. To evaluate many estimates against one reference,
+    build a :class:`ReferenceSurface` once and call its :meth:`~ReferenceSurface.metrics`.
     """
-    ref = points_array(reference, "reference", allow_empty=False)
-    est = points_array(estimate, "estimate")
-    diag = bounding_box_diagonal(ref)
-    if diag <= 0:
-        raise ValueError("reference points must not all coincide (zero bounding-box diagonal)")
-    t = (
-        0.02 * diag
-        if fscore_threshold is None
-        else positive_float(fscore_threshold, "fscore_threshold")
+    surface = ReferenceSurface(
+        reference,
+        k=k,
+        featured_share=featured_share,
+        fscore_threshold=fscore_threshold,
+        gamma=reference_gamma,
     )
-    out: dict[str, float] = {"bbox_diagonal": diag, "n_estimate": float(len(est))}
-    out["hausdorff"] = hausdorff(ref, est)
-    out["chamfer"] = chamfer(ref, est)
-    out["featured_hausdorff"] = featured_hausdorff(
-        ref, est, share=featured_share, k=k, gamma=reference_gamma
-    )
-    for key in ("hausdorff", "chamfer", "featured_hausdorff"):
-        out[f"{key}_norm"] = out[key] / diag
-    f, p, r = fscore(ref, est, t)
-    out.update(fscore=f, precision=p, recall=r, fscore_threshold=t, fscore_threshold_norm=t / diag)
-    if occupancy is not None:
-        out["iou"] = voxel_iou(occupancy[0], occupancy[1])
-    return out
+    return surface.metrics(estimate, occupancy)
