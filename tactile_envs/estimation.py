@@ -31,6 +31,7 @@ from .gpis import (
     shape_metrics,
     surface_variation,
 )
+from .sampling import farthest_point_sampling
 
 __all__ = ["EstimatorConfig", "ReferenceSurface", "ShapeEstimator", "farthest_point_sampling"]
 
@@ -80,34 +81,6 @@ class EstimatorConfig:
     def replace(self, **changes: object) -> EstimatorConfig:
         """A copy with some fields changed (unknown names raise ``TypeError``)."""
         return replace(self, **changes)
-
-
-def farthest_point_sampling(points: np.ndarray, k: int, *, start: int = 0) -> np.ndarray:
-    """Indices of ``k`` points chosen greedily, each farthest from those already chosen.
-
-    Deterministic given ``start``; returns all indices (in FPS order) when ``k >= len(points)``.
-    Cost O(k n) with one vectorised distance update per pick.
-    """
-    pts = np.asarray(points, dtype=np.float64)
-    n = len(pts)
-    if n == 0:
-        return np.zeros(0, dtype=np.int64)
-    k = min(int(k), n)
-    chosen = np.empty(k, dtype=np.int64)
-    chosen[0] = int(start) % n
-    # ||x - c||^2 = ||x||^2 - 2 x.c + ||c||^2: one mat-vec per pick instead of an (n, 3) temporary.
-    sq = np.einsum("ij,ij->i", pts, pts)
-    dist = sq - 2.0 * (pts @ pts[chosen[0]]) + sq[chosen[0]]
-    new = np.empty(n)
-    for i in range(1, k):
-        c = int(np.argmax(dist))
-        chosen[i] = c
-        np.matmul(pts, pts[c], out=new)
-        new *= -2.0
-        new += sq
-        new += sq[c]
-        np.minimum(dist, new, out=dist)
-    return chosen
 
 
 @dataclass

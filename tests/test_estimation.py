@@ -98,3 +98,20 @@ def test_bad_inputs_are_rejected() -> None:
         est.add_touch(np.array([np.nan, 0, 0]))
     with pytest.raises(ValueError, match="reference points"):
         ReferenceSurface(np.zeros((5, 2)))
+
+
+def test_farthest_point_sampling_is_one_function_with_a_dtype() -> None:
+    """The objects' reference points and the candidates use the same FPS (float32 or float64)."""
+    from tactile_envs import sampling
+
+    assert farthest_point_sampling is sampling.farthest_point_sampling
+    pts = np.random.default_rng(4).normal(size=(500, 3))
+    idx64 = farthest_point_sampling(pts, 40, start=3)
+    idx32 = farthest_point_sampling(pts, 40, start=3, dtype=np.float32)
+    assert idx64[0] == 3 and len(set(idx64.tolist())) == 40
+    np.testing.assert_array_equal(idx64, idx32)  # well separated points: same picks
+    # each pick is the point farthest from those chosen before it
+    for i in range(1, 40):
+        d = np.linalg.norm(pts[:, None] - pts[idx64[:i]][None], axis=2).min(axis=1)
+        assert d[idx64[i]] == d.max()
+    assert len(farthest_point_sampling(np.zeros((0, 3)), 5)) == 0

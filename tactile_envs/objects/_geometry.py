@@ -12,6 +12,7 @@ from scipy import ndimage
 from skimage import measure
 
 from tactile_envs.objects.sdf import SDF, as_points
+from tactile_envs.sampling import farthest_point_sampling
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
@@ -144,34 +145,6 @@ def decimate(
 # ---------------------------------------------------------------------------------------------
 
 
-def farthest_point_indices(points: FloatArray, n: int, rng: np.random.Generator) -> IntArray:
-    """Greedy farthest-point subsampling: ``n`` indices of an evenly spread subset of ``points``."""
-    m = len(points)
-    if n >= m:
-        return np.arange(m)
-    x, y, z = (np.ascontiguousarray(points[:, i], dtype=np.float32) for i in range(3))
-    chosen = np.empty(n, dtype=np.int64)
-    chosen[0] = rng.integers(m)
-    j = chosen[0]
-    dist = (x - x[j]) ** 2 + (y - y[j]) ** 2 + (z - z[j]) ** 2
-    tmp = np.empty_like(dist)
-    tmp2 = np.empty_like(dist)
-    for i in range(1, n):
-        j = int(dist.argmax())
-        chosen[i] = j
-        # In-place float32 arithmetic: ~10x faster than the obvious (m, 3) expression.
-        np.subtract(x, x[j], out=tmp)
-        np.multiply(tmp, tmp, out=tmp)
-        np.subtract(y, y[j], out=tmp2)
-        np.multiply(tmp2, tmp2, out=tmp2)
-        tmp += tmp2
-        np.subtract(z, z[j], out=tmp2)
-        np.multiply(tmp2, tmp2, out=tmp2)
-        tmp += tmp2
-        np.minimum(dist, tmp, out=dist)
-    return chosen
-
-
 def sample_surface_even(
     vertices: FloatArray, faces: IntArray, n: int, seed: int, oversample: int = 3
 ) -> tuple[FloatArray, IntArray]:
@@ -189,7 +162,10 @@ def sample_surface_even(
         + (r1 * (1 - r2))[:, None] * t[:, 1]
         + (r1 * r2)[:, None] * t[:, 2]
     )
-    keep = farthest_point_indices(pts, n, rng)
+    if n >= m:
+        keep = np.arange(m)
+    else:  # float32 distances: the reference sets are large, and FPS dominates object loading
+        keep = farthest_point_sampling(pts, n, start=rng.integers(m), dtype=np.float32)
     return pts[keep], face_idx[keep]
 
 
