@@ -18,13 +18,16 @@ Method (hierarchical, driven by the object's own signed distance ``f``):
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 import trimesh
 from numpy.typing import NDArray
 from scipy.cluster.vq import kmeans2
 from scipy.spatial import QhullError, cKDTree
 
-from tactile_envs.objects.shape import ShapeObject
+if TYPE_CHECKING:  # a type hint only: shape.py imports this module
+    from tactile_envs.objects.shape import ShapeObject
 
 __all__ = ["convex_decomposition"]
 

@@ -33,6 +33,7 @@ from tactile_envs.objects._geometry import (
     ray_triangles,
     sphere_trace,
 )
+from tactile_envs.objects.decompose import convex_decomposition as _convex_decomposition
 from tactile_envs.objects.sdf import SDF, as_points
 
 FloatArray = NDArray[np.float64]
@@ -167,9 +168,7 @@ class ShapeObject:
         duck's neck, a handle's hole, a mug's cavity). See
         :func:`tactile_envs.objects.decompose.convex_decomposition` for the method and options.
         """
-        from tactile_envs.objects.decompose import convex_decomposition
-
-        return convex_decomposition(self, max_parts=max_parts, **kwargs)
+        return _convex_decomposition(self, max_parts=max_parts, **kwargs)
 
     # ----------------------------------------------------------------------------------------
     # Bounding region
