@@ -6,16 +6,9 @@ and :class:`GreedyOracle` (ground-truth look-ahead upper bound); :func:`run_epis
 ``TactileExploration-v0``. Grasp planning (Chapter 4): :mod:`policies.som`.
 """
 
-from .exploration import (
-    GreedyOracle,
-    MaxVariance,
-    MultiFidelity,
-    MutualInformation,
-    Policy,
-    RandomTouch,
-    thesis_candidates,
-)
-from .rollout import POLICIES, make_policy, run_episode
+from . import exploration, rollout
+from .exploration import *  # noqa: F403 - the hand-coded policies (exploration.__all__)
+from .rollout import *  # noqa: F403 - POLICIES, make_policy, run_episode
 
 
 def __getattr__(name: str):
@@ -26,16 +19,4 @@ def __getattr__(name: str):
     raise AttributeError(f"module 'policies' has no attribute {name!r}")
 
 
-__all__ = [
-    "POLICIES",
-    "GreedyOracle",
-    "LearnedPolicy",
-    "MaxVariance",
-    "MultiFidelity",
-    "MutualInformation",
-    "Policy",
-    "RandomTouch",
-    "make_policy",
-    "run_episode",
-    "thesis_candidates",
-]
+__all__ = sorted([*exploration.__all__, *rollout.__all__, "LearnedPolicy"])

@@ -38,8 +38,10 @@ THESIS = {
 }
 
 
-def _pts(x: np.ndarray) -> np.ndarray:
-    return np.column_stack([x, np.zeros((len(x), 2))])
+def _points_and_gram(x: np.ndarray, kernel: SquaredExponentialKernel) -> tuple[np.ndarray, ...]:
+    """The 1-D inputs as points on the x axis, and their kernel matrix."""
+    p = np.column_stack([x, np.zeros((len(x), 2))])
+    return p, kernel(p)
 
 
 def select_conventional(
@@ -47,8 +49,7 @@ def select_conventional(
 ) -> list[int]:
     """Greedy MI selection with a fresh solve for every variance (the thesis's baseline)."""
     nv = kernel.noise_var
-    p = _pts(x)
-    full = kernel(p)
+    _, full = _points_and_gram(x, kernel)
     chosen = [int(i) for i in first]
     while len(chosen) < n_select:
         rest = [i for i in range(len(x)) if i not in chosen]
@@ -72,11 +73,9 @@ def select_sequential(
     x: np.ndarray, n_select: int, first: np.ndarray, kernel: SquaredExponentialKernel
 ) -> list[int]:
     """Greedy MI selection with Eq. (3.29) updates and precision-diagonal denominators."""
-    nv = kernel.noise_var
-    p = _pts(x)
-    full = kernel(p)
+    p, full = _points_and_gram(x, kernel)
     n = len(x)
-    var = np.full(n, kernel.signal_var + nv)  # V(x | X_s) of a noisy measurement
+    var = np.full(n, kernel.signal_var + kernel.noise_var)  # V(x | X_s), noisy measurement
     # conditional cross-covariances Sigma(q, x_s | previous samples), one row per sample
     rows: list[np.ndarray] = []
     dens: list[float] = []

@@ -4,36 +4,17 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from _scenes import scene_fixture
 
-from tactile_envs.objects import make_object
-from tactile_envs.sim import TouchExecutor, build_scene
+from tactile_envs.sim import TouchExecutor
 
 AGREE_TOL = 5e-3
 SURFACE_TOL = 3e-3
 
 
-@pytest.fixture(scope="module")
-def sphere_scene():
-    obj = make_object("sphere")
-    s = build_scene(obj)
-    yield s, obj
-    s.close()
-
-
-@pytest.fixture(scope="module")
-def box_scene():
-    obj = make_object("rounded_box")
-    s = build_scene(obj)
-    yield s, obj
-    s.close()
-
-
-@pytest.fixture(scope="module")
-def mug_scene():
-    obj = make_object("mug_thermos")
-    s = build_scene(obj)
-    yield s, obj
-    s.close()
+sphere_scene = scene_fixture("sphere", "sphere_scene")
+box_scene = scene_fixture("rounded_box", "box_scene")
+mug_scene = scene_fixture("mug_thermos", "mug_scene")
 
 
 def _sphere_lines(obj, n=20):

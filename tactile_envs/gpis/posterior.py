@@ -81,6 +81,13 @@ def robust_cholesky(
     )
 
 
+def _signed(value: float, sign: int, what: str) -> float:
+    """``value`` if it has the sign of ``sign`` (< 0 inside, > 0 outside), else ValueError."""
+    if not value * sign > 0:
+        raise ValueError(f"{what} value must be {'<' if sign < 0 else '>'} 0, got {value!r}")
+    return value
+
+
 class GPISPosterior:
     """Gaussian Process Implicit Surface posterior, updated one observation (or batch) at a time.
 
@@ -303,24 +310,19 @@ class GPISPosterior:
         self, x: np.ndarray, value: float = -1.0, *, noise_var: float | None = None
     ) -> None:
         """An interior anchor, ``f(x) = value < 0`` (Williams & Fitzgibbon: -1)."""
-        if not value < 0:
-            raise ValueError(f"interior value must be < 0, got {value!r}")
-        self.add_observation(x, value, noise_var=noise_var)
+        self.add_observation(x, _signed(value, -1, "interior"), noise_var=noise_var)
 
     def add_exterior_point(
         self, x: np.ndarray, value: float = 1.0, *, noise_var: float | None = None
     ) -> None:
         """An exterior point, ``f(x) = value > 0`` (boundary anchor, free space on an approach)."""
-        if not value > 0:
-            raise ValueError(f"exterior value must be > 0, got {value!r}")
-        self.add_observation(x, value, noise_var=noise_var)
+        self.add_observation(x, _signed(value, 1, "exterior"), noise_var=noise_var)
 
     def add_exterior_points(
         self, points: np.ndarray, value: float = 1.0, *, noise_var: float | None = None
     ) -> None:
         """Several exterior points (e.g. free space sampled along an approach line), one update."""
-        if not value > 0:
-            raise ValueError(f"exterior value must be > 0, got {value!r}")
+        value = _signed(value, 1, "exterior")
         pts = points_array(points, "points")
         self.add_observations(pts, np.full(len(pts), float(value)), noise_var=noise_var)
 

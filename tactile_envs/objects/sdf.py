@@ -255,19 +255,27 @@ class HalfSpace(SDF):
         return p @ self.normal - self.offset
 
 
-class Union(SDF):
-    """Sharp union ``min_i f_i``."""
+class _Fold(SDF):
+    """The children's fields folded left to right with the binary ufunc ``_combine``."""
+
+    _combine = staticmethod(np.minimum)
 
     def __init__(self, *children: SDF) -> None:
         if not children:
-            raise ValueError("Union needs at least one field")
+            raise ValueError(f"{type(self).__name__} needs at least one field")
         self.children = tuple(children)
 
     def evaluate(self, p: FloatArray) -> FloatArray:
         out = self.children[0].evaluate(p)
         for child in self.children[1:]:
-            out = np.minimum(out, child.evaluate(p))
+            out = self._combine(out, child.evaluate(p))
         return out
+
+
+class Union(_Fold):
+    """Sharp union ``min_i f_i``."""
+
+    _combine = staticmethod(np.minimum)
 
 
 class SmoothUnion(SDF):
@@ -289,19 +297,10 @@ class SmoothUnion(SDF):
         return out
 
 
-class Intersection(SDF):
+class Intersection(_Fold):
     """Sharp intersection ``max_i f_i``."""
 
-    def __init__(self, *children: SDF) -> None:
-        if not children:
-            raise ValueError("Intersection needs at least one field")
-        self.children = tuple(children)
-
-    def evaluate(self, p: FloatArray) -> FloatArray:
-        out = self.children[0].evaluate(p)
-        for child in self.children[1:]:
-            out = np.maximum(out, child.evaluate(p))
-        return out
+    _combine = staticmethod(np.maximum)
 
 
 class Subtraction(SDF):
