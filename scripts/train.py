@@ -18,8 +18,9 @@ learning-rate schedule starts again, and the manifest records the parent model's
 and timesteps (``init_from``) and the total (``total_timesteps``).
 
 Outputs: ``OUT/NAME.zip`` (the SB3 model) and ``OUT/NAME.json`` (the manifest: command, seed,
-config, package versions, wall time, final evaluation against a random policy: final normalised
-Chamfer/Hausdorff on ``TactileExploration-v0``, mean return on other envs), written as one
+config, package versions, wall time, the model's SHA-256, final evaluation against a random
+policy: final normalised Chamfer/Hausdorff on ``TactileExploration-v0``, mean return on other envs;
+``final_eval`` is null until that evaluation has finished), written as one
 consistent pair by :func:`tactile_envs.io.atomic_save_pair` (a kill at any moment leaves the old
 pair or the new one; the manifest's ``model_sha256`` is checked on loading); TensorBoard logs,
 periodic checkpoints and the EvalCallback's best model and ``evaluations.npz`` under
