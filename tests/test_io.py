@@ -96,54 +96,33 @@ def test_failed_model_write_keeps_the_old_pair_and_leaves_no_temporaries(tmp_pat
     assert sorted(p.name for p in tmp_path.iterdir()) == ["m.json", "m.zip"]
 
 
-_KILL_SCRIPT = """
-import os, sys
-from pathlib import Path
-import tactile_envs.io as tio
-
-folder, kill_at = Path(sys.argv[1]), int(sys.argv[2])
-real, calls = os.replace, []
-
-def replace(src, dst):
-    if len(calls) == kill_at:
-        os._exit(137)  # SIGKILL-like: no clean-up handler runs
-    calls.append(dst)
-    real(src, dst)
-
-tio.os.replace = replace
-tio.atomic_save_pair(folder / "m.zip", lambda fh: fh.write(b"new model"), {"tag": "new"})
-"""
-
-
-@pytest.mark.parametrize("kill_at", [0, 1, 2, 3])
+@pytest.mark.parametrize("kill_at", [0, 1, 2, -1])
 def test_a_kill_at_any_rename_leaves_the_old_or_the_new_pair(tmp_path, kill_at: int) -> None:
     """A save killed before each of its renames (pending manifest, model, manifest) or not at all:
     the pair read back is the old one or the new one, never the new model with the old manifest.
     """
     import hashlib
-    import subprocess
-    import sys
+
+    from _killed_save import KILLED, killed_save
 
     from tactile_envs.io import read_pair_manifest
 
     _pair(tmp_path, b"old model", "old")
-    proc = subprocess.run(
-        [sys.executable, "-c", _KILL_SCRIPT, str(tmp_path), str(kill_at)],
-        capture_output=True,
-        text=True,
-        env={**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)},
-        check=False,
-    )
-    assert proc.returncode == (0 if kill_at == 3 else 137), proc.stderr
+    src = tmp_path / "src"
+    src.mkdir()
+    (src / "data").write_bytes(b"new model")
+    (src / "manifest.json").write_text('{"tag": "new"}')
+    code = killed_save(tmp_path / "m.zip", src / "data", src / "manifest.json", kill_at)
+    assert code == (0 if kill_at == -1 else KILLED)
     model = (tmp_path / "m.zip").read_bytes()
     manifest = read_pair_manifest(tmp_path / "m.zip")
     assert manifest["model_sha256"] == hashlib.sha256(model).hexdigest()
-    expected = {0: "old", 1: "old", 2: "new", 3: "new"}[kill_at]  # the model's rename commits
+    expected = {0: "old", 1: "old", 2: "new", -1: "new"}[kill_at]  # the model's rename commits
     assert (manifest["tag"], model) == (expected, f"{expected} model".encode())
     # the next save completes normally and clears what the killed one left behind
     _pair(tmp_path, b"third model", "third")
     assert read_pair_manifest(tmp_path / "m.zip")["tag"] == "third"
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["m.json", "m.zip"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["m.json", "m.zip", "src"]
 
 
 def test_pair_mismatch_and_bad_json_name_the_files(tmp_path) -> None:

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import hashlib
 import json
-import os
 from pathlib import Path
 
 import gymnasium as gym
@@ -35,7 +34,7 @@ def env(manifest: dict) -> gym.Env:
     e.close()
 
 
-#: One shipped checkpoint per env (issue #7), each with the manifest train.py wrote.
+#: One shipped checkpoint per env, each with the manifest train.py wrote.
 CHECKPOINTS = {
     "TactileExploration-v0": CHECKPOINT,
     "TaskGrasp-v0": REPO / "assets" / "checkpoints" / "taskgrasp_ppo.zip",
@@ -200,42 +199,16 @@ def test_a_manifest_with_bad_json_is_an_error_naming_it(copied_checkpoint: Path)
         read_manifest(copied_checkpoint)
 
 
-_KILLED_SAVE = """
-import os, sys
-from pathlib import Path
-import tactile_envs.io as tio
-
-target, source = Path(sys.argv[1]), Path(sys.argv[2])
-real = os.replace
-
-def replace(src, dst):
-    if Path(dst) == target.with_suffix(".json"):
-        os._exit(137)  # killed between the model's rename and the manifest's
-    real(src, dst)
-
-tio.os.replace = replace
-manifest = tio.read_json(source.with_suffix(".json"))
-tio.atomic_save_pair(target, lambda fh: fh.write(source.read_bytes()), manifest)
-"""
-
-
 def test_a_save_killed_between_its_two_renames_loads_as_the_new_pair(
     copied_checkpoint: Path,
 ) -> None:
     """Replace the exploration checkpoint by the TaskGrasp one, killed after the model's rename:
     the model loads with its own (TaskGrasp) manifest, verified, not the old exploration one."""
-    import subprocess
-    import sys
+    from _killed_save import KILLED, killed_save
 
     new = CHECKPOINTS["TaskGrasp-v0"]
-    proc = subprocess.run(
-        [sys.executable, "-c", _KILLED_SAVE, str(copied_checkpoint), str(new)],
-        capture_output=True,
-        text=True,
-        env={**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)},
-        check=False,
-    )
-    assert proc.returncode == 137, proc.stderr
+    # killed before its third rename: the manifest's, after the model's
+    assert killed_save(copied_checkpoint, new, new.with_suffix(".json"), 2) == KILLED
     assert copied_checkpoint.read_bytes() == new.read_bytes()
     old_json = json.loads(copied_checkpoint.with_suffix(".json").read_text())
     assert old_json["env_id"] == "TactileExploration-v0"  # the rename of the manifest never ran
