@@ -73,8 +73,8 @@ def read_manifest(path: str | os.PathLike, *, verify: bool = True) -> dict[str, 
     """The manifest beside a model (``NAME.json`` for ``NAME.zip``), or None if there is none.
 
     With ``verify`` (default) the model file's SHA-256 must equal the manifest's ``model_sha256``,
-    else ``ValueError`` naming the file and both hashes; ``verify=False`` only warns. A manifest
-    that is not valid JSON raises ``ValueError`` naming it (see
+    else ``ValueError`` naming the file and both hashes; ``verify=False`` skips that check with a
+    loud warning. A manifest that is not valid JSON raises ``ValueError`` naming it (see
     :func:`tactile_envs.io.read_pair_manifest`).
     """
     zpath, mpath = _model_paths(path)
