@@ -4,12 +4,11 @@ from __future__ import annotations
 
 import os
 from collections.abc import Sequence
-from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
 
-from tactile_envs.io import atomic_write
+from tactile_envs.io import atomic_savefig
 
 if TYPE_CHECKING:
     from tactile_envs.estimation import ShapeEstimator
@@ -22,14 +21,6 @@ __all__ = [
     "save_episode_png",
     "save_reconstruction_png",
 ]
-
-
-def atomic_savefig(fig, path: str | os.PathLike, **kwargs) -> str:
-    """``fig.savefig`` through :func:`tactile_envs.io.atomic_write` (never a half-written PNG)."""
-    fmt = kwargs.pop("format", None) or (Path(path).suffix.lstrip(".") or "png")
-    with atomic_write(path, "wb") as fh:
-        fig.savefig(fh, format=fmt, **kwargs)
-    return str(path)
 
 
 def _equal_axes(ax, pts: np.ndarray) -> None:

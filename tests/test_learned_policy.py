@@ -34,7 +34,7 @@ def env(manifest: dict) -> gym.Env:
     e.close()
 
 
-#: One shipped checkpoint per env (issue #7), each with the manifest train.py wrote.
+#: One shipped checkpoint per env, each with the manifest train.py wrote.
 CHECKPOINTS = {
     "TactileExploration-v0": CHECKPOINT,
     "TaskGrasp-v0": REPO / "assets" / "checkpoints" / "taskgrasp_ppo.zip",
@@ -139,3 +139,80 @@ def test_bad_uses_raise(tmp_path: Path, manifest: dict) -> None:
     assert man == manifest and model.action_space.n == manifest["env_kwargs"]["K"]
     with pytest.raises(NotImplementedError, match="act"):
         LearnedPolicy(model).choose()
+
+
+# ---------------------------------------------------------------------- checkpoint integrity
+@pytest.fixture()
+def copied_checkpoint(tmp_path: Path) -> Path:
+    import shutil
+
+    for suffix in (".zip", ".json"):
+        shutil.copy(CHECKPOINT.with_suffix(suffix), tmp_path / f"ck{suffix}")
+    return tmp_path / "ck.zip"
+
+
+@pytest.mark.parametrize("path", sorted(CHECKPOINTS.values()), ids=lambda p: p.stem)
+def test_shipped_checkpoints_verify(path: Path) -> None:
+    model, manifest = load_sb3_model(path, verify=True)
+    assert manifest["model_sha256"] == hashlib.sha256(path.read_bytes()).hexdigest()
+    assert model.action_space.n >= 2
+
+
+def test_a_checkpoint_cut_by_100_bytes_is_a_clear_error_naming_it(copied_checkpoint: Path) -> None:
+    data = copied_checkpoint.read_bytes()
+    copied_checkpoint.write_bytes(data[:-100])
+    with pytest.raises(ValueError, match=r"ck\.zip.* has SHA-256 .* records"):
+        LearnedPolicy.load(copied_checkpoint)
+    # without the hash check the damaged archive itself is reported, with the file name
+    with pytest.warns(UserWarning, match="NOT VERIFIED"):
+        with pytest.raises(ValueError, match=r"model file .*ck\.zip.*damaged or truncated"):
+            LearnedPolicy.load(copied_checkpoint, verify=False)
+    copied_checkpoint.with_suffix(".json").unlink()  # and without a manifest at all
+    with pytest.raises(ValueError, match=r"ck\.zip.*damaged or truncated"):
+        LearnedPolicy.load(copied_checkpoint)
+
+
+def test_a_tampered_checkpoint_fails_verification_naming_both_hashes(
+    copied_checkpoint: Path,
+) -> None:
+    import zipfile
+
+    with zipfile.ZipFile(copied_checkpoint, "a") as zf:  # still a valid SB3 archive
+        zf.writestr("extra.txt", "tampered")
+    recorded = json.loads(copied_checkpoint.with_suffix(".json").read_text())["model_sha256"]
+    actual = hashlib.sha256(copied_checkpoint.read_bytes()).hexdigest()
+    with pytest.raises(ValueError) as info:
+        LearnedPolicy.load(copied_checkpoint)
+    assert recorded in str(info.value) and actual in str(info.value)
+    assert str(copied_checkpoint) in str(info.value)
+    with pytest.warns(UserWarning, match="NOT VERIFIED"):
+        policy = LearnedPolicy.load(copied_checkpoint, verify=False)
+    assert policy.manifest["model_sha256"] == recorded
+
+
+def test_a_manifest_with_bad_json_is_an_error_naming_it(copied_checkpoint: Path) -> None:
+    mpath = copied_checkpoint.with_suffix(".json")
+    mpath.write_text(mpath.read_text()[:-40])
+    with pytest.raises(ValueError, match=r"manifest .*ck\.json.* is not valid JSON"):
+        LearnedPolicy.load(copied_checkpoint)
+    with pytest.raises(ValueError, match=r"ck\.json"):
+        read_manifest(copied_checkpoint)
+
+
+def test_a_save_killed_between_its_two_renames_loads_as_the_new_pair(
+    copied_checkpoint: Path,
+) -> None:
+    """Replace the exploration checkpoint by the TaskGrasp one, killed after the model's rename:
+    the model loads with its own (TaskGrasp) manifest, verified, not the old exploration one."""
+    from _killed_save import KILLED, killed_save
+
+    new = CHECKPOINTS["TaskGrasp-v0"]
+    # killed before its third rename: the manifest's, after the model's
+    assert killed_save(copied_checkpoint, new, new.with_suffix(".json"), 2) == KILLED
+    assert copied_checkpoint.read_bytes() == new.read_bytes()
+    old_json = json.loads(copied_checkpoint.with_suffix(".json").read_text())
+    assert old_json["env_id"] == "TactileExploration-v0"  # the rename of the manifest never ran
+    policy = LearnedPolicy.load(copied_checkpoint)
+    assert policy.manifest["env_id"] == "TaskGrasp-v0"
+    assert policy.manifest["model_sha256"] == hashlib.sha256(new.read_bytes()).hexdigest()
+    assert policy.model.action_space == load_sb3_model(new)[0].action_space
