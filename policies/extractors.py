@@ -1,4 +1,4 @@
-"""Network architectures for learned touch selection on ``TactileExploration-v0`` (issue #7).
+"""Network architectures for learned touch selection on ``TactileExploration-v0``.
 
 The candidate action (``Discrete(K)``) indexes a *set*: the K candidate touch points that the env
 samples on the estimated surface (the zero level set of the GPIS posterior mean, Eq. 3.9), each

@@ -7,7 +7,7 @@ the estimated shapes side by side (as thesis Figs. 3.5/3.9), the touch locations
 and nu and alpha vs touches (Fig. 3.10).
 
     python scripts/evaluate.py --objects duck teapot --policies multi_fidelity random --seeds 5
-    python scripts/evaluate.py --objects ../shared/data/meshes/bunny.obj --up-axis y --workers 2
+    python scripts/evaluate.py --objects path/to/bunny.obj --up-axis y --workers 2
 """
 
 from __future__ import annotations
@@ -42,7 +42,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         "--up-axis",
         choices=("x", "y", "z"),
         default=None,
-        help="up axis of mesh files (the shared meshes are y-up)",
+        help="up axis of mesh files (scanned meshes such as the Stanford bunny are often y-up)",
     )
     p.add_argument("--seeds", type=int, default=3, help="seeds 0..N-1")
     p.add_argument("--noise", nargs="+", type=float, default=[0.0], help="contact noise std (m)")

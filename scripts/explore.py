@@ -6,7 +6,7 @@ the same object, seed and noise; the script prints the Hausdorff, featured-area 
 Chamfer distances after 10/20/50 touches and writes PNGs (reconstructions and error curves).
 
     tactile-explore                               # defaults
-    tactile-explore --object ../shared/data/meshes/bunny.obj --up-axis y --out outputs/bunny
+    tactile-explore --object path/to/bunny.obj --up-axis y --out outputs/bunny   # a y-up mesh
     python -m tactile_scripts.explore --policy multi_fidelity --touch-model physics --budget 5
 """
 

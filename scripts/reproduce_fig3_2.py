@@ -2,7 +2,7 @@
 
 Five random points of the region -1.1 <= x, y <= 1.1 are observed (values of the implicit function
 f = x^2 + y^2 - 1), then five more are selected one at a time from the whole region (not from the
-estimated surface: this example needs the former, see DESIGN.md) by
+estimated surface: this example needs the former) by
 
 * the highest posterior variance (Eq. 3.8), and
 * the highest mutual-information gain (Eq. 3.14, the denominator conditioned on every other

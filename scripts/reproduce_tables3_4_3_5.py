@@ -1,8 +1,8 @@
 """Reproduce thesis Tables 3.4 and 3.5: Hausdorff distance of the multi-fidelity sampler vs MI only.
 
 Table 3.4: the rubber duck (here the built-in duck-like object), 41^3 grid; Table 3.5: the Stanford
-bunny (``../shared/data/meshes/bunny.obj``; skipped with a message when absent), 51^3 grid. For
-each of the thesis's hyperparameter sets {sigma_0, sigma_l, sigma_eps^2}, both samplers take 50
+bunny (``bunny.obj`` in the folder ``$TACTILE_ENVS_MESHES``; skipped with a message when absent),
+51^3 grid. For each of the thesis's hyperparameter sets {sigma_0, sigma_l, sigma_eps^2}, both samplers take 50
 touches after the six true extreme points (Section 3.5.3), choosing among *all* estimated-surface
 points (Tables 3.1/3.2; thinned to ``--max-candidates`` by farthest-point sampling to bound the
 O(m^3) MI denominators) and touching along the estimated normal. Monte Carlo runs differ by the
@@ -31,8 +31,10 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 
 import numpy as np
 
+from tactile_envs.objects.benchmark import benchmark_mesh
+
 REPO = Path(__file__).resolve().parent.parent
-BUNNY = REPO.parent / "shared" / "data" / "meshes" / "bunny.obj"
+BUNNY = benchmark_mesh("bunny")
 
 #: (sigma_0, sigma_l, sigma_eps^2) -> (whole MF, whole MI, featured MF, featured MI)
 TABLE_3_4 = {
@@ -69,7 +71,7 @@ def run_one(job: tuple) -> tuple:
     s0, sl, nv = hyper
     margin = 0.2
     # The region's longest side is 2 normalised units: noise variance noise_var there -> metres.
-    obj_kw = {"up_axis": "y"} if obj == "bunny" else {}  # the shared meshes are y-up
+    obj_kw = {"up_axis": "y"} if obj == "bunny" else {}  # the Stanford bunny is y-up
     side = float(np.max(make_object(spec, **obj_kw).extent)) * (1 + 2 * margin)
     noise_m = float(np.sqrt(noise_var)) * side / 2.0
     env = gym.make(
@@ -131,8 +133,11 @@ def main(argv: list[str] | None = None) -> int:
     tables = {"duck": (TABLE_3_4, 41, "Table 3.4"), "bunny": (TABLE_3_5, 51, "Table 3.5")}
     objects = []
     for obj in args.objects:
-        if obj == "bunny" and not BUNNY.is_file():
-            print(f"skipping Table 3.5: {BUNNY} not found (the shared meshes are not shipped)")
+        if obj == "bunny" and BUNNY is None:
+            print(
+                "skipping Table 3.5: the Stanford bunny was not found (set TACTILE_ENVS_MESHES "
+                "to a folder holding it as bunny.obj)"
+            )
             continue
         objects.append(obj)
     jobs = []

@@ -3,7 +3,7 @@
 Reads the ``runs.csv`` of each evaluation folder (one row per run and touch) and prints, per
 metric, mean +- std over seeds at the chosen touch counts (after the initial touches), one row per
 object x policy, and a table of how many touches each policy needs to reach a reference policy's
-error at its last touch count (thesis question of issue #7: does a learned agent reach the
+error at its last touch count (the question a learned agent must answer: does it reach the
 multi-fidelity sampler's 50-touch error in fewer touches?). Several folders can be combined, e.g.
 a 50-touch run of most policies and a 20-touch run of the slow oracle with the same seeds: the
 same seeds give the same placements, so their rows line up. A (policy, object, seed) found in two

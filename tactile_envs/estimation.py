@@ -49,7 +49,7 @@ class EstimatorConfig:
         SE kernel of Eq. (3.4) in normalised units; ``noise_var`` is sigma_eps^2.
     prior_mean:
         ``0.0`` (the thesis's zero mean with Williams-Fitzgibbon anchors) or ``"sphere"`` (a sphere
-        fitted to the touches; removes most spurious far level-set pieces, see DESIGN.md).
+        fitted to the touches; removes most spurious far level-set pieces).
     surface_keep:
         Which level-set components form the estimated surface: ``"supported"`` (default) keeps the
         inside regions that hold the interior anchor or lie within 2 voxels of a touch, dropping
@@ -251,8 +251,8 @@ class ShapeEstimator:
 
         ``points`` are candidate touch points (normally on the estimated surface). The MI
         denominator conditions each candidate on the *other* candidates only, with their prior
-        covariance (DESIGN.md's reading of Eq. 3.14). gamma uses the ``k`` nearest estimated-surface
-        points around each candidate.
+        covariance (the reading of Eq. 3.14 that makes the thesis's results possible). gamma uses
+        the ``k`` nearest estimated-surface points around each candidate.
         """
         pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
         u = pts if normalised else self.region.to_normalised(pts)

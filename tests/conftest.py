@@ -1,4 +1,4 @@
-"""Shared pytest configuration: headless MuJoCo rendering and the optional shared meshes."""
+"""Shared pytest configuration: headless MuJoCo rendering and the optional benchmark meshes."""
 
 from __future__ import annotations
 
@@ -14,13 +14,15 @@ os.environ.setdefault("PYOPENGL_PLATFORM", os.environ["MUJOCO_GL"])
 
 import pytest
 
+from tactile_envs.objects.benchmark import benchmark_mesh_dir
+
 REPO_ROOT = Path(__file__).resolve().parent.parent
-SHARED_MESHES = REPO_ROOT.parent / "shared" / "data" / "meshes"
 
 
 @pytest.fixture(scope="session")
 def shared_meshes() -> Path:
-    """The real test meshes beside the checkout; tests using them skip when absent."""
-    if not SHARED_MESHES.is_dir():
-        pytest.skip(f"shared meshes not found at {SHARED_MESHES}")
-    return SHARED_MESHES
+    """The real benchmark meshes (``TACTILE_ENVS_MESHES``); tests using them skip when absent."""
+    folder = benchmark_mesh_dir()
+    if folder is None:
+        pytest.skip("benchmark meshes not found (set TACTILE_ENVS_MESHES to their folder)")
+    return folder

@@ -147,7 +147,7 @@ def test_make_object_with_path_caches_and_pickles(box_files: dict[str, Path]) ->
 
 
 # ----------------------------------------------------------------------------------------------
-# The real meshes beside the project (skipped when ../shared is absent)
+# The real benchmark meshes (TACTILE_ENVS_MESHES; skipped when absent)
 # ----------------------------------------------------------------------------------------------
 
 

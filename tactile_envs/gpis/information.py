@@ -34,7 +34,7 @@ def mi_denominators(
     """Denominators of Eq. (3.14), ``V(x_i | X_bar)``, for all m candidates at once.
 
     ``X_bar`` = the *other* candidates, with their *prior* covariance (Krause's ``H(y | A_bar)``;
-    DESIGN.md's reading of Eq. 3.14), not the touches. With ``K = K(C, C) + noise_var I`` (the
+    the reading of Eq. 3.14 taken here), not the touches. With ``K = K(C, C) + noise_var I`` (the
     Kronecker-delta noise of Eq. 3.4 on the diagonal),
     ``V(x_i | X_bar) = K_ii - K_i,-i K_-i,-i^-1 K_-i,i = 1 / (K^-1)_ii`` (GPML Section 5.4.2): one
     Cholesky ``K = L L^T`` and the column norms of ``L^-1`` give all m values in O(m^3 / 1.5)
@@ -102,7 +102,7 @@ def multi_fidelity_weight(mean_variance: float, sigma_0: float = 1.0) -> float:
     """Weighting factor ``alpha_{n+1} = log(sqrt(nu_n) + 1) / log 2`` of Eq. (3.22).
 
     ``nu_n`` (``mean_variance``, e.g. ``posterior.mean_variance()``) is divided by ``sigma_0^2``
-    first, so that ``alpha`` stays in [0, 1] for any signal variance (DESIGN.md); the result is
+    first, so that ``alpha`` stays in [0, 1] for any signal variance; the result is
     clipped to [0, 1] against rounding.
     """
     nu = float(mean_variance)

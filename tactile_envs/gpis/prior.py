@@ -2,7 +2,8 @@
 
 A prior mean that is negative inside and positive outside (a sphere fitted to the touches) gives the
 zero level set a sensible shape far from any touch, where a zero mean would leave the posterior mean
-hovering around 0 and marching cubes would pick up spurious pieces (DESIGN.md, pitfall 1).
+hovering around 0 and marching cubes would pick up spurious pieces (on the Stanford bunny they
+dominate the Hausdorff distance).
 """
 
 from __future__ import annotations
@@ -82,7 +83,7 @@ def fit_sphere(points: np.ndarray, *, method: str = "lsq", radius_scale: float =
     ``method="lsq"``: algebraic least squares (Kasa fit: ``|x|^2 = 2 c.x + (r^2 - |c|^2)``), which
     falls back to ``"centroid"`` when the points are too few (< 4) or nearly coplanar (the fit's
     radius would exceed 10x the points' spread). ``method="centroid"``: centre = mean of the points,
-    radius = their mean distance to it. ``radius_scale`` shrinks/grows the radius (DESIGN.md: a
+    radius = their mean distance to it. ``radius_scale`` shrinks/grows the radius (a
     sphere through the extreme points overshoots the object; a factor < 1 compensates).
     """
     pts = points_array(points, "points", allow_empty=False)

@@ -144,7 +144,7 @@ def estimate_surface(
         interior anchors, y < 0; without any, the grid point of lowest mean; a seed in an outside
         voxel counts for the nearest inside region). ``"supported"`` (default): those, plus every
         region within 2 voxels of a touch (``surface_points``, default the posterior's y = 0
-        observations): it drops the spurious far pieces of DESIGN.md pitfall 1 but, unlike
+        observations): it drops the spurious far pieces a zero-mean GPIS leaves but, unlike
         ``"enclosing"``, keeps touched parts that the mean has split off the body (measured on the
         bunny, 50 random touches: ``"enclosing"`` lost the ears and doubled the Hausdorff
         distance). ``"largest"``: the largest inside region. ``"all"``: everything.

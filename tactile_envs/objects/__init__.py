@@ -8,7 +8,7 @@ of interest and six extreme points (the thesis's initial touches)::
     from tactile_envs.objects import make_object
     duck = make_object("duck")                 # the default object of the main job
     mug = make_object("mug_donald_duck")       # Table 4.5 dimensions, handle towards +x
-    bunny = make_object("../shared/data/meshes/bunny.obj", size=0.15)
+    bunny = make_object("path/to/bunny.obj", size=0.15, up_axis="y")
 """
 
 from tactile_envs.objects.builtin import (

@@ -59,7 +59,7 @@ def mesh_from_field(
     """Zero level set of ``field`` in the box ``[lo, hi]`` by marching cubes (Lewiner).
 
     The box is padded by two cells so the level set is closed; faces are wound so that their normals
-    point outward (towards increasing ``f``; skimage's own convention is the reverse, see DESIGN).
+    point outward (towards increasing ``f``; skimage's own convention is the reverse).
     Should marching cubes emit a non-manifold edge (two sheets touching within a cell), the grid is
     shifted by a fraction of a cell and the surface extracted again.
     """

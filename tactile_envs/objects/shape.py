@@ -181,7 +181,7 @@ class ShapeObject:
 
     @property
     def diagonal(self) -> float:
-        """Bounding-box diagonal (m): the unit of the normalised metrics (DESIGN, evaluation)."""
+        """Bounding-box diagonal (m): the unit of the normalised metrics."""
         return float(np.linalg.norm(self.extent))
 
     def region(self, margin: float = 0.2) -> tuple[FloatArray, FloatArray]:

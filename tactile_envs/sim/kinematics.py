@@ -1,6 +1,6 @@
 """Barrett WAM 7-DOF kinematics from the published Denavit-Hartenberg table.
 
-The table is the WAM User's Manual's (Table 5; see ``DESIGN.md``, "Robot facts") in the standard
+The table is the WAM User's Manual's (Table 5) in the standard
 (distal) convention: the transform from frame ``i-1`` to frame ``i`` is
 
     A_i(theta_i) = Rz(theta_i) Tz(d_i) Tx(a_i) Rx(alpha_i),
