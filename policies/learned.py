@@ -12,9 +12,10 @@ continuous policy) and invalid candidates (``obs["candidate_mask"] == 0``) are n
 whatever the algorithm: the logits are masked here, not only inside the network.
 
 :class:`LearnedGraspPlanner` turns a ``TaskGrasp-v0`` model (one codebook grasp per episode) into a
-grasp planner for ``scripts/evaluate_grasp.py``: for a trial (mug, task, yaw) it builds the env's
-own observation and returns the chosen codebook grasp's record, so it is scored on the same trials
-and by the same physics as the SOM, k-means and nearest-neighbour planners.
+grasp planner (:class:`policies.grasping.GraspPlanner`) for ``scripts/evaluate_grasp.py``: for a
+trial (mug, task, yaw) it builds the env's own observation and returns the chosen codebook grasp's
+record, so it is scored on the same trials and by the same physics as the SOM, k-means and
+nearest-neighbour planners.
 
 Models built on :class:`policies.extractors.CandidateSetExtractor` are size-agnostic: the shared
 per-candidate scorer and the adaptive grid pooling accept any K and R, so a model trained at
@@ -34,6 +35,7 @@ import numpy as np
 from gymnasium import spaces
 
 from .exploration import Policy
+from .grasping.planner import GraspPlanner
 
 __all__ = ["LearnedGraspPlanner", "LearnedPolicy", "load_sb3_model", "read_manifest"]
 
@@ -281,7 +283,7 @@ def _has_candidate_extractor(model: Any) -> bool:
     return isinstance(fe, CandidateSetExtractor) and fe.include_scores
 
 
-class LearnedGraspPlanner:
+class LearnedGraspPlanner(GraspPlanner):
     """A ``TaskGrasp-v0`` model as a grasp planner: trial -> 25-number grasp record (Eq. 4.5).
 
     ``plan_trial({"mug": name, "task": name, "yaw": rad})`` resets a private ``TaskGraspEnv``

@@ -26,13 +26,11 @@ from tqdm import tqdm
 
 os.environ.setdefault("MUJOCO_GL", "osmesa")
 
+from policies.grasping import collect_demonstrations
 from policies.som import GraspDataset, MultiStepSOM, load_grasp_dataset, save_grasp_dataset
+from tactile_envs.grasp_records import TASK_NAMES
 from tactile_envs.objects import TRAINING_MUGS, make_object
-from tactile_envs.sim.grasp import (
-    TASK_NAMES,
-    GraspConfig,
-    collect_demonstrations,
-)
+from tactile_envs.sim.grasp import GraspConfig
 
 DEMONSTRATOR_VERSION = 1
 
@@ -92,7 +90,7 @@ def collect(
         np.asarray(names),
         TASK_NAMES,
         {
-            "source": "tactile_envs.sim.grasp.ScriptedDemonstrator (MuJoCo)",
+            "source": "policies.grasping.ScriptedDemonstrator (MuJoCo)",
             "demonstrator_version": DEMONSTRATOR_VERSION,
             "seed": int(seed),
             "per_mug_task": int(per_mug_task),

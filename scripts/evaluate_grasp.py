@@ -5,7 +5,7 @@ Planners (all fitted on the same grasp training set, all asked the same queries)
 * ``som``: the multi-step SOM codebook (Sections 4.5-4.6; the shipped ``assets/grasps/codebook.npz``
   or one fitted here), queried with the task, the mug dims and the approach direction the task
   rules ask for given the observed handle direction
-  (:func:`tactile_envs.sim.grasp.preferred_approach`);
+  (:func:`tactile_envs.grasp_records.preferred_approach`);
 * ``kmeans``: a flat k-means codebook with as many clusters as the SOM has leaves;
 * ``nearest``: the nearest training grasp (no clustering);
 * ``random``: a uniformly random representative grasp of the SOM codebook of the right task;
@@ -13,9 +13,13 @@ Planners (all fitted on the same grasp training set, all asked the same queries)
   (:class:`policies.learned.LearnedGraspPlanner`): it sees the env's observation of the trial and
   picks one grasp of the codebook it was trained with;
 * ``oracle`` (not run by default): the codebook in hindsight, the upper bound of any planner that
-  picks one grasp of the SOM codebook. Every codebook grasp of the trial's task is executed on the
-  trial (nearest approach directions first, stopping at the first success); the trial counts as a
-  success if any grasp succeeds. Its ``attempts`` column says how many grasps that took.
+  picks one grasp of the SOM codebook (:class:`policies.grasping.CodebookOracle`). Every codebook
+  grasp of the trial's task is executed on the trial (nearest approach directions first, stopping
+  at the first success); the trial counts as a success if any grasp succeeds. Its ``attempts``
+  column says how many grasps that took.
+
+Every planner is a :class:`policies.grasping.GraspPlanner`: ``plan_trial(trial)`` gives the grasp
+record to execute (the codebooks through :class:`policies.grasping.CodebookPlanner`).
 
 Every planner is run on the same trials (same mugs, tasks, yaws) in ``TaskGrasp-v0`` with raw
 actions (the chosen grasp's 14 kinematic numbers), so the physics and the scoring are identical.
@@ -43,6 +47,13 @@ import numpy as np
 
 os.environ.setdefault("MUJOCO_GL", "osmesa")
 
+from policies.grasping import (
+    CodebookOracle,
+    CodebookPlanner,
+    GraspPlanner,
+    ScriptedDemonstrator,
+    handle_direction,
+)
 from policies.som import (
     GraspCodebook,
     KMeansCodebook,
@@ -54,12 +65,13 @@ from policies.som import (
 )
 from tactile_envs._paths import assets_dir
 from tactile_envs.envs.task_grasp import TaskGraspEnv
-from tactile_envs.objects import NOVEL_MUGS, make_object
-from tactile_envs.sim.grasp import (
+from tactile_envs.grasp_records import (
+    KINEMATICS_FIELDS,
     TASK_NAMES,
-    ScriptedDemonstrator,
+    field_columns,
     preferred_approach,
 )
+from tactile_envs.objects import NOVEL_MUGS, make_object
 
 PLANNERS = ("som", "kmeans", "nearest", "random")
 #: Planners that are run only when named (costly).
@@ -92,37 +104,21 @@ def make_trials(
     ]
 
 
-def handle_direction(mug: str, yaw: float) -> np.ndarray:
-    """World handle direction of a mug at ``yaw`` (what the env observes)."""
-    h = np.asarray(make_object(mug).handle_direction, dtype=float)
-    c, s = math.cos(yaw), math.sin(yaw)
-    return np.array([c * h[0] - s * h[1], s * h[0] + c * h[1], h[2]])
-
-
-def plan(planner: Any, trial: dict[str, Any]) -> np.ndarray:
-    """The 25-number grasp record a planner chooses for a trial (task, dims, approach query)."""
-    if hasattr(planner, "plan_trial"):  # a learned planner sees the env's own observation
-        return np.asarray(planner.plan_trial(trial), dtype=float)
-    dims = make_object(trial["mug"]).dims
-    approach = preferred_approach(trial["task"], handle_direction(trial["mug"], trial["yaw"]))
-    cand = planner.select(trial["task"], dims, approach=approach, n_candidates=1)
-    return np.asarray(cand[0].record, dtype=float)
-
-
 def fit_planners(
     dataset: Any, codebook: GraspCodebook, seed: int, names: Sequence[str] = PLANNERS
-) -> dict[str, Any]:
+) -> dict[str, GraspPlanner]:
     """The planners of the module docstring, fitted on ``dataset`` (SOM: ``codebook``)."""
-    out: dict[str, Any] = {}
+    out: dict[str, GraspPlanner] = {}
     for name in names:
         if name == "som":
-            out[name] = codebook
+            out[name] = CodebookPlanner(codebook, name)
         elif name == "kmeans":
-            out[name] = KMeansCodebook(codebook.n_leaves, random_state=seed, n_init=4).fit(dataset)
+            km = KMeansCodebook(codebook.n_leaves, random_state=seed, n_init=4).fit(dataset)
+            out[name] = CodebookPlanner(km, name)
         elif name == "nearest":
-            out[name] = NearestNeighbourGrasp().fit(dataset)
+            out[name] = CodebookPlanner(NearestNeighbourGrasp().fit(dataset), name)
         elif name == "random":
-            out[name] = RandomCodebookGrasp(random_state=seed).fit(codebook)
+            out[name] = CodebookPlanner(RandomCodebookGrasp(random_state=seed).fit(codebook), name)
         elif name == "oracle":
             out[name] = CodebookOracle(codebook)
         elif name.startswith("learned:"):
@@ -136,34 +132,6 @@ def fit_planners(
     return out
 
 
-class CodebookOracle:
-    """Every codebook grasp of the task, in the order of :meth:`ranked_records` (hindsight)."""
-
-    name = "oracle"
-
-    def __init__(self, codebook: GraspCodebook) -> None:
-        self.codebook = codebook
-
-    def ranked_records(self, trial: dict[str, Any]) -> list[np.ndarray]:
-        """All leaves of the trial's task: nearest approach direction first, then by dims."""
-        dims = make_object(trial["mug"]).dims
-        approach = preferred_approach(trial["task"], handle_direction(trial["mug"], trial["yaw"]))
-        every = 10**6
-        n_all = len(self.codebook.select(trial["task"], dims, None, n_candidates=every))
-        seen: set[int] = set()
-        out: list[np.ndarray] = []
-        k = 0
-        while len(out) < n_all:
-            k += 1
-            for cand in self.codebook.select(
-                trial["task"], dims, approach=approach, n_candidates=every, n_directions=k
-            ):
-                if cand.leaf_index not in seen:
-                    seen.add(cand.leaf_index)
-                    out.append(np.asarray(cand.record, dtype=float))
-        return out
-
-
 _ENV: TaskGraspEnv | None = None
 
 
@@ -172,11 +140,14 @@ def _init_worker(env_kwargs: dict[str, Any]) -> None:
     _ENV = TaskGraspEnv(action_type="raw", **env_kwargs)
 
 
+_KINEMATICS = field_columns(KINEMATICS_FIELDS)
+
+
 def _run_trial(job: tuple[dict[str, Any], np.ndarray]) -> dict[str, Any]:
     trial, record = job
     assert _ENV is not None
     _ENV.reset(seed=0, options=trial)
-    _, reward, _, _, info = _ENV.step(np.asarray(record[8:22], dtype=np.float32))
+    _, reward, _, _, info = _ENV.step(np.asarray(record[_KINEMATICS], dtype=np.float32))
     return {
         "success": bool(info["is_success"]),
         "reward": float(reward),
@@ -231,19 +202,22 @@ def _map_in_workers(
 
 
 def evaluate(
-    planners: dict[str, Any],
+    planners: dict[str, GraspPlanner],
     trials: list[dict[str, Any]],
     workers: int = 1,
     env_kwargs: dict[str, Any] | None = None,
 ) -> dict[str, list[dict[str, Any]]]:
     """Run every planner on the same trials; results per planner, in trial order."""
     env_kwargs = dict(env_kwargs or {})
+    bad = {n: type(p).__name__ for n, p in planners.items() if not isinstance(p, GraspPlanner)}
+    if bad:
+        raise TypeError(f"planners must be GraspPlanner instances (CodebookPlanner(...)): {bad}")
     jobs, owner = [], []
     for name, planner in planners.items():
         if isinstance(planner, CodebookOracle):
             continue
         for tr in trials:
-            jobs.append((tr, plan(planner, tr)))
+            jobs.append((tr, np.asarray(planner.plan_trial(tr), dtype=float)))
             owner.append(name)
     res = run_trials(jobs, workers, env_kwargs)
     out: dict[str, list[dict[str, Any]]] = {n: [] for n in planners}
@@ -301,14 +275,16 @@ def learning_curve(
     seq = [trials[i] for i in rng.integers(len(trials), size=n_trials)]
     for k, tr in enumerate(seq):  # fresh yaw per step
         seq[k] = {**tr, "yaw": float(rng.uniform(-math.pi, math.pi))}
-    jobs = [(tr, plan(codebook, tr)) for tr in seq]
+    frozen = CodebookPlanner(codebook, "som")
+    jobs = [(tr, frozen.plan_trial(tr)) for tr in seq]
     frozen_res = run_trials(jobs, workers, env_kwargs)
     updated = MultiStepSOM.from_codebook(codebook)
+    live = CodebookPlanner(updated, "som_updated")  # selects from the current codebook_
     demo = ScriptedDemonstrator(seed=seed, max_attempts=30)
     _init_worker(env_kwargs)
     upd_succ = []
     for tr in seq:
-        rec = plan(updated.codebook_, tr)
+        rec = live.plan_trial(tr)
         r = _run_trial((tr, rec))
         upd_succ.append(r["success"])
         obj = make_object(tr["mug"])
@@ -338,6 +314,7 @@ def grasp_figure(codebook: GraspCodebook, path: Path, seed: int, env_kwargs: dic
     from tactile_envs.sim.grasp import execute_grasp
     from tactile_envs.sim.grasp_scene import build_grasp_scene
 
+    som = CodebookPlanner(codebook, "som")
     cfg = TaskGraspEnv(action_type="raw", **env_kwargs).grasp_config
     fig, axes = plt.subplots(len(NOVEL_MUGS), 2, figsize=(9, 3.4 * len(NOVEL_MUGS)))
     notes = []
@@ -347,7 +324,7 @@ def grasp_figure(codebook: GraspCodebook, path: Path, seed: int, env_kwargs: dic
         for j, task in enumerate(("delivery", "transportation")):
             yaw = float(rng.uniform(-math.pi, math.pi))
             tr = {"mug": mug, "task": task, "yaw": yaw}
-            rec = plan(codebook, tr)
+            rec = som.plan_trial(tr)
             approach = preferred_approach(task, handle_direction(mug, yaw))
             cam = mujoco.MjvCamera()
             cam.distance = 0.42

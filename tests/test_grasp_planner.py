@@ -7,8 +7,8 @@ import pytest
 
 from policies.som import GraspCodebook, load_grasp_dataset
 from tactile_envs._paths import assets_dir
+from tactile_envs.grasp_records import TASK_NAMES
 from tactile_envs.objects import NOVEL_MUGS
-from tactile_envs.sim.grasp import TASK_NAMES
 from tactile_scripts.evaluate_grasp import (
     evaluate,
     fit_planners,
@@ -40,7 +40,7 @@ def test_som_planner_beats_random_codebook_grasps_on_novel_mugs():
 
 
 def test_codebook_oracle_tries_every_task_grasp_and_bounds_the_som():
-    from tactile_scripts.evaluate_grasp import CodebookOracle, plan
+    from policies.grasping import CodebookOracle, CodebookPlanner
 
     codebook = GraspCodebook.load(assets_dir() / "grasps" / "codebook.npz")
     oracle = fit_planners(None, codebook, seed=0, names=("oracle",))["oracle"]
@@ -52,10 +52,15 @@ def test_codebook_oracle_tries_every_task_grasp_and_bounds_the_som():
         one_hot = np.eye(2)[codebook.task_names.index(tr["task"])]
         n_task = int(np.all(codebook.leaf_records[:, :2] == one_hot, axis=1).sum())
         assert len(recs) == n_task and len(np.unique(recs, axis=0)) == n_task  # each leaf once
-        np.testing.assert_array_equal(recs[0], plan(codebook, tr))  # the SOM's own choice first
+        som = CodebookPlanner(codebook)
+        np.testing.assert_array_equal(recs[0], som.plan_trial(tr))  # the SOM's own choice first
+        np.testing.assert_array_equal(oracle.plan_trial(tr), recs[0])
     # on the same trials the oracle succeeds wherever the SOM does, at its first attempt
     res = evaluate(
-        {"som": codebook, "oracle": oracle}, trials[:2], workers=1, env_kwargs={"mugs": "novel"}
+        {"som": CodebookPlanner(codebook), "oracle": oracle},
+        trials[:2],
+        workers=1,
+        env_kwargs={"mugs": "novel"},
     )
     for s, o in zip(res["som"], res["oracle"]):
         assert o["success"] >= s["success"]

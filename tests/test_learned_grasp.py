@@ -10,8 +10,8 @@ import pytest
 
 from policies.learned import LearnedGraspPlanner, LearnedPolicy
 from tactile_envs.envs.task_grasp import TaskGraspEnv
+from tactile_envs.grasp_records import TASK_NAMES
 from tactile_envs.objects import NOVEL_MUGS
-from tactile_envs.sim.grasp import TASK_NAMES
 from tactile_scripts import evaluate_grasp
 from tactile_scripts import train as train_mod
 

@@ -8,19 +8,18 @@ import mujoco
 import numpy as np
 import pytest
 
-from tactile_envs.objects import make_object
-from tactile_envs.sim.grasp import (
-    PRESHAPES,
-    GraspConfig,
-    collect_demonstrations,
-    demonstration_trial,
-    execute_grasp,
+from policies.grasping import collect_demonstrations, demonstration_trial
+from tactile_envs.grasp_records import (
     grasp_from_record,
     grasp_record,
     preferred_approach,
     record_approach,
 )
+from tactile_envs.objects import make_object
+from tactile_envs.rotations import quat_to_mat
+from tactile_envs.sim.grasp import GraspConfig, execute_grasp
 from tactile_envs.sim.grasp_scene import build_grasp_scene
+from tactile_envs.sim.hand import PRESHAPES
 
 # shorter hold/disturbance for the scoring tests (the lift test stays > 4 cm)
 FAST = GraspConfig(hold_time=0.5, disturbance_time=0.2)
@@ -96,9 +95,8 @@ def test_record_round_trip_and_approach():
         for key in ("joint_init", "finger_velocity", "hand_position"):
             np.testing.assert_allclose(back[key], g[key])
         assert back["finger_velocity"][2] < back["finger_velocity"][0]  # the thumb is slower
-        r = np.empty(9)
-        mujoco.mju_quat2Mat(r, back["hand_quaternion"])
-        np.testing.assert_allclose(rec[2:5], record_approach(task, r.reshape(3, 3)))
+        r = quat_to_mat(back["hand_quaternion"])
+        np.testing.assert_allclose(rec[2:5], record_approach(task, r))
     h = np.array([0.0, 1.0, 0.0])
     np.testing.assert_allclose(preferred_approach("delivery", h), h)
     np.testing.assert_allclose(preferred_approach("transportation", h), -h)
@@ -165,7 +163,7 @@ def test_bad_grasp_inputs_raise_clear_errors(black):
 def test_shipped_demonstrations_replay_as_recorded():
     from policies.som import load_grasp_dataset
     from tactile_envs._paths import assets_dir
-    from tactile_envs.sim.grasp import DEFAULT_GRASP_CONFIG, GraspConfig
+    from tactile_envs.sim.grasp import DEFAULT_GRASP_CONFIG
 
     ds = load_grasp_dataset(assets_dir() / "grasps" / "dataset.npz")
     assert len(ds.metadata["yaws"]) == len(ds)

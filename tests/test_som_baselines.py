@@ -7,8 +7,8 @@ import pytest
 
 from policies.som import (
     FIELD_SLICES,
-    NOVEL_MUGS,
-    TRAINING_MUGS,
+    NOVEL_MUG_DIMENSIONS,
+    TRAINING_MUG_DIMENSIONS,
     KMeansCodebook,
     MultiStepSOM,
     NearestNeighbourGrasp,
@@ -25,12 +25,14 @@ def dataset():
 
 def test_nearest_neighbour_picks_same_mug(dataset):
     nn = NearestNeighbourGrasp().fit(dataset)
-    for mug, dims in TRAINING_MUGS.items():
+    for mug, dims in TRAINING_MUG_DIMENSIONS.items():
         best = nn.select("transportation", dims, n_candidates=1)[0]
         assert dataset.object_names[best.leaf_index] == mug
         assert np.argmax(best.record[FIELD_SLICES["task"]]) == 0
     # with an approach: among that mug's grasps, the one closest in direction comes first
-    best = nn.select("delivery", TRAINING_MUGS["pluto"], approach=[0, 1, 0], n_candidates=1)[0]
+    best = nn.select(
+        "delivery", TRAINING_MUG_DIMENSIONS["pluto"], approach=[0, 1, 0], n_candidates=1
+    )[0]
     assert best.record[FIELD_SLICES["approach"]] @ np.array([0, 1, 0]) > 0.99
 
 
@@ -41,7 +43,7 @@ def test_kmeans_codebook_gaussian_init_is_like_for_like(dataset):
     km2 = KMeansCodebook(24, init=init).fit(dataset)
     np.testing.assert_allclose(km.cluster_centers_, km2.cluster_centers_)
     assert km.leaf_records_.shape == (24, 25)
-    c = km.select("delivery", NOVEL_MUGS["piglet"], approach=[1, 0, 0], n_candidates=3)
+    c = km.select("delivery", NOVEL_MUG_DIMENSIONS["piglet"], approach=[1, 0, 0], n_candidates=3)
     assert len(c) == 3 and c[0].distance <= c[1].distance <= c[2].distance
     assert all(np.argmax(x.record[FIELD_SLICES["task"]]) == 1 for x in c)
     # k-means++ is seeded
@@ -59,7 +61,7 @@ def test_multistep_dims_error_comparable_to_flat_kmeans(dataset):
     ms = MultiStepSOM().fit(dataset)
     km = KMeansCodebook(ms.n_leaves_, init="gaussian_kernel").fit(dataset)
     err_ms, err_km = [], []
-    for dims in NOVEL_MUGS.values():
+    for dims in NOVEL_MUG_DIMENSIONS.values():
         for task in (0, 1):
             for approach in ([1, 0, 0], [0, 1, 0], [-1, 0, 0], [0, -1, 0]):
                 m = ms.select(task, dims, approach=approach, n_candidates=1)[0]
@@ -76,19 +78,21 @@ def test_random_grasp_is_seeded_and_task_respecting(dataset):
     r1 = RandomCodebookGrasp(random_state=5).fit(ms.codebook_)
     r2 = RandomCodebookGrasp(random_state=5).fit(ms.codebook_)
     seq1 = [
-        r1.select("delivery", NOVEL_MUGS["sushi"], n_candidates=2)[0].leaf_index for _ in range(5)
+        r1.select("delivery", NOVEL_MUG_DIMENSIONS["sushi"], n_candidates=2)[0].leaf_index
+        for _ in range(5)
     ]
     seq2 = [
-        r2.select("delivery", NOVEL_MUGS["sushi"], n_candidates=2)[0].leaf_index for _ in range(5)
+        r2.select("delivery", NOVEL_MUG_DIMENSIONS["sushi"], n_candidates=2)[0].leaf_index
+        for _ in range(5)
     ]
     assert seq1 == seq2 and len(set(seq1)) > 1
-    picks = r1.select("transportation", NOVEL_MUGS["sushi"], n_candidates=10)
+    picks = r1.select("transportation", NOVEL_MUG_DIMENSIONS["sushi"], n_candidates=10)
     assert len({p.leaf_index for p in picks}) == 10
     assert all(np.argmax(p.record[FIELD_SLICES["task"]]) == 0 for p in picks)
     # the random baseline is worse on dims than nearest neighbour, measured
     nn = NearestNeighbourGrasp().fit(dataset)
     rnd = RandomCodebookGrasp(random_state=0).fit(dataset)
-    d = np.asarray(NOVEL_MUGS["piglet"])
+    d = np.asarray(NOVEL_MUG_DIMENSIONS["piglet"])
     e_nn = np.abs(nn.select(1, d, n_candidates=1)[0].fields()["object_dims"] - d).max()
     e_rnd = np.mean(
         [

@@ -11,9 +11,9 @@ from policies.som import (
     FIELD_SLICES,
     GRASP_RECORD_DIM,
     GRASP_RECORD_FIELDS,
-    NOVEL_MUGS,
+    NOVEL_MUG_DIMENSIONS,
     STEP_FIELDS,
-    TRAINING_MUGS,
+    TRAINING_MUG_DIMENSIONS,
     GraspCodebook,
     GraspDataset,
     MultiStepSOM,
@@ -174,7 +174,7 @@ def test_training_record_routes_to_its_own_task_and_direction(fitted, dataset):
 
 
 def test_select_novel_object_down_three_steps(fitted):
-    for name, dims in NOVEL_MUGS.items():
+    for name, dims in NOVEL_MUG_DIMENSIONS.items():
         for task in ("transportation", "delivery"):
             cands = fitted.select(task, dims, approach=[0.0, 1.0, 0.0], n_candidates=4)
             assert len(cands) == 4
@@ -188,14 +188,14 @@ def test_select_novel_object_down_three_steps(fitted):
             best = cands[0].fields()["object_dims"]
             assert np.abs(best - np.asarray(dims)).max() < 0.02, name
     # without an approach: every direction of the task is searched
-    all_dirs = fitted.select(0, NOVEL_MUGS["piglet"], n_candidates=50)
+    all_dirs = fitted.select(0, NOVEL_MUG_DIMENSIONS["piglet"], n_candidates=50)
     assert len({c.direction_index for c in all_dirs}) == 4
 
 
 def test_select_prefers_the_matching_training_mug(fitted):
     # a query with a training mug's exact dims returns a leaf built from that mug's dims
     for mug in ("doraemon", "pluto"):
-        dims = np.asarray(TRAINING_MUGS[mug])
+        dims = np.asarray(TRAINING_MUG_DIMENSIONS[mug])
         best = fitted.select("delivery", dims, approach=[1, 0, 0], n_candidates=1)[0]
         assert np.abs(best.fields()["object_dims"] - dims).max() < 0.005
 
@@ -206,7 +206,7 @@ def test_codebook_save_load_round_trip_and_errors(tmp_path, fitted):
     back = GraspCodebook.load(path)
     for attr in ("task_weights", "direction_weights", "leaf_weights", "leaf_records"):
         np.testing.assert_array_equal(getattr(back, attr), getattr(cb, attr))
-    q = dict(task="delivery", object_dims=NOVEL_MUGS["sushi"], approach=[1, 0, 0])
+    q = dict(task="delivery", object_dims=NOVEL_MUG_DIMENSIONS["sushi"], approach=[1, 0, 0])
     a = [c.leaf_index for c in cb.select(**q)]
     b = [c.leaf_index for c in back.select(**q)]
     assert a == b
@@ -240,8 +240,8 @@ def test_deterministic(dataset):
 def test_update_success_adds_executed_record(dataset):
     est = MultiStepSOM().fit(dataset)
     other_task_before = est.codebook_.leaf_records[est.codebook_.leaf_task() == 0].copy()
-    cand = est.select("delivery", NOVEL_MUGS["stormtrooper"], approach=[1, 0, 0])[0]
-    executed = novel_grasp_record(cand, NOVEL_MUGS["stormtrooper"])
+    cand = est.select("delivery", NOVEL_MUG_DIMENSIONS["stormtrooper"], approach=[1, 0, 0])[0]
+    executed = novel_grasp_record(cand, NOVEL_MUG_DIMENSIONS["stormtrooper"])
     called = []
     res = est.update(executed, success=True, demonstrator=lambda r: called.append(r))
     assert not called  # a success never asks the demonstrator
@@ -260,15 +260,15 @@ def test_update_success_adds_executed_record(dataset):
 
 def test_update_failure_asks_demonstrator(dataset):
     est = MultiStepSOM().fit(dataset)
-    correct = _record(object_dims=NOVEL_MUGS["piglet"], hand_position=[-0.08, 0.0, 0.045])
+    correct = _record(object_dims=NOVEL_MUG_DIMENSIONS["piglet"], hand_position=[-0.08, 0.0, 0.045])
     seen = []
 
     def demonstrator(failed):
         seen.append(failed.copy())
         return correct
 
-    cand = est.select("delivery", NOVEL_MUGS["piglet"], approach=[1, 0, 0])[0]
-    executed = novel_grasp_record(cand, NOVEL_MUGS["piglet"])
+    cand = est.select("delivery", NOVEL_MUG_DIMENSIONS["piglet"], approach=[1, 0, 0])[0]
+    executed = novel_grasp_record(cand, NOVEL_MUG_DIMENSIONS["piglet"])
     res = est.update(executed, success=False, demonstrator=demonstrator)
     assert len(seen) == 1
     np.testing.assert_array_equal(seen[0], executed)
@@ -300,9 +300,9 @@ def test_select_input_errors(fitted):
 def test_update_with_new_direction_grows_the_branch(dataset):
     est = MultiStepSOM().fit(dataset)
     n_dirs = est.codebook_.direction_weights.shape[0]
-    cand = est.select("transportation", NOVEL_MUGS["sushi"], approach=[1, 0, 0])[0]
+    cand = est.select("transportation", NOVEL_MUG_DIMENSIONS["sushi"], approach=[1, 0, 0])[0]
     # executed from a 45 degree direction that no training grasp used
-    rec = novel_grasp_record(cand, NOVEL_MUGS["sushi"], approach=[1, 1, 0])
+    rec = novel_grasp_record(cand, NOVEL_MUG_DIMENSIONS["sushi"], approach=[1, 1, 0])
     res = est.update(rec, success=True)
     cb = est.codebook_
     assert cb.direction_weights.shape[0] == n_dirs + 1
@@ -316,7 +316,7 @@ def test_unknown_task_is_an_error(dataset):
     only_transport = dataset.records[np.argmax(dataset.records[:, :2], axis=1) == 0]
     est = MultiStepSOM().fit(only_transport)
     with pytest.raises(ValueError, match="no grasps for task"):
-        est.select("delivery", NOVEL_MUGS["sushi"])
+        est.select("delivery", NOVEL_MUG_DIMENSIONS["sushi"])
     with pytest.raises(ValueError, match="no grasps for task"):
         est.update(_record(), success=True)
 

@@ -47,7 +47,7 @@ from .records import (
     unpack_grasp_record,
 )
 from .som import BatchSOM, batch_som_update, cluster_distortions, sigma_h_schedule
-from .synthetic import NOVEL_MUGS, TRAINING_MUGS, synthetic_grasp_dataset
+from .synthetic import NOVEL_MUG_DIMENSIONS, TRAINING_MUG_DIMENSIONS, synthetic_grasp_dataset
 
 __all__ = [
     "CODEBOOK_VERSION",
@@ -57,9 +57,9 @@ __all__ = [
     "GRASP_RECORD_DIM",
     "GRASP_RECORD_FIELDS",
     "INIT_METHODS",
-    "NOVEL_MUGS",
+    "NOVEL_MUG_DIMENSIONS",
     "STEP_FIELDS",
-    "TRAINING_MUGS",
+    "TRAINING_MUG_DIMENSIONS",
     "AutoGrowingSOM",
     "BatchSOM",
     "DensityGrowingSOM",

@@ -11,7 +11,9 @@
 
 All rank by the same distance as :meth:`GraspCodebook.select`: the standardised psi^O distance
 (field-group standardisation of :class:`~policies.som.records.StepScaler`), plus the chord between
-approach directions when an approach is given (the flat baselines have no direction level).
+approach directions when an approach is given (the flat baselines have no direction level). All
+are scikit-learn estimators (``get_params`` / ``set_params`` / ``clone``); ``fit`` sets the
+trailing-underscore attributes, among them the pool ``select`` ranks.
 """
 
 from __future__ import annotations
@@ -20,6 +22,7 @@ from collections.abc import Sequence
 
 import numpy as np
 from scipy.spatial.distance import cdist
+from sklearn.base import BaseEstimator
 from sklearn.cluster import KMeans
 
 from ._validation import check_positive_int
@@ -52,8 +55,37 @@ def _records_of(records: object) -> np.ndarray:
     return check_records(records)
 
 
-class _FlatSelector:
-    """Task filter + dims/approach ranking shared by the flat baselines."""
+class _FlatSelector(BaseEstimator):
+    """Task filter + dims/approach ranking and ``select`` shared by the flat baselines.
+
+    A subclass names the fitted pool of grasps it selects from (``_pool_attr``) and may override
+    :meth:`_pick` (default: the nearest first).
+    """
+
+    _pool_attr: str = ""
+
+    def select(
+        self,
+        task: object,
+        object_dims: object,
+        approach: object = None,
+        n_candidates: int = 5,
+    ) -> list[GraspCandidate]:
+        """Grasps of the task from the fitted pool, ranked by dims distance (+ approach chord when
+        given); ``distance`` is that value and ``leaf_index`` the pool row."""
+        pool = getattr(self, self._pool_attr, None)
+        if pool is None:
+            raise ValueError(f"this {type(self).__name__} is not fitted yet; call fit first")
+        n = check_positive_int(n_candidates, "n_candidates")
+        kt, rows, dist = self._rank(pool, task, object_dims, approach)
+        return [
+            GraspCandidate(pool[rows[i]].copy(), float(dist[i]), kt, -1, int(rows[i]))
+            for i in self._pick(dist, n)
+        ]
+
+    def _pick(self, dist: np.ndarray, n: int) -> np.ndarray:
+        """Indices (into ``dist``) of the ``n`` candidates to return, in order."""
+        return np.argsort(dist, kind="stable")[:n]
 
     def _fit_scaler(self, R: np.ndarray) -> None:
         self.dims_scaler_ = StepScaler(("object_dims",)).fit(R)
@@ -79,18 +111,6 @@ class _FlatSelector:
             dist = dist + cdist(a[None], pool[rows][:, FIELD_SLICES["approach"]])[0]
         return kt, rows, dist
 
-    def _nearest(
-        self, pool: np.ndarray, task: object, object_dims: object, approach: object, n: object
-    ) -> list[GraspCandidate]:
-        """The ``n`` records of ``pool`` of the task closest to the query, as candidates."""
-        n = check_positive_int(n, "n_candidates")
-        kt, rows, dist = self._rank(pool, task, object_dims, approach)
-        order = np.argsort(dist, kind="stable")[:n]
-        return [
-            GraspCandidate(pool[rows[i]].copy(), float(dist[i]), kt, -1, int(rows[i]))
-            for i in order
-        ]
-
 
 class KMeansCodebook(_FlatSelector):
     """Flat k-means codebook of grasps (scikit-learn ``KMeans`` on the whole record).
@@ -102,8 +122,10 @@ class KMeansCodebook(_FlatSelector):
 
     Attributes: ``cluster_centers_`` (feature space), ``leaf_records_`` (the centroids as grasp
     records: task rounded to one-hot, approach and quaternion renormalised), ``labels_``,
-    ``n_iter_``, ``inertia_``.
+    ``n_iter_``, ``inertia_``. ``select`` ranks the centroids.
     """
+
+    _pool_attr = "leaf_records_"
 
     def __init__(
         self,
@@ -193,18 +215,6 @@ class KMeansCodebook(_FlatSelector):
             raise ValueError("this KMeansCodebook is not fitted yet; call fit(records) first")
         return np.argmin(cdist(self.features(records), self.cluster_centers_), axis=1)
 
-    def select(
-        self,
-        task: object,
-        object_dims: object,
-        approach: object = None,
-        n_candidates: int = 5,
-    ) -> list[GraspCandidate]:
-        """Centroids of the task ranked by dims distance (+ approach chord when given)."""
-        if not hasattr(self, "leaf_records_"):
-            raise ValueError("this KMeansCodebook is not fitted yet; call fit(records) first")
-        return self._nearest(self.leaf_records_, task, object_dims, approach, n_candidates)
-
 
 class NearestNeighbourGrasp(_FlatSelector):
     """Nearest-neighbour grasp over the raw training set (no clustering).
@@ -212,6 +222,8 @@ class NearestNeighbourGrasp(_FlatSelector):
     ``select`` returns the training records of the requested task ranked by standardised dims
     distance (+ approach chord when given); ``leaf_index`` is the training row.
     """
+
+    _pool_attr = "records_"
 
     def __init__(self, *, task_names: Sequence[str] = DEFAULT_TASK_NAMES) -> None:
         self.task_names = task_names
@@ -222,26 +234,17 @@ class NearestNeighbourGrasp(_FlatSelector):
         self._fit_scaler(self.records_)
         return self
 
-    def select(
-        self,
-        task: object,
-        object_dims: object,
-        approach: object = None,
-        n_candidates: int = 5,
-    ) -> list[GraspCandidate]:
-        """The nearest training grasps of the task."""
-        if not hasattr(self, "records_"):
-            raise ValueError("this NearestNeighbourGrasp is not fitted yet; call fit first")
-        return self._nearest(self.records_, task, object_dims, approach, n_candidates)
-
 
 class RandomCodebookGrasp(_FlatSelector):
     """Uniformly random grasps of the requested task from a pool, seeded.
 
     ``fit`` takes training records, a :class:`GraspDataset` or a :class:`GraspCodebook` (then the
     pool is its representative grasps). Each ``select`` call draws from the estimator's Generator,
-    so a sequence of calls is reproducible under ``random_state``.
+    so a sequence of calls is reproducible under ``random_state``; ``distance`` is the dims
+    distance of the drawn grasp.
     """
+
+    _pool_attr = "pool_"
 
     def __init__(
         self,
@@ -259,20 +262,6 @@ class RandomCodebookGrasp(_FlatSelector):
         self.rng_ = np.random.default_rng(self.random_state)
         return self
 
-    def select(
-        self,
-        task: object,
-        object_dims: object,
-        approach: object = None,
-        n_candidates: int = 5,
-    ) -> list[GraspCandidate]:
-        """``n_candidates`` distinct random grasps of the task (``distance``: dims distance)."""
-        if not hasattr(self, "pool_"):
-            raise ValueError("this RandomCodebookGrasp is not fitted yet; call fit first")
-        n = check_positive_int(n_candidates, "n_candidates")
-        kt, rows, dist = self._rank(self.pool_, task, object_dims, approach)
-        pick = self.rng_.permutation(rows.size)[: min(n, rows.size)]
-        return [
-            GraspCandidate(self.pool_[rows[i]].copy(), float(dist[i]), kt, -1, int(rows[i]))
-            for i in pick
-        ]
+    def _pick(self, dist: np.ndarray, n: int) -> np.ndarray:
+        """``n`` distinct random candidates (all of them if fewer)."""
+        return self.rng_.permutation(dist.size)[: min(n, dist.size)]

@@ -17,8 +17,8 @@ Proposed rule (Table 4.2), with ``d_i = ||psi_i - omega_{beta_i}||^2`` and ``J_j
     and redundant: each of its members is within ``iota_high`` of another neuron, so removing it
     cannot create a new insertion. Growing then terminates with every ``d_i <= iota_high``
     (tests/test_som_growing.py checks it).
-  * ``"tight"``: remove a neuron whose cluster is empty or has ``J_j < iota_low`` (DESIGN.md's
-    reading); it can oscillate (removal, then re-insertion) and stops at ``max_iter``.
+  * ``"tight"``: remove a neuron whose cluster is empty or has ``J_j < iota_low``; it can
+    oscillate (removal, then re-insertion) and stops at ``max_iter``.
   * ``"as_written"``: Table 4.2 literally.
   * ``"none"``: insert only.
 
@@ -49,6 +49,7 @@ from __future__ import annotations
 
 import numpy as np
 from scipy.spatial.distance import cdist
+from sklearn.base import BaseEstimator
 
 from ._validation import (
     check_choice,
@@ -70,14 +71,9 @@ INSERT_RULES: tuple[str, ...] = ("one", "all")
 THRESHOLD_METRICS: tuple[str, ...] = ("euclidean", "squared")
 
 
-class _GrowingBase(NeuronMapMixin):
-    """Shared outer loop and scikit-learn plumbing of the two growing SOMs."""
-
-    _param_names: tuple[str, ...] = ()
-
-    def get_params(self, deep: bool = True) -> dict[str, object]:
-        """Constructor parameters, as scikit-learn's ``BaseEstimator.get_params``."""
-        return {n: getattr(self, n) for n in self._param_names}
+class _GrowingBase(NeuronMapMixin, BaseEstimator):
+    """Shared outer loop of the two growing SOMs (scikit-learn estimators: the constructor only
+    stores the hyperparameters, ``fit`` sets the trailing-underscore attributes)."""
 
     def _refine(self, X: np.ndarray, w: np.ndarray, sigma0: float, n_batch: int) -> np.ndarray:
         for t in range(1, n_batch + 1):
@@ -151,21 +147,6 @@ class AutoGrowingSOM(_GrowingBase):
     n_removed_, and per-iteration ``n_neurons_history_``, ``mean_distortion_history_``,
     ``max_distance_history_`` (after each iteration's refinement, before its insert/remove).
     """
-
-    _param_names = (
-        "iota_low",
-        "iota_high",
-        "max_iter",
-        "n_batch_iter",
-        "sigma_h0",
-        "n_initial",
-        "init",
-        "sigma_k",
-        "removal",
-        "insert",
-        "threshold_metric",
-        "random_state",
-    )
 
     def __init__(
         self,
@@ -293,17 +274,6 @@ class DensityGrowingSOM(_GrowingBase):
     fewer than ``removal_fraction`` x the mean number of members per neuron. Runs ``max_iter``
     iterations (it has no accuracy target). Parameters and attributes as :class:`AutoGrowingSOM`.
     """
-
-    _param_names = (
-        "max_iter",
-        "n_batch_iter",
-        "sigma_h0",
-        "removal_fraction",
-        "n_initial",
-        "init",
-        "sigma_k",
-        "random_state",
-    )
 
     def __init__(
         self,

@@ -32,9 +32,11 @@ import os
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from scipy.spatial.distance import cdist
+from sklearn.base import BaseEstimator
 
 from tactile_envs.io import GRASP_CODEBOOK_KIND
 
@@ -384,7 +386,7 @@ def novel_grasp_record(
     return rec
 
 
-class MultiStepSOM:
+class MultiStepSOM(BaseEstimator):
     """Multi-step batch-SOM clustering of grasp records into a :class:`GraspCodebook`.
 
     Parameters
@@ -419,7 +421,12 @@ class MultiStepSOM:
     Attributes
     ----------
     codebook_ (:class:`GraspCodebook`), task_names_, labels_ (leaf of each training record),
-    task_labels_, direction_labels_, n_leaves_, n_updates_.
+    task_labels_, direction_labels_, n_leaves_, n_updates_; the state the update refits from:
+    records_ (the training records so far), scaler_ (step 3), task_weights_ (step-1 neurons),
+    branches_ (per task: its direction neurons and the leaf neurons of each direction).
+
+    A scikit-learn estimator: the constructor only stores the hyperparameters, so
+    ``get_params`` / ``set_params`` / ``sklearn.base.clone`` work.
     """
 
     def __init__(
@@ -450,14 +457,6 @@ class MultiStepSOM:
         self.representative = representative
         self.task_names = task_names
         self.random_state = random_state
-
-    def get_params(self, deep: bool = True) -> dict[str, object]:
-        """Constructor parameters, as scikit-learn's ``BaseEstimator.get_params``."""
-        names = (
-            "sigma_k max_iter growing iota_direction iota_leaf growing_max_iter n_batch_iter "
-            "sigma_h0 field_weights representative task_names random_state"
-        ).split()
-        return {n: getattr(self, n) for n in names}
 
     # -- fitting -----------------------------------------------------------------------------
     def _check_params(self) -> None:
@@ -541,20 +540,20 @@ class MultiStepSOM:
         self.scaler_ = StepScaler(
             STEP_FIELDS["object_kinematics"], field_weights=self.field_weights
         ).fit(R)
-        self._task_weights = task_som.weights_
+        self.task_weights_ = task_som.weights_
         tlab = task_som.labels_
-        self._branches = []
+        self.branches_ = []
         for kt in range(k_t):
-            self._branches.append(self._fit_branch(R[tlab == kt], None))
-        self._records = R
+            self.branches_.append(self._fit_branch(R[tlab == kt], None))
+        self.records_ = R
         self.n_updates_ = 0
         self._build_codebook()
         return self
 
     def _build_codebook(self) -> None:
-        R = self._records
+        R = self.records_
         dir_w, dir_p, leaf_w, leaf_p = [], [], [], []
-        for kt, (dirs, leaves) in enumerate(self._branches):
+        for kt, (dirs, leaves) in enumerate(self.branches_):
             for d in range(dirs.shape[0]):
                 dir_p.append(kt)
                 dir_w.append(dirs[d])
@@ -566,12 +565,12 @@ class MultiStepSOM:
         leaf_w = np.asarray(leaf_w)
         leaf_p = np.asarray(leaf_p, dtype=np.intp)
         # route every training record down the tree (Fig. 4.4 with the full record)
-        tlab = np.argmin(cdist(R[:, FIELD_SLICES["task"]], self._task_weights), axis=1)
+        tlab = np.argmin(cdist(R[:, FIELD_SLICES["task"]], self.task_weights_), axis=1)
         F = self.scaler_.transform(R)
         A = R[:, FIELD_SLICES["approach"]]
         dlab = np.empty(R.shape[0], dtype=np.intp)
         llab = np.empty(R.shape[0], dtype=np.intp)
-        for kt in range(self._task_weights.shape[0]):
+        for kt in range(self.task_weights_.shape[0]):
             rows = np.flatnonzero(tlab == kt)
             dirs = np.flatnonzero(dir_p == kt)
             if rows.size == 0:
@@ -593,14 +592,14 @@ class MultiStepSOM:
                 continue
             rec = np.zeros(GRASP_RECORD_DIM)
             kd = leaf_p[j]
-            rec[FIELD_SLICES["task"]] = np.round(self._task_weights[dir_p[kd]], 12)
+            rec[FIELD_SLICES["task"]] = np.round(self.task_weights_[dir_p[kd]], 12)
             a = dir_w[kd]
             rec[FIELD_SLICES["approach"]] = a / max(np.linalg.norm(a), 1e-12)
             rec[cols] = self.scaler_.inverse_transform(leaf_w[j])
             rec[q] = canonical_quaternion(rec[q])
             leaf_records[j] = rec
         self.codebook_ = GraspCodebook(
-            task_weights=self._task_weights,
+            task_weights=self.task_weights_,
             direction_weights=dir_w,
             direction_parent=dir_p,
             leaf_weights=leaf_w,
@@ -625,23 +624,18 @@ class MultiStepSOM:
         p["task_names"] = list(p["task_names"])
         return p
 
-    def select(
-        self,
-        task: object,
-        object_dims: object,
-        approach: object = None,
-        n_candidates: int = 5,
-        n_directions: int = 1,
-    ) -> list[GraspCandidate]:
-        """:meth:`GraspCodebook.select` on the fitted codebook."""
+    def _fitted_codebook(self) -> GraspCodebook:
         if not hasattr(self, "codebook_"):
             raise ValueError("this MultiStepSOM is not fitted yet; call fit(records) first")
-        return self.codebook_.select(task, object_dims, approach, n_candidates, n_directions)
+        return self.codebook_
+
+    def select(self, *args: Any, **kwargs: Any) -> list[GraspCandidate]:
+        """:meth:`GraspCodebook.select` (same arguments) on the current fitted codebook."""
+        return self._fitted_codebook().select(*args, **kwargs)
 
     def predict(self, records: object) -> np.ndarray:
         """Leaf index of every record, descending the three steps."""
-        if not hasattr(self, "codebook_"):
-            raise ValueError("this MultiStepSOM is not fitted yet; call fit(records) first")
+        self._fitted_codebook()
         R = check_records(records)
         return np.asarray([self.codebook_.route(r)[2] for r in R], dtype=np.intp)
 
@@ -661,8 +655,7 @@ class MultiStepSOM:
         instead. Then steps 2 and 3 of that record's task branch are refitted, warm-started from
         the branch's current neurons; the other branches are not touched.
         """
-        if not hasattr(self, "codebook_"):
-            raise ValueError("this MultiStepSOM is not fitted yet; call fit(records) first")
+        self._fitted_codebook()
         if not isinstance(success, bool | np.bool_):
             raise TypeError(f"success must be a bool, got {success!r}")
         rec = check_records(executed_record, "executed_record")[0]
@@ -672,11 +665,11 @@ class MultiStepSOM:
             rec = check_records(demonstrator(rec.copy()), "demonstrator's record")[0]
         before = self.n_leaves_
         kt = self.codebook_.task_index(rec[FIELD_SLICES["task"]])
-        self._records = np.vstack([self._records, rec])
-        tlab = np.argmin(cdist(self._records[:, FIELD_SLICES["task"]], self._task_weights), axis=1)
-        dirs, leaves = self._branches[kt]
+        self.records_ = np.vstack([self.records_, rec])
+        tlab = np.argmin(cdist(self.records_[:, FIELD_SLICES["task"]], self.task_weights_), axis=1)
+        dirs, leaves = self.branches_[kt]
         warm = {"dirs": dirs, "leaves": leaves}
-        self._branches[kt] = self._fit_branch(self._records[tlab == kt], warm)
+        self.branches_[kt] = self._fit_branch(self.records_[tlab == kt], warm)
         self.n_updates_ += 1
         self._build_codebook()
         return UpdateResult(rec.copy(), bool(success), kt, before, self.n_leaves_)
@@ -692,13 +685,13 @@ class MultiStepSOM:
         R = codebook.training_records
         est.task_names_ = codebook.task_names
         est.scaler_ = codebook.scaler
-        est._task_weights = codebook.task_weights
-        est._records = R
-        est._branches = []
+        est.task_weights_ = codebook.task_weights
+        est.records_ = R
+        est.branches_ = []
         for kt in range(codebook.task_weights.shape[0]):
             dirs = np.flatnonzero(codebook.direction_parent == kt)
             leaves = [codebook.leaf_weights[codebook.leaf_parent == d] for d in dirs]
-            est._branches.append((codebook.direction_weights[dirs], leaves))
+            est.branches_.append((codebook.direction_weights[dirs], leaves))
         est.n_updates_ = 0
         est._build_codebook()
         return est

@@ -1,26 +1,9 @@
-"""The grasp record psi of Eq. 4.5 / Table 4.6, its per-step feature scaling, and the dataset file.
+"""Per-step feature scaling of grasp records for the multi-step SOM, and the grasp dataset file.
 
-``psi_i = (psi^T, psi^D, psi^O, psi^R)`` (Eq. 4.5), 25 numbers laid out as ``GRASP_RECORD_FIELDS``:
-
-========================  ====  ===================================================================
-field                     size  meaning and unit
-========================  ====  ===================================================================
-``task``                  2     one-hot task code psi^T (thesis: transportation [1, 0], delivery
-                                [0, 1])
-``approach``              3     approach direction psi^D, unit vector in the WAM base frame (side:
-                                the hand's pointing direction; top: the thumb base's pointing
-                                direction, Section 4.7.3)
-``object_dims``           3     length, width, height of the grasped part psi^O, metres
-``joint_init``            4     initial BarrettHand joints (spread, F1, F2, F3 proximal), rad
-``finger_velocity``       3     closing velocity of F1, F2, F3, rad/s
-``hand_position``         3     palm position relative to the object centre, metres
-``hand_quaternion``       4     palm orientation (w, x, y, z), unit, canonical ``w >= 0``
-``strain_gauge``          3     F1, F2, F3 strain-gauge torque at the end of the grasp, N m
-========================  ====  ===================================================================
-
-The last five fields are the 17 numbers of psi^R. Section 4.4.2 gives the hand pose "with respect to
-the center of the object", Section 4.7.3 "with respect to the base of WAM"; we store it relative to
-the object centre, which is what transfers to a novel object placed elsewhere.
+The record psi itself (Eq. 4.5, Table 4.6: ``task``, ``approach``, ``object_dims``, ``joint_init``,
+``finger_velocity``, ``hand_position``, ``hand_quaternion``, ``strain_gauge``, 25 numbers) is laid
+out, packed and unpacked in :mod:`tactile_envs.grasp_records`, shared with the simulator that
+executes and records grasps; its names are re-exported here.
 
 Per-step features (Fig. 4.3): step 1 uses ``task``, step 2 ``approach``, step 3 ``object_dims`` plus
 psi^R. Steps 1 and 2 are used raw (a one-hot code and a unit vector already share one scale: the
@@ -40,26 +23,40 @@ from pathlib import Path
 
 import numpy as np
 
+from tactile_envs.grasp_records import (
+    FIELD_SLICES,
+    GRASP_RECORD_DIM,
+    GRASP_RECORD_FIELDS,
+    canonical_quaternion,
+    check_records,
+    field_columns,
+    pack_grasp_record,
+    task_one_hot,
+    unpack_grasp_record,
+)
+from tactile_envs.grasp_records import TASK_NAMES as DEFAULT_TASK_NAMES
+
 from ._io import atomic_save_npz, load_versioned_npz
 
-GRASP_RECORD_FIELDS: tuple[tuple[str, int], ...] = (
-    ("task", 2),
-    ("approach", 3),
-    ("object_dims", 3),
-    ("joint_init", 4),
-    ("finger_velocity", 3),
-    ("hand_position", 3),
-    ("hand_quaternion", 4),
-    ("strain_gauge", 3),
-)
-GRASP_RECORD_DIM: int = sum(n for _, n in GRASP_RECORD_FIELDS)
-
-FIELD_SLICES: dict[str, slice] = {}
-_start = 0
-for _name, _size in GRASP_RECORD_FIELDS:
-    FIELD_SLICES[_name] = slice(_start, _start + _size)
-    _start += _size
-del _start, _name, _size
+__all__ = [
+    "DEFAULT_TASK_NAMES",
+    "FIELD_SLICES",
+    "GRASP_DATASET_KIND",
+    "GRASP_DATASET_VERSION",
+    "GRASP_RECORD_DIM",
+    "GRASP_RECORD_FIELDS",
+    "STEP_FIELDS",
+    "GraspDataset",
+    "StepScaler",
+    "canonical_quaternion",
+    "check_records",
+    "field_columns",
+    "load_grasp_dataset",
+    "pack_grasp_record",
+    "save_grasp_dataset",
+    "task_one_hot",
+    "unpack_grasp_record",
+]
 
 #: Field groups of the three clustering steps of Fig. 4.3.
 STEP_FIELDS: dict[str, tuple[str, ...]] = {
@@ -75,136 +72,8 @@ STEP_FIELDS: dict[str, tuple[str, ...]] = {
     ),
 }
 
-#: Task names in one-hot order (thesis Section 4.7.3: transportation [1, 0], delivery [0, 1]).
-DEFAULT_TASK_NAMES: tuple[str, ...] = ("transportation", "delivery")
-
 GRASP_DATASET_KIND = "tactile_envs.grasp_dataset"
 GRASP_DATASET_VERSION = 1
-
-
-def field_columns(fields: Sequence[str]) -> np.ndarray:
-    """Column indices of the named fields, in the given order."""
-    cols: list[int] = []
-    for name in fields:
-        if name not in FIELD_SLICES:
-            raise ValueError(f"unknown grasp-record field {name!r}; allowed: {tuple(FIELD_SLICES)}")
-        s = FIELD_SLICES[name]
-        cols.extend(range(s.start, s.stop))
-    return np.asarray(cols, dtype=np.intp)
-
-
-def task_one_hot(task: int | str, task_names: Sequence[str] = DEFAULT_TASK_NAMES) -> np.ndarray:
-    """One-hot task code psi^T for a task index or name."""
-    names = tuple(task_names)
-    if isinstance(task, str):
-        if task not in names:
-            raise ValueError(f"unknown task {task!r}; known tasks: {names}")
-        idx = names.index(task)
-    elif isinstance(task, int | np.integer) and not isinstance(task, bool):
-        idx = int(task)
-        if not 0 <= idx < len(names):
-            raise ValueError(f"task index {idx} out of range for {len(names)} tasks {names}")
-    else:
-        raise TypeError(f"task must be an int index or a name in {names}, got {task!r}")
-    code = np.zeros(len(names))
-    code[idx] = 1.0
-    return code
-
-
-def canonical_quaternion(q: np.ndarray) -> np.ndarray:
-    """Unit quaternion(s) (w, x, y, z) on the ``w >= 0`` hemisphere (q and -q are one rotation)."""
-    q = np.asarray(q, dtype=np.float64)
-    norm = np.linalg.norm(q, axis=-1, keepdims=True)
-    if np.any(norm < 1e-12):
-        raise ValueError("hand_quaternion must be non-zero")
-    q = q / norm
-    return np.where(q[..., :1] < 0.0, -q, q)
-
-
-def _as_vector(value: object, name: str, size: int) -> np.ndarray:
-    try:
-        arr = np.asarray(value, dtype=np.float64).reshape(-1)
-    except (TypeError, ValueError) as exc:
-        raise TypeError(f"{name} must be {size} numbers: {exc}") from None
-    if arr.size != size:
-        raise ValueError(f"{name} must have {size} numbers, got {arr.size}")
-    if not np.all(np.isfinite(arr)):
-        raise ValueError(f"{name} contains NaN or infinite values: {arr}")
-    return arr
-
-
-def pack_grasp_record(
-    *,
-    task: object,
-    approach: object,
-    object_dims: object,
-    joint_init: object,
-    finger_velocity: object,
-    hand_position: object,
-    hand_quaternion: object,
-    strain_gauge: object = (0.0, 0.0, 0.0),
-    task_names: Sequence[str] = DEFAULT_TASK_NAMES,
-) -> np.ndarray:
-    """One grasp record psi (Eq. 4.5), shape ``(GRASP_RECORD_DIM,)``.
-
-    ``task`` is a task index, a name in ``task_names`` or a one-hot vector; ``approach`` is
-    normalised to a unit vector; ``hand_quaternion`` is normalised and put on ``w >= 0``;
-    ``object_dims`` must be positive (metres).
-    """
-    if isinstance(task, str | int | np.integer) and not isinstance(task, bool):
-        t = task_one_hot(task, task_names)
-    else:
-        t = _as_vector(task, "task", len(task_names))
-        if not (np.all((t == 0.0) | (t == 1.0)) and t.sum() == 1.0):
-            raise ValueError(f"task must be a one-hot vector, got {t}")
-    if len(task_names) != FIELD_SLICES["task"].stop - FIELD_SLICES["task"].start:
-        raise ValueError(
-            f"the record schema has a 2-number task code; got {len(task_names)} task names"
-        )
-    a = _as_vector(approach, "approach", 3)
-    if np.linalg.norm(a) < 1e-12:
-        raise ValueError("approach must be a non-zero direction")
-    dims = _as_vector(object_dims, "object_dims", 3)
-    if np.any(dims <= 0.0):
-        raise ValueError(f"object_dims must be positive lengths in metres, got {dims}")
-    parts = {
-        "task": t,
-        "approach": a / np.linalg.norm(a),
-        "object_dims": dims,
-        "joint_init": _as_vector(joint_init, "joint_init", 4),
-        "finger_velocity": _as_vector(finger_velocity, "finger_velocity", 3),
-        "hand_position": _as_vector(hand_position, "hand_position", 3),
-        "hand_quaternion": canonical_quaternion(_as_vector(hand_quaternion, "hand_quaternion", 4)),
-        "strain_gauge": _as_vector(strain_gauge, "strain_gauge", 3),
-    }
-    return np.concatenate([parts[name] for name, _ in GRASP_RECORD_FIELDS])
-
-
-def check_records(records: object, name: str = "records") -> np.ndarray:
-    """``records`` as a finite float array of shape ``(n, GRASP_RECORD_DIM)`` (1-D: one record)."""
-    try:
-        arr = np.asarray(records, dtype=np.float64)
-    except (TypeError, ValueError) as exc:
-        raise TypeError(f"{name} must be an array of grasp records: {exc}") from None
-    if arr.ndim == 1:
-        arr = arr[None, :]
-    if arr.ndim != 2 or arr.shape[1] != GRASP_RECORD_DIM:
-        raise ValueError(
-            f"{name} must have shape (n, {GRASP_RECORD_DIM}) (fields {GRASP_RECORD_FIELDS}), "
-            f"got {np.shape(records)}"
-        )
-    if not np.all(np.isfinite(arr)):
-        raise ValueError(f"{name} contain NaN or infinite values")
-    return arr
-
-
-def unpack_grasp_record(record: object) -> dict[str, np.ndarray]:
-    """Split record(s) into named fields; a ``(25,)`` record gives 1-D arrays, ``(n, 25)`` 2-D."""
-    arr = np.asarray(record, dtype=np.float64)
-    single = arr.ndim == 1
-    arr = check_records(arr, "record")
-    out = {name: arr[:, FIELD_SLICES[name]].copy() for name, _ in GRASP_RECORD_FIELDS}
-    return {k: v[0] for k, v in out.items()} if single else out
 
 
 class StepScaler:

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import numpy as np
 from scipy.spatial.distance import cdist
+from sklearn.base import BaseEstimator
 
 from ._validation import (
     check_choice,
@@ -135,8 +136,12 @@ class NeuronMapMixin:
         return -float(d2.sum())
 
 
-class BatchSOM(NeuronMapMixin):
-    """Batch-learning SOM of thesis Section 4.3 (Eq. 4.1-4.4), scikit-learn style.
+class BatchSOM(NeuronMapMixin, BaseEstimator):
+    """Batch-learning SOM of thesis Section 4.3 (Eq. 4.1-4.4), a scikit-learn estimator.
+
+    The constructor only stores the hyperparameters (``get_params`` / ``set_params`` /
+    ``sklearn.base.clone`` come from ``BaseEstimator``); ``fit`` sets the trailing-underscore
+    attributes.
 
     Parameters
     ----------
@@ -202,14 +207,6 @@ class BatchSOM(NeuronMapMixin):
         self.sigma_k = sigma_k
         self.tol = tol
         self.random_state = random_state
-
-    # -- scikit-learn API ------------------------------------------------------------------
-    def get_params(self, deep: bool = True) -> dict[str, object]:
-        """Constructor parameters, as scikit-learn's ``BaseEstimator.get_params``."""
-        names = (
-            "n_neurons sigma_h0 max_iter neighbourhood lattice_shape init sigma_k tol random_state"
-        )
-        return {n: getattr(self, n) for n in names.split()}
 
     def _initial_weights(self, X: np.ndarray, k: int) -> np.ndarray:
         if isinstance(self.init, str):

@@ -12,7 +12,7 @@ from ._validation import check_positive_float, check_positive_int
 from .records import GraspDataset, pack_grasp_record
 
 #: Training mugs of Table 4.5: name -> main-body (length, width, height) in metres.
-TRAINING_MUGS: dict[str, tuple[float, float, float]] = {
+TRAINING_MUG_DIMENSIONS: dict[str, tuple[float, float, float]] = {
     "thermos": (0.080, 0.079, 0.116),
     "blue": (0.086, 0.087, 0.101),
     "black": (0.082, 0.082, 0.096),
@@ -23,7 +23,7 @@ TRAINING_MUGS: dict[str, tuple[float, float, float]] = {
     "pluto": (0.114, 0.113, 0.094),
 }
 #: Novel mugs of Table 4.7.
-NOVEL_MUGS: dict[str, tuple[float, float, float]] = {
+NOVEL_MUG_DIMENSIONS: dict[str, tuple[float, float, float]] = {
     "sushi": (0.080, 0.080, 0.089),
     "piglet": (0.091, 0.091, 0.151),
     "stormtrooper": (0.101, 0.092, 0.094),
@@ -153,7 +153,7 @@ def synthetic_grasp_dataset(
     Not physically validated: the MuJoCo demonstrator replaces it.
     """
     n = check_positive_int(n_per_object_task, "n_per_object_task")
-    mugs = TRAINING_MUGS if mugs is None else mugs
+    mugs = TRAINING_MUG_DIMENSIONS if mugs is None else mugs
     recs: list[np.ndarray] = []
     names: list[str] = []
     for name, dims in mugs.items():

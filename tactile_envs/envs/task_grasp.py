@@ -14,18 +14,16 @@ import numpy as np
 from gymnasium import spaces
 
 from tactile_envs._paths import assets_dir
-from tactile_envs.io import GRASP_CODEBOOK_KIND, GRASP_CODEBOOK_VERSION, load_versioned_npz
-from tactile_envs.objects import NOVEL_MUGS, TRAINING_MUGS, make_mug, make_object, mug_name
-from tactile_envs.sim.grasp import (
-    DEFAULT_GRASP_CONFIG,
+from tactile_envs.grasp_records import (
     RAW_GRASP_HIGH,
     RAW_GRASP_LOW,
     TASK_NAMES,
-    GraspConfig,
-    execute_grasp,
     grasp_from_record,
     grasp_record,
 )
+from tactile_envs.io import GRASP_CODEBOOK_KIND, GRASP_CODEBOOK_VERSION, load_versioned_npz
+from tactile_envs.objects import NOVEL_MUGS, TRAINING_MUGS, make_mug, make_object, mug_name
+from tactile_envs.sim.grasp import DEFAULT_GRASP_CONFIG, GraspConfig, execute_grasp
 from tactile_envs.sim.grasp_scene import GraspScene, build_grasp_scene
 
 __all__ = [
@@ -139,7 +137,7 @@ class TaskGraspEnv(gym.Env):
     body and palm orientation (quaternion w, x, y, z), in the world (= WAM base) axes. Codebook
     grasps are therefore tied to the orientation of the mug they came from; a planner selects one
     whose approach direction suits the observed handle direction (see
-    :func:`tactile_envs.sim.grasp.preferred_approach`).
+    :func:`tactile_envs.grasp_records.preferred_approach`).
 
     ## Action Space
     | action_type | space | meaning |

@@ -8,11 +8,16 @@ Public API::
     TouchExecutor(scene, mode="ray" | "physics", standoff, max_travel, force_threshold, noise_std)
         .touch(p, u, rng=None) -> TouchResult
     build_grasp_scene(mug, ...) -> GraspScene     (free mug, free-floating BarrettHand wrist)
-    execute_grasp(scene, ...) -> GraspOutcome; PRESHAPES; ScriptedDemonstrator
+    execute_grasp(scene, grasp, task, ...) -> GraspOutcome; PRESHAPES (BarrettHand hand poses)
+
+The grasp record psi that ``execute_grasp`` reads and writes is laid out in
+:mod:`tactile_envs.grasp_records`; the scripted demonstrator is a policy,
+:class:`policies.grasping.ScriptedDemonstrator`.
 """
 
-from tactile_envs.sim.grasp import PRESHAPES, ScriptedDemonstrator, execute_grasp
+from tactile_envs.sim.grasp import execute_grasp
 from tactile_envs.sim.grasp_scene import GraspScene, build_grasp_scene
+from tactile_envs.sim.hand import PRESHAPES
 from tactile_envs.sim.ik import IKResult, solve_ik
 from tactile_envs.sim.kinematics import (
     WAM_CONTINUOUS_TORQUE,
@@ -55,7 +60,6 @@ __all__ = [
     "GraspScene",
     "IKResult",
     "Scene",
-    "ScriptedDemonstrator",
     "TouchExecutor",
     "TouchResult",
     "build_grasp_scene",

@@ -44,6 +44,7 @@ from pathlib import Path
 
 import numpy as np
 
+from tactile_envs.rotations import mat_to_quat
 from tactile_envs.sim.kinematics import (
     WAM_CONTINUOUS_TORQUE,
     WAM_DH,
@@ -104,30 +105,6 @@ def _fmt(values) -> str:
         s = f"{float(v):.9g}"
         out.append("0" if s in ("-0", "0") else s)
     return " ".join(out)
-
-
-def _quat(rot: np.ndarray) -> np.ndarray:
-    """Unit quaternion (w, x, y, z) of a rotation matrix, w >= 0 (Shepperd's method)."""
-    r = np.asarray(rot, dtype=float)
-    tr = np.trace(r)
-    if tr > 0:
-        s = 2.0 * np.sqrt(tr + 1.0)
-        q = [0.25 * s, (r[2, 1] - r[1, 2]) / s, (r[0, 2] - r[2, 0]) / s, (r[1, 0] - r[0, 1]) / s]
-    else:
-        i = int(np.argmax(np.diag(r)))
-        j, k = (i + 1) % 3, (i + 2) % 3
-        s = 2.0 * np.sqrt(1.0 + r[i, i] - r[j, j] - r[k, k])
-        q = [0.0] * 4
-        q[0] = (r[k, j] - r[j, k]) / s
-        q[1 + i] = 0.25 * s
-        q[1 + j] = (r[j, i] + r[i, j]) / s
-        q[1 + k] = (r[k, i] + r[i, k]) / s
-    q = np.array(q)
-    q /= np.linalg.norm(q)
-    if q[0] < 0:
-        q = -q
-    q[np.abs(q) < 1e-12] = 0.0
-    return q
 
 
 def _rx(alpha: float) -> np.ndarray:
@@ -217,7 +194,7 @@ def generate_wam_xml() -> str:
         joint_axis = rot.T @ np.array([0.0, 0.0, 1.0])
         lo, hi = WAM_JOINT_LIMITS[i]
         lines.append(
-            f'{indent}<body name="link{i + 1}" pos="{_fmt(t)}" quat="{_fmt(_quat(rot))}"'
+            f'{indent}<body name="link{i + 1}" pos="{_fmt(t)}" quat="{_fmt(mat_to_quat(rot))}"'
             f' gravcomp="1">\n'
         )
         sub = indent + "  "
@@ -337,7 +314,7 @@ def generate_bhand_xml() -> str:
     rot3 = _frame_rot((0.0, -1.0, 0.0), (0.0, 0.0, 1.0))
     lines.append(
         f'      <body name="f3_base" pos="0 {-SPREAD_TO_PROXIMAL:g} {h:g}"'
-        f' quat="{_fmt(_quat(rot3))}" gravcomp="1">\n'
+        f' quat="{_fmt(mat_to_quat(rot3))}" gravcomp="1">\n'
     )
     lines.append(_finger_xml(3, "        "))
     lines.append("      </body>\n")
@@ -345,7 +322,7 @@ def generate_bhand_xml() -> str:
     rot12 = _frame_rot((0.0, 1.0, 0.0), (0.0, 0.0, 1.0))
     for k, x, sign in ((1, 0.025, -1), (2, -0.025, 1)):
         lines += [
-            f'      <body name="f{k}_spread" pos="{x:g} 0 {h:g}" quat="{_fmt(_quat(rot12))}"'
+            f'      <body name="f{k}_spread" pos="{x:g} 0 {h:g}" quat="{_fmt(mat_to_quat(rot12))}"'
             ' gravcomp="1">\n',
             f'        <joint name="f{k}_spread" axis="0 0 {sign}" range="0 3.1416"/>\n',
             '        <geom type="cylinder" size="0.012 0.004" pos="0 0 0.002" mass="0.03"'

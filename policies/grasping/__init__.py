@@ -1,0 +1,27 @@
+"""Task-oriented grasp planning policies (thesis Chapter 4) on top of :mod:`policies.som`.
+
+- :class:`GraspPlanner`: the planner interface, ``plan_trial(trial) -> grasp record psi``;
+  :class:`CodebookPlanner` puts any codebook with ``select`` (the multi-step SOM, k-means, nearest
+  neighbour, random) behind it; :class:`CodebookOracle` is the codebook in hindsight.
+- :class:`ScriptedDemonstrator`, :func:`demonstration_trial`, :func:`collect_demonstrations`: the
+  scripted MuJoCo trainer that produces the grasp training set (Sections 4.4, 4.7.3) and the
+  demonstrations of the codebook update (Section 4.6.2).
+
+The learned planner is :class:`policies.learned.LearnedGraspPlanner`.
+"""
+
+from .demonstrator import ScriptedDemonstrator, collect_demonstrations, demonstration_trial
+from .oracle import CodebookOracle
+from .planner import CodebookPlanner, GraspPlanner, GraspSelector, handle_direction, trial_query
+
+__all__ = [
+    "CodebookOracle",
+    "CodebookPlanner",
+    "GraspPlanner",
+    "GraspSelector",
+    "ScriptedDemonstrator",
+    "collect_demonstrations",
+    "demonstration_trial",
+    "handle_direction",
+    "trial_query",
+]
