@@ -54,6 +54,7 @@ from tactile_envs.sim.scene import (
     TABLE_TOP_Z,
     RendererOwner,
     _as_mesh,
+    add_visual_mesh,
 )
 
 __all__ = [
@@ -421,23 +422,7 @@ def build_grasp_scene(
         diaginertia=np.maximum(evals, 1e-9),
         quat=iq,
     )
-    root.asset.add(
-        "mesh",
-        name="object_shape",
-        vertex=np.asarray(mesh.vertices, dtype=float).ravel(),
-        face=np.asarray(mesh.faces, dtype=int).ravel(),
-    )
-    body.add(
-        "geom",
-        name="visual",
-        type="mesh",
-        mesh="object_shape",
-        contype=0,
-        conaffinity=0,
-        group=1,
-        mass=0.0,
-        rgba=(0.93, 0.93, 0.95, 1.0),
-    )
+    add_visual_mesh(root, body, mesh, "object_shape", mass=0.0)
     if is_mug:
         parts = _mug_collision_geoms(body, obj, int(n_wall))
     else:

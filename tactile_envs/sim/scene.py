@@ -78,6 +78,10 @@ _ROBOT_CONTYPE, _ROBOT_CONAFFINITY = 1, 2
 _ENV_CONTYPE, _ENV_CONAFFINITY = 2, 1
 
 
+#: Colour of an object's visual mesh (RGBA).
+OBJECT_RGBA = (0.93, 0.93, 0.95, 1.0)
+
+
 def _as_mesh(obj: Any) -> tuple[trimesh.Trimesh, str]:
     """Accept a trimesh, a ShapeObject-like (has ``.mesh``), or an object-library name / path."""
     if isinstance(obj, str | os.PathLike):
@@ -393,21 +397,34 @@ class Scene(RendererOwner):
         self.close()
 
 
-def _object_mjcf(mesh: trimesh.Trimesh, collision: str) -> mjcf.RootElement:
-    root = mjcf.RootElement(model="object")
-    v = np.asarray(mesh.vertices, dtype=float)
-    f = np.asarray(mesh.faces, dtype=int)
-    root.asset.add("mesh", name="shape", vertex=v.ravel(), face=f.ravel())
-    root.worldbody.add(
+def add_visual_mesh(
+    root: mjcf.RootElement, parent: Any, mesh: trimesh.Trimesh, mesh_name: str, **geom_attrs: Any
+) -> None:
+    """Add ``mesh`` to ``root``'s assets as ``mesh_name`` and a render-only geom ``"visual"`` of
+    it to ``parent`` (no contacts, geom group 1, the objects' light grey); ``geom_attrs`` are
+    further geom attributes (e.g. ``mass=0`` so that it adds no inertia)."""
+    root.asset.add(
+        "mesh",
+        name=mesh_name,
+        vertex=np.asarray(mesh.vertices, dtype=float).ravel(),
+        face=np.asarray(mesh.faces, dtype=int).ravel(),
+    )
+    parent.add(
         "geom",
         name="visual",
         type="mesh",
-        mesh="shape",
+        mesh=mesh_name,
         contype=0,
         conaffinity=0,
         group=1,
-        rgba=(0.93, 0.93, 0.95, 1.0),
+        rgba=OBJECT_RGBA,
+        **geom_attrs,
     )
+
+
+def _object_mjcf(mesh: trimesh.Trimesh, collision: str) -> mjcf.RootElement:
+    root = mjcf.RootElement(model="object")
+    add_visual_mesh(root, root.worldbody, mesh, "shape")
     root.worldbody.add(
         "geom",
         name="collision",
