@@ -1,9 +1,10 @@
-"""Rotation matrix <-> unit quaternion in MuJoCo's (w, x, y, z) order.
+"""Rotation matrix <-> unit quaternion (and yaw/pitch -> quaternion) in MuJoCo's (w, x, y, z) order.
 
 MuJoCo (MJCF ``quat=``, ``mocap_quat``, the grasp record's ``hand_quaternion``) writes a quaternion
 scalar first, ``(w, x, y, z)``; :class:`scipy.spatial.transform.Rotation` defaults to scalar last,
-``(x, y, z, w)``. These two helpers are the one place that converts, always scalar first, and
-return the quaternion on the ``w >= 0`` hemisphere (``q`` and ``-q`` are the same rotation).
+``(x, y, z, w)``. These helpers are the one place that converts, always scalar first;
+:func:`mat_to_quat` returns the quaternion on the ``w >= 0`` hemisphere (``q`` and ``-q`` are the
+same rotation).
 """
 
 from __future__ import annotations
@@ -11,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-__all__ = ["mat_to_quat", "quat_to_mat"]
+__all__ = ["mat_to_quat", "quat_to_mat", "yaw_pitch_to_quat"]
 
 
 def quat_to_mat(q: object) -> np.ndarray:
@@ -34,3 +35,11 @@ def mat_to_quat(r: object) -> np.ndarray:
         q = -q
     q[np.abs(q) < 1e-12] = 0.0
     return q
+
+
+def yaw_pitch_to_quat(yaw: float, pitch: float | None = None) -> np.ndarray:
+    """The quaternion ``(w, x, y, z)`` of ``Rz(yaw)`` or, with ``pitch``, ``Rz(yaw) Ry(pitch)``
+    (intrinsic z-y angles, radians; not moved to ``w >= 0``)."""
+    if pitch is None:
+        return Rotation.from_euler("Z", yaw).as_quat(scalar_first=True)
+    return Rotation.from_euler("ZY", [yaw, pitch]).as_quat(scalar_first=True)

@@ -4,10 +4,17 @@
 - :func:`initial_neurons` and friends: Gaussian-kernel (Eq. 4.6-4.8, Table 4.1), Euclidean
   (Eq. 4.14), Kaufman (Table 2.2), random partition, Forgy, k-means++.
 - :class:`AutoGrowingSOM` (Table 4.2) and :class:`DensityGrowingSOM` (the comparison of 4.7.2).
-- Grasp records psi (Eq. 4.5, Table 4.6): :data:`GRASP_RECORD_FIELDS`, pack/unpack, per-step
-  scaling, :class:`GraspDataset` files.
+- Grasp records psi (Eq. 4.5, Table 4.6): :data:`GRASP_RECORD_FIELDS`, pack/unpack (re-exported
+  from :mod:`tactile_envs.grasp_records`, shared with the simulator), per-step scaling,
+  :class:`GraspDataset` files.
 - :class:`MultiStepSOM` -> :class:`GraspCodebook` (Fig. 4.3, Eq. 4.11), selection (Fig. 4.4) and
   update (Section 4.6.2); baselines with the same ``select`` interface.
+- :data:`TRAINING_MUG_DIMENSIONS`, :data:`NOVEL_MUG_DIMENSIONS`: the main-body dims of the mugs of
+  Tables 4.5 / 4.7 for the synthetic data (the registry names are
+  :data:`tactile_envs.objects.TRAINING_MUGS` / :data:`~tactile_envs.objects.NOVEL_MUGS`).
+
+The estimators are scikit-learn estimators (``get_params`` / ``set_params`` / ``clone``). Grasp
+planners that query these codebooks for a trial are in :mod:`policies.grasping`.
 """
 
 from .baselines import KMeansCodebook, NearestNeighbourGrasp, RandomCodebookGrasp

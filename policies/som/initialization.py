@@ -89,7 +89,7 @@ def _greedy_ratio_selection(S: np.ndarray, k: int, similarity: bool) -> np.ndarr
 def gaussian_kernel_init_indices(X: object, n_neurons: int, sigma_k: float = 1.0) -> np.ndarray:
     """Indices of the initial neurons chosen by the proposed method (Eq. 4.6-4.8, Table 4.1).
 
-    Reading taken (see DESIGN.md): the first neuron maximises the mean kernel similarity to the
+    Reading taken: the first neuron maximises the mean kernel similarity to the
     rest of the data (Table 4.1 line 6, ``argmin 1 / mean k``: the most central point); each later
     neuron minimises ``Xi_i`` of Eq. 4.8 = (mean similarity to the chosen neurons) / (mean
     similarity to the ``N - J - 1`` unselected data other than itself). Table 4.1 line 9 cites

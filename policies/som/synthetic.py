@@ -8,6 +8,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from tactile_envs.rotations import yaw_pitch_to_quat
+
 from ._validation import check_positive_float, check_positive_int
 from .records import GraspDataset, pack_grasp_record
 
@@ -119,22 +121,6 @@ def flower(
     return np.vstack(out)[:n]
 
 
-def _yaw_pitch_quaternion(yaw: float, pitch: float) -> np.ndarray:
-    """(w, x, y, z) of a rotation ``Rz(yaw) Ry(pitch)``."""
-    qz = np.array([np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2)])
-    qy = np.array([np.cos(pitch / 2), 0.0, np.sin(pitch / 2), 0.0])
-    w1, x1, y1, z1 = qz
-    w2, x2, y2, z2 = qy
-    return np.array(
-        [
-            w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2,
-            w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
-            w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
-            w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2,
-        ]
-    )
-
-
 def synthetic_grasp_dataset(
     rng: np.random.Generator,
     n_per_object_task: int = 12,
@@ -168,14 +154,14 @@ def synthetic_grasp_dataset(
                     joints = np.array([0.6, 0.3, 0.3, 0.3]) * jit[:4]
                     vel = np.array([1.0, 1.0, 0.9]) * jit[4:7]
                     pos = np.array([0.0, 0.0, 0.5 * H + 0.03]) * jit[7:10]
-                    quat = _yaw_pitch_quaternion(yaw, np.pi)
+                    quat = yaw_pitch_to_quat(yaw, np.pi)
                     gauge = np.array([0.2, 0.2, 0.25]) * (width / 0.09) * jit[14:17]
                 else:
                     joints = np.array([0.0, 0.1, 0.1, 0.1]) * jit[:4]
                     vel = np.array([1.0, 1.0, 0.85]) * jit[4:7]
                     z = 0.5 * H - 0.06 if H > 0.12 else 0.0
                     pos = np.r_[-(0.5 * width + 0.03) * approach[:2], z] * jit[7:10]
-                    quat = _yaw_pitch_quaternion(yaw, 0.5 * np.pi)
+                    quat = yaw_pitch_to_quat(yaw, 0.5 * np.pi)
                     gauge = np.array([0.3, 0.3, 0.35]) * (width / 0.09) * jit[14:17]
                 quat = quat + noise * rng.standard_normal(4)
                 recs.append(

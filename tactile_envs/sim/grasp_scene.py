@@ -47,6 +47,7 @@ import numpy as np
 from dm_control import mjcf
 
 from tactile_envs._paths import assets_dir
+from tactile_envs.rotations import yaw_pitch_to_quat
 from tactile_envs.sim.model_gen import PALM_HEIGHT
 from tactile_envs.sim.scene import (
     DEFAULT_OBJECT_POSITION,
@@ -82,10 +83,6 @@ HAND_JOINTS = (
 )
 _MUG_CONTYPE = 3
 _HAND_BODY_PREFIX = "bhand/"
-
-
-def _yaw_quat(yaw: float) -> np.ndarray:
-    return np.array([np.cos(0.5 * yaw), 0.0, 0.0, np.sin(0.5 * yaw)])
 
 
 def _mug_collision_geoms(body: Any, obj: Any, n_wall: int) -> dict[str, list[str]]:
@@ -132,7 +129,7 @@ def _mug_collision_geoms(body: Any, obj: Any, n_wall: int) -> dict[str, list[str
             type="box",
             size=(half_len, 0.5 * thick, 0.5 * h),
             pos=(centre[0] + off[0], centre[1] + off[1], 0.5 * h + off[2]),
-            quat=_yaw_quat(ang),
+            quat=yaw_pitch_to_quat(ang),
             **{**common, **hand_only},
         )
         parts["wall"].append(name)
@@ -207,7 +204,7 @@ class GraspScene(RendererOwner):
         d = self.data if data is None else data
         a = self.object_qpos_adr
         d.qpos[a : a + 3] = self.rest_position
-        d.qpos[a + 3 : a + 7] = _yaw_quat(float(yaw))
+        d.qpos[a + 3 : a + 7] = yaw_pitch_to_quat(float(yaw))
         d.qvel[self.object_dof_adr : self.object_dof_adr + 6] = 0.0
 
     def object_pose(self, data: mujoco.MjData | None = None) -> tuple[np.ndarray, np.ndarray]:
