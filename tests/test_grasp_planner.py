@@ -66,3 +66,22 @@ def test_codebook_oracle_tries_every_task_grasp_and_bounds_the_som():
         assert o["success"] >= s["success"]
         if s["success"]:
             assert o["attempts"] == 1 and o["reward"] == s["reward"]
+
+
+def test_every_planner_has_the_one_planner_interface():
+    from policies.grasping import CodebookOracle, CodebookPlanner, GraspPlanner
+    from tactile_scripts.evaluate_grasp import EXTRA_PLANNERS, PLANNERS
+
+    dataset = load_grasp_dataset(assets_dir() / "grasps" / "dataset.npz")
+    codebook = GraspCodebook.load(assets_dir() / "grasps" / "codebook.npz")
+    planners = fit_planners(dataset, codebook, seed=0, names=PLANNERS + EXTRA_PLANNERS)
+    trial = make_trials(NOVEL_MUGS[:1], TASK_NAMES[:1], 1, seed=0)[0]
+    for name, planner in planners.items():
+        assert isinstance(planner, GraspPlanner), name
+        rec = planner.plan_trial(trial)
+        assert rec.shape == (25,) and np.argmax(rec[:2]) == 0, name  # a transportation grasp
+    assert isinstance(planners["oracle"], CodebookOracle)
+    with pytest.raises(TypeError, match="GraspPlanner"):
+        evaluate({"som": codebook}, [trial])  # a bare codebook is not a planner
+    with pytest.raises(TypeError, match="select"):
+        CodebookPlanner(dataset)

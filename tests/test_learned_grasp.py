@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from policies.grasping import GraspPlanner
 from policies.learned import LearnedGraspPlanner, LearnedPolicy
 from tactile_envs.envs.task_grasp import TaskGraspEnv
 from tactile_envs.grasp_records import TASK_NAMES
@@ -38,6 +39,7 @@ def untrained(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 def test_plans_the_codebook_grasp_the_policy_picks_in_the_env(untrained: Path) -> None:
     planner = LearnedGraspPlanner.load(untrained)
+    assert isinstance(planner, GraspPlanner)
     policy = LearnedPolicy.load(untrained)
     env = TaskGraspEnv(mugs="novel")
     try:
