@@ -2,13 +2,13 @@
 
 Table 3.4: the rubber duck (here the built-in duck-like object), 41^3 grid; Table 3.5: the Stanford
 bunny (``bunny.obj`` in the folder ``$TACTILE_ENVS_MESHES``; skipped with a message when absent),
-51^3 grid. For each of the thesis's hyperparameter sets {sigma_0, sigma_l, sigma_eps^2}, both samplers take 50
-touches after the six true extreme points (Section 3.5.3), choosing among *all* estimated-surface
-points (Tables 3.1/3.2; thinned to ``--max-candidates`` by farthest-point sampling to bound the
-O(m^3) MI denominators) and touching along the estimated normal. Monte Carlo runs differ by the
-measurement noise (variance ``--noise-var`` in the thesis's units, 0.01 as for the bunny) drawn per
-seed. Whole-shape Hausdorff (Eq. 3.35) and featured-area Hausdorff (directed, to the 20% of
-reference points of highest surface variation, Eq. 3.18) are averaged over the runs.
+51^3 grid. For each of the thesis's hyperparameter sets {sigma_0, sigma_l, sigma_eps^2}, both
+samplers take 50 touches after the six true extreme points (Section 3.5.3), choosing among *all*
+estimated-surface points (Tables 3.1/3.2; thinned to ``--max-candidates`` by farthest-point sampling
+to bound the O(m^3) MI denominators) and touching along the estimated normal. Monte Carlo runs
+differ by the measurement noise (variance ``--noise-var`` in the thesis's units, 0.01 as for the
+bunny) drawn per seed. Whole-shape Hausdorff (Eq. 3.35) and featured-area Hausdorff (directed, to
+the 20% of reference points of highest surface variation, Eq. 3.18) are averaged over the runs.
 
 Units: the thesis reports distances in its scalar-field units; both are printed here relative to
 the longest side of the region of interest (thesis duck region 1.6 units, bunny 1.75), so they
