@@ -143,26 +143,28 @@ def plot(path: Path, seed: int) -> None:
         "Fig. 4.5b: after 2 batch iterations",
     )
     X2, _ = outlier_dataset_2(np.random.default_rng(seed))
-    draw(
-        axes[2],
-        X2,
-        {
-            "KA": X2[kaufman_init_indices(X2, 5)],
-            "EA": X2[euclidean_init_indices(X2, 5)],
-            "GK": X2[gaussian_kernel_init_indices(X2, 5, 1.0)],
-        },
-        "Fig. 4.6: dataset 2 (K=5)",
-    )
     X3, _ = outlier_dataset_3(np.random.default_rng(seed))
-    draw(
-        axes[3],
-        X3,
-        {
-            "KA": X3[kaufman_init_indices(X3, 6)],
-            "GK s_k=0.3": X3[gaussian_kernel_init_indices(X3, 6, 0.3)],
-        },
-        "Fig. 4.7: dataset 3 (K=6)",
+    panels = (
+        (
+            X2,
+            {
+                "KA": kaufman_init_indices(X2, 5),
+                "EA": euclidean_init_indices(X2, 5),
+                "GK": gaussian_kernel_init_indices(X2, 5, 1.0),
+            },
+            "Fig. 4.6: dataset 2 (K=5)",
+        ),
+        (
+            X3,
+            {
+                "KA": kaufman_init_indices(X3, 6),
+                "GK s_k=0.3": gaussian_kernel_init_indices(X3, 6, 0.3),
+            },
+            "Fig. 4.7: dataset 3 (K=6)",
+        ),
     )
+    for ax, (X, picks, title) in zip(axes[2:], panels, strict=True):
+        draw(ax, X, {k: X[v] for k, v in picks.items()}, title)
     g5 = X3[gaussian_kernel_init_indices(X3, 6, 0.5)]
     axes[3].scatter(
         g5[:, 0],

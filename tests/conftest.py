@@ -26,3 +26,20 @@ def shared_meshes() -> Path:
     if folder is None:
         pytest.skip("benchmark meshes not found (set TACTILE_ENVS_MESHES to their folder)")
     return folder
+
+
+@pytest.fixture(scope="session")
+def grasp_dataset():
+    """``grasp_dataset(seed, n)``: the synthetic grasp dataset (n records per mug and task),
+    built once per (seed, n) for the whole session."""
+    import functools
+
+    import numpy as np
+
+    from policies.som import synthetic_grasp_dataset
+
+    @functools.cache
+    def make(seed: int, n: int):
+        return synthetic_grasp_dataset(np.random.default_rng(seed), n)
+
+    return make

@@ -22,15 +22,14 @@ from policies.som import (
     novel_grasp_record,
     pack_grasp_record,
     save_grasp_dataset,
-    synthetic_grasp_dataset,
     two_k_rule,
     unpack_grasp_record,
 )
 
 
 @pytest.fixture(scope="module")
-def dataset():
-    return synthetic_grasp_dataset(np.random.default_rng(0), 12)
+def dataset(grasp_dataset):
+    return grasp_dataset(0, 12)
 
 
 @pytest.fixture(scope="module")

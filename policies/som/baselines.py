@@ -27,6 +27,7 @@ from sklearn.cluster import KMeans
 
 from tactile_envs.validation import positive_int
 
+from ._params import store_params
 from .initialization import gaussian_kernel_init_indices
 from .multistep import (
     GraspCandidate,
@@ -139,13 +140,7 @@ class KMeansCodebook(_FlatSelector):
         task_names: Sequence[str] = DEFAULT_TASK_NAMES,
         random_state: int | None = None,
     ) -> None:
-        self.n_clusters = n_clusters
-        self.init = init
-        self.sigma_k = sigma_k
-        self.n_init = n_init
-        self.max_iter = max_iter
-        self.task_names = task_names
-        self.random_state = random_state
+        store_params(self, locals())
 
     def features(self, records: object) -> np.ndarray:
         """Feature rows of ``records`` (after ``fit``): task, approach, standardised psi^O/psi^R."""

@@ -53,6 +53,7 @@ from sklearn.base import BaseEstimator
 
 from tactile_envs.validation import check_choice, check_data, positive_float, positive_int
 
+from ._params import store_params
 from .initialization import INIT_METHODS, initial_neurons
 from .som import (
     NeuronMapMixin,
@@ -160,18 +161,7 @@ class AutoGrowingSOM(_GrowingBase):
         threshold_metric: str = "euclidean",
         random_state: int | np.random.Generator | None = None,
     ) -> None:
-        self.iota_low = iota_low
-        self.iota_high = iota_high
-        self.max_iter = max_iter
-        self.n_batch_iter = n_batch_iter
-        self.sigma_h0 = sigma_h0
-        self.n_initial = n_initial
-        self.init = init
-        self.sigma_k = sigma_k
-        self.removal = removal
-        self.insert = insert
-        self.threshold_metric = threshold_metric
-        self.random_state = random_state
+        store_params(self, locals())
 
     def fit(self, X: object, y: object = None) -> AutoGrowingSOM:
         """Grow from ``n_initial`` neurons until Table 4.2 neither inserts nor removes."""
@@ -283,14 +273,7 @@ class DensityGrowingSOM(_GrowingBase):
         sigma_k: float = 1.0,
         random_state: int | np.random.Generator | None = None,
     ) -> None:
-        self.max_iter = max_iter
-        self.n_batch_iter = n_batch_iter
-        self.sigma_h0 = sigma_h0
-        self.removal_fraction = removal_fraction
-        self.n_initial = n_initial
-        self.init = init
-        self.sigma_k = sigma_k
-        self.random_state = random_state
+        store_params(self, locals())
 
     def fit(self, X: object, y: object = None) -> DensityGrowingSOM:
         """Grow for ``max_iter`` iterations by the density rule."""

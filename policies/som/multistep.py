@@ -42,6 +42,7 @@ from tactile_envs.io import GRASP_CODEBOOK_KIND
 from tactile_envs.validation import check_choice, positive_float, positive_int
 
 from ._io import atomic_save_npz, load_versioned_npz
+from ._params import store_params
 from .growing import AutoGrowingSOM
 from .initialization import gaussian_kernel_init_indices
 from .records import (
@@ -445,18 +446,7 @@ class MultiStepSOM(BaseEstimator):
         task_names: Sequence[str] = DEFAULT_TASK_NAMES,
         random_state: int | None = None,
     ) -> None:
-        self.sigma_k = sigma_k
-        self.max_iter = max_iter
-        self.growing = growing
-        self.iota_direction = iota_direction
-        self.iota_leaf = iota_leaf
-        self.growing_max_iter = growing_max_iter
-        self.n_batch_iter = n_batch_iter
-        self.sigma_h0 = sigma_h0
-        self.field_weights = field_weights
-        self.representative = representative
-        self.task_names = task_names
-        self.random_state = random_state
+        store_params(self, locals())
 
     # -- fitting -----------------------------------------------------------------------------
     def _check_params(self) -> None:

@@ -27,6 +27,7 @@ from sklearn.base import BaseEstimator
 
 from tactile_envs.validation import check_choice, check_data, positive_float, positive_int
 
+from ._params import store_params
 from .initialization import INIT_METHODS, initial_neurons
 
 NEIGHBOURHOODS: tuple[str, ...] = ("weights", "lattice")
@@ -194,15 +195,7 @@ class BatchSOM(NeuronMapMixin, BaseEstimator):
         tol: float = 1e-10,
         random_state: int | np.random.Generator | None = None,
     ) -> None:
-        self.n_neurons = n_neurons
-        self.sigma_h0 = sigma_h0
-        self.max_iter = max_iter
-        self.neighbourhood = neighbourhood
-        self.lattice_shape = lattice_shape
-        self.init = init
-        self.sigma_k = sigma_k
-        self.tol = tol
-        self.random_state = random_state
+        store_params(self, locals())
 
     def _initial_weights(self, X: np.ndarray, k: int) -> np.ndarray:
         if isinstance(self.init, str):

@@ -1,4 +1,4 @@
-"""Checks of ``TactileExploration-v0``'s arguments and actions, and its BLAS thread limit.
+"""Checks of the envs' arguments, actions and render calls, and the BLAS thread limit.
 
 Each check raises ``ValueError`` naming the bad value and what is allowed, before any work.
 """
@@ -8,6 +8,7 @@ from __future__ import annotations
 import contextlib
 from typing import Any
 
+import gymnasium as gym
 import numpy as np
 
 TOUCH_MODELS = ("ray", "physics")
@@ -77,3 +78,14 @@ def default_object_position() -> np.ndarray:
     from tactile_envs.sim import DEFAULT_OBJECT_POSITION
 
     return np.asarray(DEFAULT_OBJECT_POSITION, dtype=np.float64)
+
+
+def can_render(render_mode: str | None, started: bool) -> bool:
+    """Whether ``render()`` should draw: False (with Gymnasium's warning) without a render mode;
+    ``RuntimeError`` before the first ``reset``."""
+    if render_mode is None:
+        gym.logger.warn("render() called with render_mode=None; pass render_mode='rgb_array'")
+        return False
+    if not started:
+        raise RuntimeError("call reset() before render()")
+    return True

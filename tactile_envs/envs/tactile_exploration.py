@@ -27,6 +27,7 @@ from .arguments import (
     REWARD_METRICS,
     TOUCH_MODELS,
     blas_limit,
+    can_render,
     check_grid_memory,
     default_object_position,
     discrete_action,
@@ -340,11 +341,8 @@ class TactileExplorationEnv(gym.Env):
 
     def render(self) -> np.ndarray | None:
         """The MuJoCo scene (``rgb_array``) with the contacts as small red markers."""
-        if self.render_mode is None:
-            gym.logger.warn("render() called with render_mode=None; pass render_mode='rgb_array'")
+        if not can_render(self.render_mode, self._task is not None):
             return None
-        if self._task is None:
-            raise RuntimeError("call reset() before render()")
         scene = self._scene()
         scene.set_markers(self._task.estimator.touches, radius=0.004)
         w, h = self.render_size

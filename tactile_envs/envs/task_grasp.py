@@ -26,6 +26,8 @@ from tactile_envs.objects import NOVEL_MUGS, TRAINING_MUGS, make_mug, make_objec
 from tactile_envs.sim.grasp import DEFAULT_GRASP_CONFIG, GraspConfig, execute_grasp
 from tactile_envs.sim.grasp_scene import GraspScene, build_grasp_scene
 
+from .arguments import can_render
+
 __all__ = [
     "CODEBOOK_KIND",
     "DEFAULT_CODEBOOK_PATH",
@@ -444,11 +446,8 @@ class TaskGraspEnv(gym.Env):
         return lift + task + float(dist), parts
 
     def render(self) -> np.ndarray | None:
-        if self.render_mode is None:
-            gym.logger.warn("render() called without render_mode; pass render_mode='rgb_array'")
+        if not can_render(self.render_mode, self._episode is not None):
             return None
-        if self._episode is None:
-            raise RuntimeError("call reset() before render()")
         return self._scene(self._episode["mug"]).render(*self.render_size)
 
     def close(self) -> None:
