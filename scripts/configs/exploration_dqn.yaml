@@ -1,4 +1,4 @@
-# DQN on the candidate action (issue #7): Q-values are the shared per-candidate scores
+# DQN on the candidate action: Q-values are the shared per-candidate scores
 # (policies.extractors.CandidateDQNPolicy; invalid candidates masked at action selection).
 # The replay buffer stores the (R, R, R) grids twice per transition: ~64 KB at R=16, so
 # buffer_size 5000 is ~330 MB.

@@ -1,5 +1,5 @@
-# Full config (issue #7): PPO with the permutation-equivariant candidate scorer, trained on
-# built-in shapes; duck and the meshes in ../shared/data/meshes (bunny, spot, ...) are held out
+# Full config: PPO with the permutation-equivariant candidate scorer, trained on
+# built-in shapes; the duck and the real benchmark meshes (the Stanford bunny, Spot, ...) are held out
 # for evaluation (scripts/evaluate.py). Four training objects: the env caches 4 MuJoCo scenes
 # per process, and a fifth object would rebuild a scene (seconds) on many resets.
 # R and K match the evaluation command of docs/results_learned.md.

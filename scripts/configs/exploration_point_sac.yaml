@@ -1,4 +1,4 @@
-# SAC on the continuous "point" action (issue #7): the target is a point of the region in
+# SAC on the continuous "point" action: the target is a point of the region in
 # normalised coordinates, projected by the env to the nearest estimated-surface point. The
 # CandidateSetExtractor with include_scores=false gives a permutation-invariant summary of the
 # candidate set + grids as the input of SAC's actor and critic MLPs.

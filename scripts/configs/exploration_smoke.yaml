@@ -1,4 +1,4 @@
-# Smoke config (issue #7): PPO with the permutation-equivariant candidate scorer on one object.
+# Smoke config: PPO with the permutation-equivariant candidate scorer on one object.
 # Trains in ~2 minutes on a loaded 2-core machine; tests/test_learned_train.py checks that the
 # result beats a random policy on its training object.
 #   python scripts/train.py --config scripts/configs/exploration_smoke.yaml --seed 0

@@ -1,4 +1,4 @@
-# PPO on TaskGrasp-v0 (issue #7): choose a representative grasp of the SOM codebook for a mug and
+# PPO on TaskGrasp-v0: choose a representative grasp of the SOM codebook for a mug and
 # a task. The observation is small (task one-hot, mug dims, handle direction), so SB3's
 # MultiInputPolicy MLP is enough.
 #   python scripts/train.py --config scripts/configs/taskgrasp_ppo.yaml --seed 0
