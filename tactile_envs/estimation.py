@@ -235,23 +235,23 @@ class ShapeEstimator:
 
         ``free_space`` (world, (3,) or (k, 3)) are points the fingertip passed through before the
         contact; they are used only when ``config.free_space`` is set and they lie in the region.
+        Both inputs are checked before anything is added, so a bad one leaves the estimate as it
+        was. The posterior applies the touch at its next query; if that update fails the posterior
+        is unchanged and keeps it queued (counted both here and in ``posterior.n_observations``).
         """
         p = self._world_point(point, "point")
+        free = None if free_space is None else self._free_space_points(free_space)
         self.posterior.add_surface_point(self.region.to_normalised(p))
         self._touches.append(p)
-        if free_space is not None:
-            self.add_free_space(free_space)
+        if free is not None:
+            self.add_free_space(free)
         self._cache = _Cache()
 
     def add_free_space(self, points: np.ndarray) -> None:
         """Exterior evidence: points known to be outside the object (y = +1), e.g. a missed line."""
         if not self.config.free_space:
             return
-        pts = np.atleast_2d(np.asarray(points, dtype=np.float64))
-        if pts.shape[-1] != 3 or not np.all(np.isfinite(pts)):
-            raise ValueError(
-                f"free-space points must be finite (k, 3) world points, got {points!r}"
-            )
+        pts = self._free_space_points(points)
         inside = self.region.contains(pts)
         if np.any(inside):
             self.posterior.add_exterior_points(self.region.to_normalised(pts[inside]))
@@ -389,6 +389,15 @@ class ShapeEstimator:
         return new
 
     # ------------------------------------------------------------------ helpers
+    @staticmethod
+    def _free_space_points(points: np.ndarray) -> np.ndarray:
+        pts = np.atleast_2d(np.asarray(points, dtype=np.float64))
+        if pts.ndim != 2 or pts.shape[-1] != 3 or not np.all(np.isfinite(pts)):
+            raise ValueError(
+                f"free-space points must be finite (k, 3) world points, got {points!r}"
+            )
+        return pts
+
     @staticmethod
     def _world_point(point: np.ndarray, name: str) -> np.ndarray:
         p = np.asarray(point, dtype=np.float64)

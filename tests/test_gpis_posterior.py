@@ -269,3 +269,137 @@ def test_random_touch_sequences_stay_valid(obs, noise_var):
     assert np.all(np.diag(post.cholesky_factor) > 0)
     m, v = post.predict(np.array([[0.0, 0.0, 0.0], [0.5, -0.5, 0.9]]))
     assert np.all(np.isfinite(m)) and np.all(v >= 0)
+
+
+# ---------------------------------------------------------------- transactional updates
+def _state(post: GPISPosterior) -> dict:
+    """Everything observable about a posterior (flushes it)."""
+    x, y = post.observations
+    return {
+        "x": x,
+        "y": y,
+        "noise": post.noise_variances,
+        "jitter": post.jitter,
+        "chol": post.cholesky_factor,
+        "mean": post.mean_grid(),
+        "var": post.variance_grid(),
+        "w": post._w[: post._n].copy(),
+        "pred": np.asarray(post.predict(np.array([[0.1, -0.2, 0.3]]), return_var=False)),
+        "prior": repr(post.prior_mean),
+        "n": post.n_observations,
+    }
+
+
+def _assert_same_state(a: dict, b: dict) -> None:
+    assert a.keys() == b.keys()
+    for key in a:
+        if isinstance(a[key], np.ndarray):
+            np.testing.assert_array_equal(a[key], b[key], err_msg=key)
+        else:
+            assert a[key] == b[key], key
+
+
+def test_identical_touches_with_the_sphere_prior_keep_every_observation() -> None:
+    """Four touches at one point do not determine a sphere: the zero mean stays, nothing is lost."""
+    post = GPISPosterior(KERNEL, RegularGrid([-1, -1, -1], [1, 1, 1], 12))
+    n_anchors = post.n_observations
+    for _ in range(4):
+        post.add_surface_point([0.2, 0.1, 0.0])
+    mean = post.mean_grid()
+    assert np.all(np.isfinite(mean))
+    assert post.n_observations == n_anchors + 4
+    assert len(post.surface_points) == 4
+    assert not isinstance(post.prior_mean, SphereMean)
+    # A fifth, distinct touch set later still fits the sphere once the points spread out.
+    post.add_surface_points(sphere_points(np.random.default_rng(0), 6, r=0.5))
+    post.mean_grid()
+    assert isinstance(post.prior_mean, SphereMean)
+
+
+def test_identical_touches_keep_the_estimator_consistent() -> None:
+    from tactile_envs.estimation import EstimatorConfig, ShapeEstimator
+
+    est = ShapeEstimator(Region([-1, -1, -1], [1, 1, 1]), EstimatorConfig(resolution=10))
+    n0 = est.posterior.n_observations
+    for _ in range(4):
+        est.add_touch(np.array([0.3, 0.0, 0.0]))
+    est.mean_grid()
+    est.mean_grid()
+    assert est.n_touches == 4
+    assert est.posterior.n_observations == n0 + 4
+    assert len(est.posterior.surface_points) == 4
+
+
+def test_a_bad_free_space_argument_adds_no_touch() -> None:
+    from tactile_envs.estimation import EstimatorConfig, ShapeEstimator
+
+    est = ShapeEstimator(Region([-1, -1, -1], [1, 1, 1]), EstimatorConfig(resolution=10))
+    n0 = est.posterior.n_observations
+    with pytest.raises(ValueError, match="free-space"):
+        est.add_touch(np.array([0.3, 0.0, 0.0]), free_space=np.array([np.nan, 0.0, 0.0]))
+    assert est.n_touches == 0
+    assert est.posterior.n_observations == n0
+
+
+@pytest.mark.parametrize("where", ["cholesky", "sphere_fit", "second_chunk"])
+def test_a_failed_update_leaves_the_posterior_exactly_as_before(monkeypatch, where) -> None:
+    import tactile_envs.gpis.posterior as posterior_module
+
+    rng = np.random.default_rng(3)
+    post = GPISPosterior(KERNEL, RegularGrid([-1, -1, -1], [1, 1, 1], 10))
+    post.add_surface_points(sphere_points(rng, 8, r=0.5))
+    before = _state(post)
+    calls = {"n": 0}
+
+    if where == "sphere_fit":
+
+        def fail(*args, **kwargs):
+            raise ValueError("forced sphere-fit failure")
+
+        monkeypatch.setattr(posterior_module, "fit_sphere", fail)
+        new = sphere_points(rng, 3, r=0.4)
+    else:
+        real = posterior_module.robust_cholesky
+
+        def fail(*args, **kwargs):
+            calls["n"] += 1
+            # "second_chunk": the first 32-point chunk commits, the second one fails.
+            if where == "cholesky" or calls["n"] >= 2:
+                raise np.linalg.LinAlgError("forced factorisation failure")
+            return real(*args, **kwargs)
+
+        monkeypatch.setattr(posterior_module, "robust_cholesky", fail)
+        new = sphere_points(rng, 40 if where == "second_chunk" else 3, r=0.4)
+    post.add_surface_points(new)
+    post.add_exterior_points(np.array([[0.9, 0.9, 0.9]]))
+    n_queued = post.n_observations
+    with pytest.raises((ValueError, np.linalg.LinAlgError), match="forced"):
+        post.mean_grid()
+    # Still queued, the error repeats, and the applied state is untouched.
+    assert post.n_observations == n_queued
+    with pytest.raises((ValueError, np.linalg.LinAlgError), match="forced"):
+        post.mean_grid()
+    assert post.discard_pending() == len(new) + 1
+    _assert_same_state(before, _state(post))
+    # Without the fault the same observations apply as if nothing had happened.
+    monkeypatch.undo()
+    ref = GPISPosterior(KERNEL, RegularGrid([-1, -1, -1], [1, 1, 1], 10))
+    ref.add_surface_points(before["x"][before["y"] == 0.0])
+    ref.mean_grid()
+    post.add_surface_points(new)
+    ref.add_surface_points(new)
+    np.testing.assert_allclose(post.mean_grid(), ref.mean_grid(), atol=1e-10)
+
+
+def test_set_prior_mean_failure_changes_nothing(monkeypatch) -> None:
+    post = GPISPosterior(KERNEL, RegularGrid([-1, -1, -1], [1, 1, 1], 10), prior_mean=0.0)
+    post.add_surface_points(sphere_points(np.random.default_rng(1), 6, r=0.5))
+    before = _state(post)
+
+    class Broken(SphereMean):
+        def __call__(self, x):
+            raise RuntimeError("broken prior")
+
+    with pytest.raises(RuntimeError, match="broken prior"):
+        post.set_prior_mean(Broken([0, 0, 0], 0.5))
+    _assert_same_state(before, _state(post))

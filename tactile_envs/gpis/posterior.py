@@ -100,7 +100,8 @@ class GPISPosterior:
         ``m(x)``: a number (constant mean, the thesis uses 0), a :class:`PriorMean`, or
         ``"sphere"`` (default): the signed distance to a sphere fitted (:func:`fit_sphere`) to the
         surface touches with its radius scaled by ``sphere_radius_scale`` (default 0.8), refitted
-        after a batch that adds surface points once there are ``>= 4`` (zero mean before that),
+        after a batch that adds surface points once there are ``>= 4`` (zero mean before that, and while
+        they are all at one point),
         whenever the fit has moved by more than ``sphere_refit_tol`` (centre shift + radius
         change, default 0.01 grid units). A refit changes ``w`` and the mean only (one more GEMM
         column in the same update); pass ``0.0`` for the thesis's zero mean.
@@ -343,26 +344,58 @@ class GPISPosterior:
         self._pending.append((pts, vals, noise))
         self._n_pending += k
 
+    def flush(self) -> None:
+        """Apply the queued observations now (queries do this by themselves).
+
+        The update is transactional: if it raises (e.g. ``numpy.linalg.LinAlgError`` from a
+        factorisation), the posterior is left exactly as it was before the call, with the
+        observations still queued, so the next query raises again; :meth:`discard_pending` drops
+        them.
+        """
+        self._flush()
+
+    def discard_pending(self) -> int:
+        """Drop the queued (not yet applied) observations; returns how many were dropped."""
+        k = self._n_pending
+        self._pending = []
+        self._n_pending = 0
+        return k
+
     def _flush(self) -> None:
         """Apply the queued observations as one batched update (one grid GEMM per 32 of them).
 
         Adds are queued and applied together at the next query, so a touch plus its free-space
         points (several ``add_*`` calls) cost one pass over the grid state; a sphere refit due in
-        the same batch is fused into that pass.
+        the same batch is fused into that pass. All or nothing: a failure restores the state
+        from before the call and keeps the queue (see :meth:`flush`).
         """
         if not self._pending:
             return
         pts = np.concatenate([p[0] for p in self._pending])
         vals = np.concatenate([p[1] for p in self._pending])
         noise = np.concatenate([p[2] for p in self._pending])
+        # Rows >= n of the per-observation arrays are scratch space; everything else an update
+        # may change is saved here and put back if any chunk fails.
+        n0 = self._n
+        saved = (self._prior, self._w[:n0].copy(), self._mean, self._var, self._alpha)
+        try:
+            self._apply(pts, vals, noise)
+        except BaseException:
+            self._n = n0
+            self._prior, w, self._mean, self._var, self._alpha = saved
+            self._w[:n0] = w
+            raise
         self._pending = []
         self._n_pending = 0
+
+    def _apply(self, pts: np.ndarray, vals: np.ndarray, noise: np.ndarray) -> None:
         new_prior = None
         if self._auto_sphere and np.any(vals == 0.0):
             n = self._n
             old_surf = self._x[:n][self._y[:n] == 0.0]
             surf = np.concatenate([old_surf, pts[vals == 0.0]])
-            if len(surf) >= 4:
+            # Touches that are all at one point do not determine a sphere: keep the mean.
+            if len(surf) >= 4 and np.ptp(surf, axis=0).max() > 0.0:
                 fitted = fit_sphere(surf, radius_scale=self.sphere_radius_scale)
                 old = self._prior
                 if (
@@ -383,19 +416,25 @@ class GPISPosterior:
         if not isinstance(prior_mean, PriorMean):
             raise TypeError(f"prior_mean must be a number or a PriorMean, got {prior_mean!r}")
         self._flush()
-        self._prior = prior_mean
         n = self._n
-        self._alpha = None
+        # Computed first and committed together, so a failure changes nothing.
+        w = self._w[:n].copy()
+        alpha = None
         if n:
             r = self._y[:n] - prior_mean(self._x[:n])
-            self._w[:n] = scipy.linalg.solve_triangular(
-                self._chol[:n, :n], r, lower=True, check_finite=False
+            w = scipy.linalg.solve_triangular(self._chol[:n, :n], r, lower=True, check_finite=False)
+            alpha = scipy.linalg.solve_triangular(
+                self._chol[:n, :n], w, lower=True, trans="T", check_finite=False
             )
+        mean = self._mean
         if self.grid is not None:
             mean = prior_mean(self._grid_points).astype(np.float64)
             if n:
-                mean += self._grid_combination(self._alpha_vec()[:, None], n)[0]
-            self._mean = mean
+                mean += self._grid_combination(alpha[:, None], n)[0]
+        self._prior = prior_mean
+        self._w[:n] = w
+        self._alpha = alpha
+        self._mean = mean
 
     # ------------------------------------------------------------------ internals
     def _ensure_capacity(self, needed: int) -> None:
