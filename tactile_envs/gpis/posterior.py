@@ -100,11 +100,11 @@ class GPISPosterior:
         ``m(x)``: a number (constant mean, the thesis uses 0), a :class:`PriorMean`, or
         ``"sphere"`` (default): the signed distance to a sphere fitted (:func:`fit_sphere`) to the
         surface touches with its radius scaled by ``sphere_radius_scale`` (default 0.8), refitted
-        after a batch that adds surface points once there are ``>= 4`` (zero mean before that, and while
-        they are all at one point),
-        whenever the fit has moved by more than ``sphere_refit_tol`` (centre shift + radius
-        change, default 0.01 grid units). A refit changes ``w`` and the mean only (one more GEMM
-        column in the same update); pass ``0.0`` for the thesis's zero mean.
+        after a batch that adds surface points once there are ``>= 4`` (zero mean before that,
+        and while they are all at one point), whenever the fit has moved by more than
+        ``sphere_refit_tol`` (centre shift + radius change, default 0.01 grid units).
+        A refit changes ``w`` and the mean only (one more GEMM column in the same update);
+        pass ``0.0`` for the thesis's zero mean.
     anchors:
         ``"williams-fitzgibbon"`` (default, Williams & Fitzgibbon 2007, the thesis's [4]): an
         interior anchor ``y = -1`` at ``interior_anchor`` (default the grid centre) and exterior
