@@ -6,8 +6,17 @@ noise and touch count). PNGs: error-vs-touches curves per policy (mean +- std) f
 the estimated shapes side by side (as thesis Figs. 3.5/3.9), the touch locations (Figs. 3.6/3.8)
 and nu and alpha vs touches (Fig. 3.10).
 
+Each finished episode is appended at once to ``results.jsonl`` in ``--out`` (one JSON line per
+episode, flushed to disk), and ``runs.csv``, ``summary.json`` and the PNGs are rebuilt from it, so
+they always agree with it. An interrupted run (Ctrl-C, SIGTERM, even SIGKILL) keeps every episode
+that finished; ``--resume`` runs only the missing (object, policy, seed, noise) episodes. Objects,
+mesh files, policies and env settings are checked before any episode starts. An episode that
+fails is recorded with its error and the others go on; the exit status is then 1 and the failures
+are listed at the end (``--resume`` retries them).
+
     python scripts/evaluate.py --objects duck teapot --policies multi_fidelity random --seeds 5
-    python scripts/evaluate.py --objects ../shared/data/meshes/bunny.obj --up-axis y --workers 2
+    python scripts/evaluate.py --objects meshes/bunny.obj --up-axis y --workers 2
+    python scripts/evaluate.py --objects duck teapot --seeds 5 --resume   # after an interruption
 """
 
 from __future__ import annotations
@@ -18,7 +27,6 @@ import itertools
 import json
 import os
 import sys
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 from typing import Any
 
@@ -56,7 +64,93 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--workers", type=int, default=min(2, os.cpu_count() or 1))
     p.add_argument("--out", default="outputs/evaluate")
     p.add_argument("--no-plots", action="store_true")
+    p.add_argument(
+        "--resume",
+        action="store_true",
+        help="keep the episodes already in OUT/results.jsonl and run only the missing ones",
+    )
     return p.parse_args(argv)
+
+
+RESULTS_NAME = "results.jsonl"
+RESULTS_KIND = "tactile_envs.evaluate"
+KEY_FIELDS = ("object", "policy", "seed", "noise")
+
+
+class InputError(ValueError):
+    """A bad command-line input, found before any episode runs."""
+
+
+def run_config(args: argparse.Namespace) -> dict[str, Any]:
+    """The settings every episode depends on besides its key (checked on ``--resume``)."""
+    return {
+        "up_axis": args.up_axis,
+        "budget": args.budget,
+        "R": args.R,
+        "K": args.K,
+        "initial": args.initial,
+        "touch_model": args.touch_model,
+        "randomize_pose": args.randomize_pose,
+        "env_kwargs": _env_kwargs_json(args),
+    }
+
+
+def _env_kwargs_json(args: argparse.Namespace) -> dict[str, Any]:
+    try:
+        extra = json.loads(args.env_kwargs)
+    except json.JSONDecodeError as exc:
+        raise InputError(f"--env-kwargs is not valid JSON ({exc}): {args.env_kwargs!r}") from None
+    if not isinstance(extra, dict):
+        raise InputError(f"--env-kwargs must be a JSON object, got {args.env_kwargs!r}")
+    return extra
+
+
+def _first_line(exc: BaseException) -> str:
+    text = str(exc).strip()
+    return text.splitlines()[0] if text else type(exc).__name__
+
+
+def validate_inputs(args: argparse.Namespace) -> None:
+    """Check the objects, mesh files, policies and settings before any episode runs.
+
+    Builds each object's env once (this loads and checks mesh files) and each policy on the first
+    of them; raises :class:`InputError` with a one-line message naming the bad input.
+    """
+    for name, value, low in (
+        ("--seeds", args.seeds, 1),
+        ("--workers", args.workers, 1),
+        ("--budget", args.budget, 1),
+    ):
+        if value < low:
+            raise InputError(f"{name} must be >= {low}, got {value}")
+    for noise in args.noise:
+        if not (np.isfinite(noise) and noise >= 0):
+            raise InputError(f"--noise values must be finite and >= 0 (metres), got {noise!r}")
+    if len(set(args.objects)) != len(args.objects):
+        raise InputError(f"--objects lists an object twice: {args.objects}")
+    if len(set(args.policies)) != len(args.policies):
+        raise InputError(f"--policies lists a policy twice: {args.policies}")
+    _env_kwargs_json(args)
+
+    import gymnasium as gym
+
+    import tactile_envs  # noqa: F401
+    from policies.rollout import make_policy
+
+    for i, obj in enumerate(args.objects):
+        try:
+            env = gym.make("TactileExploration-v0", **env_kwargs(args, obj, args.noise[0]))
+        except Exception as exc:
+            raise InputError(f"object {obj!r}: {_first_line(exc)}") from None
+        try:
+            if i == 0:
+                for pol in args.policies:
+                    try:
+                        make_policy(pol, env, seed=0)
+                    except Exception as exc:
+                        raise InputError(f"policy {pol!r}: {_first_line(exc)}") from None
+        finally:
+            env.close()
 
 
 def env_kwargs(args: argparse.Namespace, obj: str, noise: float) -> dict[str, Any]:
@@ -254,29 +348,119 @@ def plot_all(out: Path, results: list[dict[str, Any]], summary: dict[str, Any]) 
         plt.close(fig)
 
 
+def job_key(job: tuple) -> tuple:
+    """The (object, policy, seed, noise) key of a job, as the results file keys it."""
+    pol, obj, seed, noise = job[:4]
+    return (obj, pol, float(seed), float(noise))
+
+
+def record_key(rec: dict[str, Any]) -> tuple:
+    """The key of a results-file record, comparable with :func:`job_key`."""
+    return (rec["object"], rec["policy"], float(rec["seed"]), float(rec["noise"]))
+
+
+def _ordered(records: list[dict[str, Any]], jobs: list[tuple]) -> list[dict[str, Any]]:
+    """Successful records in job order (then any others the file holds, in file order)."""
+    rank = {job_key(j): i for i, j in enumerate(jobs)}
+    ok = [r for r in records if r.get("status") == "ok"]
+    return sorted(ok, key=lambda r: rank.get(record_key(r), len(rank)))
+
+
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
     from tqdm import tqdm
 
+    from tactile_envs.results import ResultsFile, handle_sigterm, run_jobs
+
     out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
+    try:
+        validate_inputs(args)
+        out.mkdir(parents=True, exist_ok=True)
+        results_file = ResultsFile(
+            out / RESULTS_NAME,
+            kind=RESULTS_KIND,
+            key_fields=KEY_FIELDS,
+            config=run_config(args),
+            resume=args.resume,
+        )
+    except (InputError, ValueError, OSError) as exc:
+        print(f"evaluate.py: error: {_first_line(exc)}", file=sys.stderr)
+        return 2
     jobs = [
         (pol, obj, seed, noise, env_kwargs(args, obj, noise), seed == 0 and noise == args.noise[0])
         for obj, pol, noise, seed in itertools.product(
             args.objects, args.policies, args.noise, range(args.seeds)
         )
     ]
-    results = []
-    if args.workers > 1:
-        with ProcessPoolExecutor(args.workers) as pool:
-            for r in tqdm(pool.map(run_one, jobs), total=len(jobs), desc="episodes"):
-                results.append(r)
-    else:
-        for job in tqdm(jobs, desc="episodes"):
-            results.append(run_one(job))
-    summary = write_outputs(out, results)
-    if not args.no_plots:
-        plot_all(out, results, summary)
+    finished = results_file.finished_keys()
+    todo = [j for j in jobs if job_key(j) not in finished]
+    if args.resume:
+        print(
+            f"resuming: {len(jobs) - len(todo)} of {len(jobs)} episodes already in "
+            f"{results_file.path}"
+        )
+
+    def on_outcome(o) -> None:
+        pol, obj, seed, noise = o.job[:4]
+        rec = {
+            "object": obj,
+            "policy": pol,
+            "seed": seed,
+            "noise": noise,
+            "seconds": round(o.seconds, 3),
+        }
+        if o.ok:
+            rec.update(status="ok", rows=o.value["rows"], geometry=o.value["geometry"])
+        else:
+            rec.update(status="error", error=o.error, traceback=o.traceback)
+            tqdm.write(f"episode {obj} / {pol} / seed {seed} / noise {noise} failed: {o.error}")
+        results_file.append(rec)
+
+    interrupted = False
+    with handle_sigterm(), results_file:
+        bar = tqdm(total=len(jobs), initial=len(jobs) - len(todo), desc="episodes")
+        try:
+            run_jobs(
+                run_one, todo, workers=args.workers, on_outcome=on_outcome, progress=bar.update
+            )
+        except KeyboardInterrupt:
+            interrupted = True
+        finally:
+            bar.close()
+        wanted = {job_key(j) for j in jobs}
+        failed = [r for r in results_file.failed() if record_key(r) in wanted]
+        results = _ordered(results_file.records, jobs)
+        if results:
+            summary = write_outputs(out, results)
+            if not args.no_plots and not interrupted:
+                plot_all(out, results, summary)
+        else:
+            summary = {}
+    n_ok = sum(record_key(r) in wanted for r in results)
+    if interrupted:
+        print(
+            f"\ninterrupted: {n_ok} of {len(jobs)} episodes are in {results_file.path}; "
+            f"rerun with --resume to finish",
+            file=sys.stderr,
+        )
+        return 130
+    print_table(args, summary, out)
+    if failed:
+        print(
+            f"\n{len(failed)} of {len(jobs)} episodes failed (rerun with --resume to retry):",
+            file=sys.stderr,
+        )
+        for r in failed:
+            print(
+                f"  {r['object']} / {r['policy']} / seed {r['seed']} / noise {r['noise']}: "
+                f"{r['error']}",
+                file=sys.stderr,
+            )
+        return 1
+    return 0
+
+
+def print_table(args: argparse.Namespace, summary: dict[str, Any], out: Path) -> None:
     at = sorted({s for s in (0, 10, 20, 30, 50, 100) if s <= args.budget} | {args.budget})
     print(f"\n{'policy':>20s} {'object':>12s} {'noise':>6s} " + " ".join(f"CD@{s:<4d}" for s in at))
     for e in summary.values():
@@ -286,7 +470,6 @@ def main(argv: list[str] | None = None) -> int:
             + " ".join(f"{m[min(s, len(m) - 1)]:.4f}" for s in at)
         )
     print(f"(normalised Chamfer, mean over {args.seeds} seeds; outputs in {out})")
-    return 0
 
 
 if __name__ == "__main__":

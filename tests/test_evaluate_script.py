@@ -1,0 +1,208 @@
+"""scripts/evaluate.py: streaming results, --resume, failed episodes, bad input, kills."""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+REPO_ROOT = Path(__file__).resolve().parent.parent
+SCRIPT = REPO_ROOT / "scripts" / "evaluate.py"
+FAST = ["--R", "16", "--K", "16", "--budget", "2", "--no-plots"]
+
+
+def _load_script():
+    spec = importlib.util.spec_from_file_location("evaluate_script_under_test", SCRIPT)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+@pytest.fixture(scope="module")
+def evaluate():
+    return _load_script()
+
+
+def _env() -> dict[str, str]:
+    env = dict(os.environ)
+    env["PYTHONPATH"] = os.pathsep.join([str(REPO_ROOT), env.get("PYTHONPATH", "")]).rstrip(
+        os.pathsep
+    )
+    env.setdefault("MUJOCO_GL", "osmesa")
+    env["OMP_NUM_THREADS"] = env["OPENBLAS_NUM_THREADS"] = "1"
+    return env
+
+
+def _records(path: Path) -> list[dict]:
+    lines = path.read_text().splitlines()
+    header = json.loads(lines[0])
+    assert header["kind"] == "tactile_envs.evaluate"
+    return [json.loads(line) for line in lines[1:]]
+
+
+def _args(out: Path, *extra: str) -> list[str]:
+    return ["--objects", "sphere", "--policies", "random", "max_variance", "--seeds", "2",
+            *FAST, "--workers", "1", "--out", str(out), *extra]  # fmt: skip
+
+
+def test_a_bad_object_fails_before_any_episode(tmp_path: Path) -> None:
+    garbage = tmp_path / "garbage.obj"
+    garbage.write_text("this is not a mesh\n")
+    out = tmp_path / "out"
+    proc = subprocess.run(
+        [sys.executable, str(SCRIPT), "--objects", "sphere", str(garbage), *FAST,
+         "--out", str(out)],  # fmt: skip
+        env=_env(), capture_output=True, text=True, timeout=300,
+    )  # fmt: skip
+    assert proc.returncode == 2
+    err = proc.stderr.strip().splitlines()
+    assert err[-1].startswith("evaluate.py: error: object ") and "garbage.obj" in err[-1]
+    assert "episodes" not in proc.stderr  # no progress bar: nothing ran
+    assert not out.exists()
+
+
+def test_bad_policy_and_settings_fail_up_front(evaluate, tmp_path: Path, capsys) -> None:
+    out = tmp_path / "out"
+    assert (
+        evaluate.main(["--objects", "sphere", "--policies", "nope", *FAST, "--out", str(out)]) == 2
+    )
+    assert "policy 'nope'" in capsys.readouterr().err
+    assert (
+        evaluate.main(["--objects", "sphere", "--env-kwargs", "{x", *FAST, "--out", str(out)]) == 2
+    )
+    assert "--env-kwargs" in capsys.readouterr().err
+    assert not out.exists()
+
+
+def test_resume_after_a_partial_results_file_gives_the_same_rows(evaluate, tmp_path: Path) -> None:
+    full, part = tmp_path / "full", tmp_path / "part"
+    assert evaluate.main(_args(full)) == 0
+    recs = _records(full / "results.jsonl")
+    assert len(recs) == 4 and all(r["status"] == "ok" for r in recs)
+    # An interrupted run: two finished episodes and a torn third line.
+    lines = (full / "results.jsonl").read_text().splitlines(keepends=True)
+    part.mkdir()
+    (part / "results.jsonl").write_text("".join(lines[:3]) + lines[3][:40])
+    assert evaluate.main(_args(part, "--resume")) == 0
+    assert (part / "runs.csv").read_text() == (full / "runs.csv").read_text()
+    assert json.loads((part / "summary.json").read_text()) == json.loads(
+        (full / "summary.json").read_text()
+    )
+    assert len(_records(part / "results.jsonl")) == 4
+    # Resuming a finished run runs nothing and changes nothing.
+    assert evaluate.main(_args(part, "--resume")) == 0
+    assert len(_records(part / "results.jsonl")) == 4
+
+
+def test_resume_refuses_other_settings(evaluate, tmp_path: Path, capsys) -> None:
+    out = tmp_path / "out"
+    assert evaluate.main(_args(out, "--seeds", "1")) == 0
+    capsys.readouterr()
+    assert evaluate.main([*_args(out, "--resume"), "--K", "24"]) == 2
+    assert "other settings (K: 16 there, 24 now)" in capsys.readouterr().err
+
+
+def test_a_failing_episode_is_recorded_and_the_others_finish(
+    evaluate, tmp_path: Path, monkeypatch, capsys
+) -> None:
+    real = evaluate.run_one
+
+    def flaky(job):
+        if job[0] == "random" and job[2] == 1:
+            raise RuntimeError("simulated episode failure")
+        return real(job)
+
+    monkeypatch.setattr(evaluate, "run_one", flaky)
+    out = tmp_path / "out"
+    assert evaluate.main(_args(out)) == 1
+    err = capsys.readouterr().err
+    assert "1 of 4 episodes failed" in err and "simulated episode failure" in err
+    recs = _records(out / "results.jsonl")
+    assert sorted(r["status"] for r in recs) == ["error", "ok", "ok", "ok"]
+    bad = next(r for r in recs if r["status"] == "error")
+    assert (bad["policy"], bad["seed"]) == ("random", 1)
+    assert bad["error"] == "RuntimeError: simulated episode failure"
+    # The summary holds the three that finished; --resume retries only the failed one.
+    csv_seeds = {
+        line.split(",")[0:3:2][1] for line in (out / "runs.csv").read_text().splitlines()[1:]
+    }
+    assert csv_seeds == {"0", "1"}
+    monkeypatch.setattr(evaluate, "run_one", real)
+    assert evaluate.main(_args(out, "--resume")) == 0
+    recs = _records(out / "results.jsonl")
+    assert len(recs) == 5 and recs[-1]["status"] == "ok" and recs[-1]["seed"] == 1
+
+
+def _children(pid: int) -> set[int]:
+    """Every live descendant of ``pid`` (from ``ps``)."""
+    ps = subprocess.run(["ps", "-eo", "pid=,ppid="], capture_output=True, text=True).stdout
+    parent = {}
+    for line in ps.splitlines():
+        a, b = line.split()
+        parent[int(a)] = int(b)
+    out, frontier = set(), {pid}
+    while frontier:
+        frontier = {p for p, pp in parent.items() if pp in frontier} - out
+        out |= frontier
+    return out
+
+
+def _alive(pids: set[int]) -> set[int]:
+    alive = set()
+    for p in pids:
+        try:
+            os.kill(p, 0)
+        except ProcessLookupError:
+            continue
+        # A zombie is dead (only not yet reaped).
+        stat = Path(f"/proc/{p}/stat")
+        if stat.exists() and stat.read_text().split()[2] == "Z":
+            continue
+        alive.add(p)
+    return alive
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="uses ps and /proc")
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGKILL])
+def test_killed_mid_run_leaves_no_workers_and_resumes(tmp_path: Path, sig) -> None:
+    out = tmp_path / "out"
+    args = [sys.executable, str(SCRIPT), "--objects", "sphere", "--policies", "random",
+            "--seeds", "6", *FAST, "--workers", "2", "--out", str(out)]  # fmt: skip
+    proc = subprocess.Popen(args, env=_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    results = out / "results.jsonl"
+    workers: set[int] = set()
+    deadline = time.monotonic() + 240
+    while time.monotonic() < deadline:
+        workers |= _children(proc.pid)
+        if results.exists() and len(results.read_text().splitlines()) >= 3:
+            break
+        assert proc.poll() is None, proc.communicate()
+        time.sleep(0.05)
+    else:
+        pytest.fail("no episode finished in time")
+    workers |= _children(proc.pid)
+    assert len(workers) >= 2
+    proc.send_signal(sig)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == (130 if sig == signal.SIGTERM else -signal.SIGKILL), err
+    if sig == signal.SIGTERM:
+        assert b"rerun with --resume" in err
+    deadline = time.monotonic() + 20
+    while _alive(workers) and time.monotonic() < deadline:
+        time.sleep(0.2)
+    assert not _alive(workers), f"orphaned workers: {_alive(workers)}"
+    partial = results.read_text().splitlines()
+    recs = [json.loads(line) for line in partial[1:]]  # every line is strict JSON
+    assert 2 <= len(recs) < 6 and all(r["status"] == "ok" for r in recs)
+    proc = subprocess.run([*args, "--resume"], env=_env(), capture_output=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    recs = _records(results)
+    assert len(recs) == 6
+    assert sorted(r["seed"] for r in recs) == list(range(6))
