@@ -10,6 +10,7 @@ already recorded. Summaries and figures are rebuilt from the file, so they alway
 * an exception in a job is caught and reported as that job's error; the other jobs go on;
 * SIGTERM is turned into ``KeyboardInterrupt`` in the parent, so a scheduler's ``timeout`` is
   handled like Ctrl-C (the workers are stopped, what finished is on disk);
+* while a :class:`ResultsFile` is open its folder is locked, so two runs never write one file;
 * workers never outlive the parent, whatever kills it (SIGKILL included): on Linux each worker
   asks the kernel for SIGKILL when its parent dies (``prctl(PR_SET_PDEATHSIG)``), and on every
   platform a watchdog thread in the worker exits when its parent process is gone.
@@ -101,6 +102,14 @@ class ResultsFile:
         self.config = _strict(config)
         self._records: dict[tuple, dict[str, Any]] = {}
         self.path.parent.mkdir(parents=True, exist_ok=True)
+        self._lock = _lock_folder(self.path.parent)
+        try:
+            self._open(resume)
+        except BaseException:
+            _unlock(self._lock)
+            raise
+
+    def _open(self, resume: bool) -> None:
         if resume and self.path.is_file() and self.path.stat().st_size > 0:
             self._load()
         else:
@@ -193,14 +202,40 @@ class ResultsFile:
         self._records[key] = rec
 
     def close(self) -> None:
-        """Close the file (records stay readable through :attr:`records`)."""
+        """Close the file and release the folder (records stay readable via :attr:`records`)."""
         self._fh.close()
+        _unlock(self._lock)
+        self._lock = None
 
     def __enter__(self) -> ResultsFile:
         return self
 
     def __exit__(self, *exc: object) -> None:
         self.close()
+
+
+def _lock_folder(folder: Path) -> int | None:
+    """An exclusive lock on ``folder`` (released when the process ends, however it ends)."""
+    try:
+        import fcntl
+    except ImportError:  # not POSIX: no lock
+        return None
+    fd = os.open(folder, os.O_RDONLY)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        os.close(fd)
+        raise ValueError(
+            f"another process is writing results to {str(folder)!r}; wait for it to finish or "
+            "use another output folder"
+        ) from None
+    return fd
+
+
+def _unlock(fd: int | None) -> None:
+    if fd is not None:
+        with contextlib.suppress(OSError):
+            os.close(fd)
 
 
 def _key_value(v: Any) -> Any:

@@ -206,3 +206,23 @@ def test_killed_mid_run_leaves_no_workers_and_resumes(tmp_path: Path, sig) -> No
     recs = _records(results)
     assert len(recs) == 6
     assert sorted(r["seed"] for r in recs) == list(range(6))
+
+
+def test_results_file_locks_its_folder_and_drops_a_torn_line(tmp_path: Path) -> None:
+    from tactile_envs.results import ResultsFile
+
+    kw = dict(kind="k", key_fields=("a",), config={"x": 1})
+    with ResultsFile(tmp_path / "r.jsonl", **kw) as rf:
+        rf.append({"a": 1, "status": "ok", "v": float("nan")})
+        with pytest.raises(ValueError, match="another process is writing"):
+            ResultsFile(tmp_path / "r.jsonl", resume=True, **kw)
+    text = (tmp_path / "r.jsonl").read_text()
+    assert '"v":null' in text  # strict JSON
+    (tmp_path / "r.jsonl").write_text(text + '{"a": 2, "sta')
+    with ResultsFile(tmp_path / "r.jsonl", resume=True, **kw) as rf:
+        assert rf.finished_keys() == {(1.0,)}
+        rf.append({"a": 2, "status": "error", "error": "boom"})
+    lines = (tmp_path / "r.jsonl").read_text().splitlines()
+    assert [json.loads(line).get("a") for line in lines] == [None, 1, 2]
+    with pytest.raises(ValueError, match=r"other settings \(x: 1 there, 2 now\)"):
+        ResultsFile(tmp_path / "r.jsonl", resume=True, **{**kw, "config": {"x": 2}})
