@@ -212,3 +212,105 @@ def test_open_teapot_needs_repair(shared_meshes: Path) -> None:
     )
     body = np.array([0.0, 0.0, 0.5 * pot.extent[2]])
     assert pot.contains(body) and not pot.contains(body + [0, 0, pot.extent[2]])
+
+
+# ---------------------------------------------------------------- slivers, scale, flat meshes
+def _marching_cubes_sphere(offset: float, scale: float = 0.004) -> trimesh.Trimesh:
+    """A sphere SDF meshed by marching cubes, radius 10 cells, in file units of ``scale``.
+
+    ``offset`` puts the level set just off grid vertices (the SDF is exactly 0 at many of them),
+    so marching cubes emits slivers: triangles with two vertices ~``offset`` apart.
+    """
+    from skimage import measure
+
+    ax = np.arange(41.0) - 20.0
+    grid = np.stack(np.meshgrid(ax, ax, ax, indexing="ij"), axis=-1)
+    sdf = np.linalg.norm(grid, axis=-1) - 10.0 + offset
+    verts, faces, _, _ = measure.marching_cubes(sdf, 0.0)
+    return trimesh.Trimesh(verts * scale, faces, process=False)
+
+
+def _thin_faces(mesh: trimesh.Trimesh, rel: float = 1e-9) -> int:
+    """Triangles whose smallest altitude is under ``rel`` x the mesh's largest extent."""
+    t = mesh.triangles
+    area2 = np.linalg.norm(np.cross(t[:, 1] - t[:, 0], t[:, 2] - t[:, 0]), axis=1)
+    longest = np.linalg.norm(np.roll(t, -1, axis=1) - t, axis=2).max(axis=1)
+    return int(np.sum(area2 / np.maximum(longest, 1e-300) < rel * mesh.extents.max()))
+
+
+@pytest.mark.parametrize("offset", [3e-7, 1e-6, 0.0])
+def test_marching_cubes_sphere_with_slivers_loads(tmp_path: Path, offset: float) -> None:
+    mesh = _marching_cubes_sphere(offset)
+    # Closed, and full of slivers (triangles a millionth of the size thick; with offset 3e-7
+    # trimesh calls them degenerate): dropping them would open the mesh.
+    assert mesh.is_watertight and _thin_faces(mesh, 1e-6) >= 24
+    assert offset != 3e-7 or not mesh.nondegenerate_faces().all()
+    path = tmp_path / "mc_sphere.ply"
+    mesh.export(path)
+    obj = load_mesh_object(path, size=0.1, sdf_resolution=32, n_points=300, max_faces=None)
+    assert obj.info["repair"] == "watertight as loaded"
+    assert obj.mesh.is_watertight and _thin_faces(obj.mesh) == 0
+    assert obj.volume == pytest.approx(4 / 3 * np.pi * 0.05**3, rel=0.03)
+
+
+def test_a_sliver_cap_is_split_not_dropped(tmp_path: Path) -> None:
+    # A closed box whose edge (a, c) got a vertex b at its midpoint on one side only, closed by a
+    # zero-area "cap" triangle a -> c -> b: removing the cap would open three edges.
+    box = trimesh.creation.box(extents=(1.0, 1.0, 1.0))
+    v, f = np.asarray(box.vertices), np.asarray(box.faces)
+    a, c, x = (int(i) for i in f[0])
+    b = len(v)
+    v = np.vstack([v, 0.5 * (v[a] + v[c])])
+    f = np.vstack([f[1:], [[a, b, x], [b, c, x], [a, c, b]]])
+    mesh = trimesh.Trimesh(v, f, process=False)
+    assert mesh.is_watertight and _thin_faces(mesh) == 1
+    path = tmp_path / "capped_box.ply"
+    mesh.export(path)
+    obj = load_mesh_object(path, size=0.1, sdf_resolution=32, n_points=200)
+    assert obj.mesh.is_watertight and _thin_faces(obj.mesh) == 0
+    assert obj.volume == pytest.approx(0.1**3, rel=1e-9)
+
+
+def test_a_real_hole_is_still_refused(tmp_path: Path) -> None:
+    mesh = _marching_cubes_sphere(3e-7)
+    areas = mesh.area_faces
+    mesh.update_faces(np.arange(len(mesh.faces)) != int(np.argmax(areas)))  # a real triangle
+    path = tmp_path / "holed.ply"
+    mesh.export(path)
+    with pytest.raises(MeshLoadError, match=r"holed\.ply: mesh is not watertight \(3 open edges"):
+        load_mesh_object(path, sdf_resolution=32, n_points=200)
+
+
+def test_tiny_meshes_load_like_their_full_size_version(box_files: dict[str, Path], tmp_path):
+    box = trimesh.load(box_files["ply"], process=False)
+    small = tmp_path / "small.ply"
+    trimesh.Trimesh(np.asarray(box.vertices) * 1e-9, box.faces, process=False).export(small)
+    a = load_mesh_object(box_files["ply"], size=0.1, sdf_resolution=32, n_points=100)
+    b = load_mesh_object(small, size=0.1, sdf_resolution=32, n_points=100)
+    np.testing.assert_allclose(np.sort(b.vertices, axis=0), np.sort(a.vertices, axis=0), atol=1e-8)
+    tiny = tmp_path / "tiny.ply"
+    trimesh.Trimesh(np.asarray(box.vertices) * 1e-14, box.faces, process=False).export(tiny)
+    with pytest.raises(
+        MeshLoadError, match=r"tiny\.ply: is 2e-14 file units across; allowed: 1e-12"
+    ):
+        load_mesh_object(tiny)
+    far = tmp_path / "far.obj"  # written by hand: full float64 digits
+    v = np.asarray(box.vertices) * 1e-9 + 5.0
+    far.write_text(
+        "".join(f"v {x!r} {y!r} {z!r}\n" for x, y, z in v.tolist())
+        + "".join(f"f {a + 1} {b + 1} {c + 1}\n" for a, b, c in np.asarray(box.faces).tolist())
+    )
+    with pytest.raises(MeshLoadError, match="too small for float64 to resolve"):
+        load_mesh_object(far)
+
+
+def test_a_flat_plane_cannot_be_repaired_and_says_why(tmp_path: Path) -> None:
+    plane = trimesh.Trimesh(
+        [[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]], [[0, 1, 2], [0, 2, 3]], process=False
+    )
+    path = tmp_path / "plane.obj"
+    plane.export(path)
+    with pytest.raises(
+        MeshLoadError, match=r"plane\.obj: repair failed: the mesh encloses no volume"
+    ):
+        load_mesh_object(path, repair=True, sdf_resolution=32)

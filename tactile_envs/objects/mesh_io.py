@@ -1,6 +1,7 @@
 """Loading OBJ/STL/PLY (any trimesh format) meshes as :class:`ShapeObject` instances.
 
-A loaded mesh is cleaned (UV-seam duplicates merged, degenerate and duplicate faces dropped),
+A loaded mesh is cleaned (UV-seam duplicates merged; zero-area slivers collapsed, never deleted,
+so a closed mesh stays closed: :func:`collapse_degenerate_faces`; duplicate faces dropped),
 turned so its up axis is +z, scaled so its largest extent equals ``size`` (metres) and put in the
 resting frame (x, y centred on the bounding-box centre, bottom at z = 0). Its signed distance is
 precomputed on a grid (:func:`tactile_envs.objects._geometry.mesh_sdf_grid`) and evaluated by
@@ -15,6 +16,10 @@ refused with a :class:`MeshLoadError` unless ``repair=True``, which tries, in or
    parity along x, y and z with a majority vote (a line that leaks through a gap is outvoted by the
    two that do not), the zero level set of the resulting signed distance is meshed by marching
    cubes, giving a closed, outward-wound surface within about one grid cell of the original.
+
+Cleaning is done at unit scale, so a file in any units loads the same way (its largest extent
+must lie between 1e-12 and 1e12 file units, and be at least 1e-9 of its distance from the origin
+for float64 to resolve it); the mesh is scaled to ``size`` afterwards.
 
 The Utah teapot of ``shared/data/meshes`` is the case in point: four open patches (body with an
 open rim, lid, spout open at both ends, handle open at both ends: 160 open edges in six loops), so
@@ -32,6 +37,8 @@ import numpy as np
 import trimesh
 from numpy.typing import NDArray
 from scipy import ndimage
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
 
 from tactile_envs.objects._geometry import (
     _GRID_JITTER,
@@ -47,6 +54,7 @@ FloatArray = NDArray[np.float64]
 
 __all__ = [
     "MESH_SUFFIXES",
+    "collapse_degenerate_faces",
     "MeshFileNotFoundError",
     "MeshLoadError",
     "load_mesh_object",
@@ -100,16 +108,178 @@ def _read(path: Path) -> trimesh.Trimesh:
     vertices = np.asarray(loaded.vertices, dtype=np.float64)
     if not np.all(np.isfinite(vertices)):
         raise MeshLoadError(path, "has non-finite vertex coordinates")
-    mesh = trimesh.Trimesh(vertices, np.asarray(loaded.faces, dtype=np.int64), process=False)
+    faces = np.asarray(loaded.faces, dtype=np.int64)
+    used = vertices[np.unique(faces)]
+    extent = float(np.max(used.max(axis=0) - used.min(axis=0)))
+    magnitude = float(np.max(np.abs(used)))
+    if extent <= 0.0:
+        raise MeshLoadError(path, "has zero extent (all vertices at one point)")
+    lo_ok, hi_ok = _EXTENT_RANGE
+    if not lo_ok <= extent <= hi_ok:
+        raise MeshLoadError(
+            path,
+            f"is {extent:.3g} file units across; allowed: {lo_ok:g} to {hi_ok:g} (the mesh is "
+            "rescaled to `size` anyway, so rescale the file if it really is this size)",
+        )
+    if extent < _MIN_RELATIVE_EXTENT * magnitude:
+        raise MeshLoadError(
+            path,
+            f"is {extent:.3g} file units across at coordinates of magnitude {magnitude:.3g}: "
+            f"too small for float64 to resolve (it must be at least {_MIN_RELATIVE_EXTENT:g} of "
+            "its distance from the origin)",
+        )
+    # Cleaning works on a copy normalised to unit size, so its tolerances do not depend on the
+    # file's units; the result is scaled back.
+    centre = 0.5 * (used.max(axis=0) + used.min(axis=0))
+    unit = (vertices - centre) / extent
+    mesh = trimesh.Trimesh(unit, faces, process=False)
     mesh.merge_vertices()  # OBJ files split vertices at UV seams
-    mesh.update_faces(mesh.nondegenerate_faces())
-    mesh.update_faces(mesh.unique_faces())
+    v, f = collapse_degenerate_faces(np.asarray(mesh.vertices), np.asarray(mesh.faces))
+    if len(f) == 0:
+        raise MeshLoadError(path, f"contains only degenerate (zero-area) triangles ({len(faces)})")
+    mesh = trimesh.Trimesh(v * extent + centre, f, process=False)
     mesh.remove_unreferenced_vertices()
-    if len(mesh.faces) == 0:
-        raise MeshLoadError(path, "contains only degenerate triangles")
-    if float(np.max(mesh.extents)) <= 0.0:
-        raise MeshLoadError(path, "has zero extent")
     return mesh
+
+
+_EXTENT_RANGE = (1e-12, 1e12)
+"""Largest extent, in file units, of the meshes :func:`load_mesh_object` accepts."""
+_MIN_RELATIVE_EXTENT = 1e-9
+_DEGENERATE_HEIGHT = 1e-9  # of the largest extent: a triangle this thin has zero area
+_MAX_COLLAPSE_ROUNDS = 20
+
+
+def _face_heights(v: FloatArray, f: NDArray[np.int64]) -> tuple[FloatArray, FloatArray]:
+    """Per face: the smallest altitude and the edge lengths (k, 3) (edge i: vertex i -> i+1)."""
+    t = v[f]
+    edges = np.linalg.norm(np.roll(t, -1, axis=1) - t, axis=2)
+    area2 = np.linalg.norm(np.cross(t[:, 1] - t[:, 0], t[:, 2] - t[:, 0]), axis=1)
+    return area2 / np.maximum(edges.max(axis=1), 1e-300), edges
+
+
+def _drop_collapsed(f: NDArray[np.int64]) -> NDArray[np.int64]:
+    """Drop faces with a repeated vertex, coincident opposite pairs (fins) and duplicates.
+
+    Two faces on the same three vertices with opposite windings are the two sides of a
+    zero-volume fin: both go (keeping one would leave three open edges). Same-winding duplicates
+    keep one copy.
+    """
+    f = f[(f[:, 0] != f[:, 1]) & (f[:, 1] != f[:, 2]) & (f[:, 0] != f[:, 2])]
+    if len(f) == 0:
+        return f
+    key = np.sort(f, axis=1)
+    _, inverse, counts = np.unique(key, axis=0, return_inverse=True, return_counts=True)
+    inverse = inverse.reshape(-1)
+    if np.all(counts == 1):
+        return f
+    # A face's winding parity: an even or odd permutation of its sorted vertices.
+    parity = np.zeros(len(f), dtype=np.int64)
+    for i in range(len(f)):
+        if counts[inverse[i]] > 1:
+            a = list(f[i])
+            k = a.index(min(a))
+            parity[i] = int(a[(k + 1) % 3] > a[(k + 2) % 3])
+    keep = np.ones(len(f), dtype=bool)
+    for g in np.flatnonzero(counts > 1):
+        members = np.flatnonzero(inverse == g)
+        ups = [m for m in members if parity[m] == 0]
+        downs = [m for m in members if parity[m] == 1]
+        pairs = min(len(ups), len(downs))
+        # Opposite pairs cancel; of what is left (all one winding), one copy stays.
+        rest = ups[pairs:] + downs[pairs:]
+        keep[members] = False
+        if rest:
+            keep[rest[0]] = True
+    return f[keep]
+
+
+def collapse_degenerate_faces(
+    vertices: FloatArray, faces: NDArray[np.int64], *, height_tol: float = _DEGENERATE_HEIGHT
+) -> tuple[FloatArray, NDArray[np.int64]]:
+    """Remove zero-area triangles without opening holes; returns ``(vertices, faces)``.
+
+    Scanned and marching-cubes meshes are full of slivers. Deleting one opens the mesh, so a
+    triangle thinner than ``height_tol`` x the mesh's largest extent is collapsed instead:
+
+    * a *needle* (one edge under a tenth of the longest) by merging the two ends of that edge;
+    * a *cap* (its third vertex on the longest edge) by splitting the triangle across that edge
+      at the vertex, which is the edge flip that makes both triangles vanish into the surface.
+
+    Faces left with a repeated vertex, fins (two faces on the same vertices with opposite
+    windings) and duplicate faces are then dropped; the surface keeps its topology, so a closed
+    mesh stays closed. Vertices are not renumbered (unreferenced ones may remain).
+    """
+    v = np.asarray(vertices, dtype=np.float64).copy()
+    f = _drop_collapsed(np.asarray(faces, dtype=np.int64))
+    if len(f) == 0:
+        return v, f
+    scale = float(np.max(v[np.unique(f)].max(axis=0) - v[np.unique(f)].min(axis=0)))
+    tol = height_tol * max(scale, 1e-300)
+    for _ in range(_MAX_COLLAPSE_ROUNDS):
+        heights, edges = _face_heights(v, f)
+        bad = np.flatnonzero(heights <= tol)
+        if len(bad) == 0:
+            break
+        shortest = edges[bad].min(axis=1)
+        longest = edges[bad].max(axis=1)
+        # A needle's short edge moves a vertex by at most a tenth of the triangle when merged.
+        needles = bad[shortest <= 0.1 * longest]
+        caps = bad[shortest > 0.1 * longest]
+        if len(needles):
+            e = np.argmin(edges[needles], axis=1)
+            a = f[needles, e]
+            b = f[needles, (e + 1) % 3]
+            graph = coo_matrix((np.ones(len(a)), (a, b)), shape=(len(v), len(v)))
+            _, label = connected_components(graph, directed=False)
+            # Each merged group keeps its lowest-numbered vertex (and that vertex's position).
+            first = np.full(label.max() + 1, len(v))
+            np.minimum.at(first, label, np.arange(len(v)))
+            roots = first[label]
+            f = _drop_collapsed(roots[f])
+        else:
+            split = _split_caps(f, caps, edges)
+            if split is None:
+                break  # nothing could be split: the watertight check reports the mesh
+            f = split
+        if len(f) == 0:
+            break
+    return v, f
+
+
+def _split_caps(
+    f: NDArray[np.int64], caps: NDArray[np.int64], edges: FloatArray
+) -> NDArray[np.int64] | None:
+    """Split the neighbour across each cap's longest edge at the cap's middle vertex."""
+    edge_faces: dict[tuple[int, int], list[int]] = {}
+    for fi, (a, b, c) in enumerate(f.tolist()):
+        for x, y in ((a, b), (b, c), (c, a)):
+            edge_faces.setdefault((min(x, y), max(x, y)), []).append(fi)
+    f = f.copy()
+    drop = np.zeros(len(f), dtype=bool)
+    add: list[list[int]] = []
+    touched: set[int] = set()
+    for fi in caps.tolist():
+        if fi in touched:
+            continue
+        e = int(np.argmax(edges[fi]))
+        a, c, b = int(f[fi, e]), int(f[fi, (e + 1) % 3]), int(f[fi, (e + 2) % 3])
+        others = [g for g in edge_faces.get((min(a, c), max(a, c)), []) if g != fi]
+        if len(others) != 1 or others[0] in touched:
+            continue  # a boundary or non-manifold edge: leave it to the watertight check
+        g = others[0]
+        row = f[g].tolist()
+        k = row.index(c)  # the neighbour runs c -> a (opposite to the cap's a -> c)
+        if row[(k + 1) % 3] != a:
+            continue
+        d = row[(k + 2) % 3]
+        # The quad a -> d -> c -> b (cap a -> c -> b plus neighbour c -> a -> d) is re-split
+        # along b-d with the same winding: d -> c -> b and a -> d -> b.
+        add.extend([[d, c, b], [a, d, b]])
+        drop[[fi, g]] = True
+        touched.update((fi, g))
+    if not add:
+        return None
+    return _drop_collapsed(np.vstack([f[~drop], np.asarray(add, dtype=np.int64)]))
 
 
 def _to_resting_frame(mesh: trimesh.Trimesh, size: float) -> trimesh.Trimesh:
@@ -129,6 +299,10 @@ def _grid_for(
     start = lo - margin * big - _GRID_JITTER * h
     shape = tuple(int(n) for n in np.ceil((hi + margin * big - start) / h).astype(int) + 1)
     return start, h, shape  # type: ignore[return-value]
+
+
+class _NoVolume(ValueError):
+    """The volumetric remesh found nothing inside the mesh."""
 
 
 def _drop_specks(mask: NDArray[np.bool_], min_voxels: int) -> NDArray[np.bool_]:
@@ -156,11 +330,24 @@ def _volumetric_remesh(mesh: trimesh.Trimesh, resolution: int) -> trimesh.Trimes
         values, inside = mesh_sdf_grid(v, np.asarray(mesh.faces), lo, h, shape)
         inside = _drop_specks(inside, 64)
         inside = ~_drop_specks(~inside, 64)
+        if not inside.any():
+            ext = np.ptp(v, axis=0)
+            raise _NoVolume(
+                "repair failed: the mesh encloses no volume (extents "
+                f"{', '.join(f'{e:.3g}' for e in ext)} m after scaling; a flat or "
+                "everywhere-open surface cannot be closed); only a closed or nearly closed "
+                "surface can be loaded"
+            )
         values = np.where(inside, -np.abs(values), np.abs(values))
         values = away_from_zero(ndimage.gaussian_filter(values, sigma=0.5), h)
-        verts, faces, _, _ = measure.marching_cubes(
-            values, 0.0, spacing=(h, h, h), allow_degenerate=False
-        )
+        try:
+            verts, faces, _, _ = measure.marching_cubes(
+                values, 0.0, spacing=(h, h, h), allow_degenerate=False
+            )
+        except (ValueError, RuntimeError) as exc:
+            raise _NoVolume(
+                f"repair failed: the volumetric remesh found no surface ({exc})"
+            ) from None
         out = trimesh.Trimesh(verts + lo, faces, process=True)
         if out.is_watertight:
             break
@@ -189,7 +376,10 @@ def _make_watertight(
         if filled.is_watertight:
             mesh, note = filled, f"repaired: fill_holes closed {open_edges} open edges"
         else:
-            mesh = _volumetric_remesh(mesh, resolution)
+            try:
+                mesh = _volumetric_remesh(mesh, resolution)
+            except _NoVolume as exc:
+                raise MeshLoadError(path, str(exc)) from None
             if not mesh.is_watertight:  # pragma: no cover - marching cubes output is closed
                 raise MeshLoadError(path, "repair failed: the volumetric remesh is not watertight")
             note = f"repaired: volumetric remesh of {open_edges} open edges (parity vote)"
