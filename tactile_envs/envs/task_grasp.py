@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import os
+from collections import OrderedDict
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -27,10 +28,12 @@ from tactile_envs.sim.grasp import (
     grasp_record,
 )
 from tactile_envs.sim.grasp_scene import GraspScene, build_grasp_scene
+from tactile_envs.validation import positive_int
 
 __all__ = [
     "CODEBOOK_KIND",
     "DEFAULT_CODEBOOK_PATH",
+    "MAX_DISTURBANCE_SCALE",
     "PROCEDURAL_DIM_RANGES",
     "TaskGraspEnv",
     "load_codebook_records",
@@ -41,6 +44,9 @@ DEFAULT_CODEBOOK_PATH = Path("grasps") / "codebook.npz"
 #: File kind written by :meth:`policies.som.GraspCodebook.save`.
 CODEBOOK_KIND = GRASP_CODEBOOK_KIND
 _CODEBOOK_VERSION = GRASP_CODEBOOK_VERSION
+#: Largest ``disturbance_scale`` (disturbance force / mug weight) accepted.
+MAX_DISTURBANCE_SCALE = 100.0
+
 #: Ranges (m) of a procedural mug's length, width / length and height.
 PROCEDURAL_DIM_RANGES = {"length": (0.078, 0.110), "aspect": (0.9, 1.0), "height": (0.088, 0.155)}
 
@@ -58,6 +64,22 @@ def load_codebook_records(path: str | os.PathLike[str]) -> np.ndarray:
     return _check_codebook_records(arrays["leaf_records"], str(Path(path)))
 
 
+#: Allowed ranges of the first 22 numbers of a record psi (Table 4.6 order; the 3 strain gauges
+#: are an output): task code, approach direction (unit), object dims (m, as the observations),
+#: then the grasp parameters with the bounds of a raw action (RAW_GRASP_LOW / RAW_GRASP_HIGH).
+_RECORD_FIELDS = (
+    ("task code", 2),
+    ("approach direction", 3),
+    ("object_dims (m)", 3),
+    ("joint_init (rad)", 4),
+    ("finger_velocity (rad/s)", 3),
+    ("hand_position (m, from the body centre)", 3),
+    ("hand_quaternion", 4),
+)
+_RECORD_LOW = np.concatenate([[0.0, 0.0], [-1.0] * 3, [0.0] * 3, RAW_GRASP_LOW])
+_RECORD_HIGH = np.concatenate([[1.0, 1.0], [1.0] * 3, [0.5] * 3, RAW_GRASP_HIGH])
+
+
 def _check_codebook_records(records: Any, where: str) -> np.ndarray:
     try:
         r = np.asarray(records, dtype=np.float64)
@@ -67,12 +89,51 @@ def _check_codebook_records(records: Any, where: str) -> np.ndarray:
         raise ValueError(f"{where}: codebook records must have shape (K >= 1, 25), got {r.shape}")
     if not np.all(np.isfinite(r)):
         raise ValueError(f"{where}: codebook records contain NaN or infinite values")
+    head = r[:, :22]
+    bad = (head < _RECORD_LOW - 1e-6) | (head > _RECORD_HIGH + 1e-6)
+    if np.any(bad):
+        i, j = (int(x) for x in np.argwhere(bad)[0])
+        ends = np.cumsum([w for _, w in _RECORD_FIELDS])
+        k = int(np.searchsorted(ends, j, side="right"))
+        name, width = _RECORD_FIELDS[k]
+        start = int(ends[k]) - width
+        lo, hi = _RECORD_LOW[start : start + width], _RECORD_HIGH[start : start + width]
+        raise ValueError(
+            f"{where}: codebook grasp {i} has {name} {head[i, start : start + width].tolist()}, "
+            f"outside the allowed range [{', '.join(f'{v:.4g}' for v in lo)}] to "
+            f"[{', '.join(f'{v:.4g}' for v in hi)}]"
+        )
+    code = r[:, 0:2]
+    bad_code = np.flatnonzero(~np.isin(code, (0.0, 1.0)).all(axis=1) | (code.sum(axis=1) != 1))
+    if len(bad_code):
+        i = int(bad_code[0])
+        raise ValueError(
+            f"{where}: codebook grasp {i} has task code {code[i].tolist()}; allowed: [1, 0] "
+            "(transportation) or [0, 1] (delivery)"
+        )
     for i, rec in enumerate(r):
         try:
             grasp_from_record(rec)
         except ValueError as exc:
             raise ValueError(f"{where}: codebook grasp {i} is invalid ({exc})") from None
     return r
+
+
+_UNSTABLE_WARNINGS = (
+    mujoco.mjtWarning.mjWARN_BADQACC,
+    mujoco.mjtWarning.mjWARN_BADQVEL,
+    mujoco.mjtWarning.mjWARN_BADQPOS,
+)
+
+
+def _instability(scene: GraspScene) -> str:
+    """MuJoCo's instability warnings since the scene's data was last reset ('' if none)."""
+    hits = [
+        f"{w.name} x{int(scene.data.warning[int(w)].number)}"
+        for w in _UNSTABLE_WARNINGS
+        if scene.data.warning[int(w)].number > 0
+    ]
+    return ", ".join(hits)
 
 
 def _rest_state(scene: GraspScene, yaw: float) -> None:
@@ -189,6 +250,7 @@ class TaskGraspEnv(gym.Env):
     | grasp_config | None | a :class:`~tactile_envs.sim.grasp.GraspConfig` (overrides timing) |
     | render_mode | None | "rgb_array" |
     | render_size | (480, 360) | width, height of rendered frames |
+    | scene_cache_size | 8 | mugs (MuJoCo scene + object) kept per env, least recently used go |
 
     ## Version History
     * v0: initial version (free-floating wrist, primitive mug collision, codebook from 576 scripted
@@ -207,6 +269,7 @@ class TaskGraspEnv(gym.Env):
         grasp_config: GraspConfig | None = None,
         render_mode: str | None = None,
         render_size: tuple[int, int] = (480, 360),
+        scene_cache_size: int = 8,
     ) -> None:
         self._kwargs = {
             "mugs": mugs,
@@ -217,7 +280,9 @@ class TaskGraspEnv(gym.Env):
             "grasp_config": grasp_config,
             "render_mode": render_mode,
             "render_size": render_size,
+            "scene_cache_size": scene_cache_size,
         }
+        self.scene_cache_size = positive_int(scene_cache_size, "scene_cache_size")
         self.mug_pool = _resolve_mugs(mugs)
         if isinstance(tasks, str):
             tasks = (tasks,)
@@ -233,8 +298,11 @@ class TaskGraspEnv(gym.Env):
             raise ValueError(
                 f"disturbance_scale must be a finite number, got {disturbance_scale!r}"
             )
-        if disturbance_scale < 0:
-            raise ValueError(f"disturbance_scale must be >= 0, got {disturbance_scale!r}")
+        if not 0 <= disturbance_scale <= MAX_DISTURBANCE_SCALE:
+            raise ValueError(
+                f"disturbance_scale must be in [0, {MAX_DISTURBANCE_SCALE:g}] (times the mug's "
+                f"weight; no grasp resists even 100), got {disturbance_scale!r}"
+            )
         cfg = DEFAULT_GRASP_CONFIG if grasp_config is None else grasp_config
         if not isinstance(cfg, GraspConfig):
             raise TypeError(f"grasp_config must be a GraspConfig, got {type(cfg).__name__}")
@@ -267,8 +335,9 @@ class TaskGraspEnv(gym.Env):
                 RAW_GRASP_HIGH.astype(np.float32),
                 dtype=np.float32,
             )
-        self._scenes: dict[Any, GraspScene] = {}
-        self._objects: dict[Any, Any] = {}
+        # Both bounded by scene_cache_size (procedural mugs are new every episode).
+        self._scenes: OrderedDict[Any, GraspScene] = OrderedDict()
+        self._objects: OrderedDict[Any, Any] = OrderedDict()
         self._episode: dict[str, Any] | None = None
 
     # ------------------------------------------------------------------ construction helpers
@@ -293,17 +362,28 @@ class TaskGraspEnv(gym.Env):
         return _check_codebook_records(records, "codebook")
 
     def _mug_object(self, key: Any) -> Any:
-        if key not in self._objects:
-            if isinstance(key, tuple):
-                self._objects[key] = make_mug(key, units="m", name="mug_procedural")
-            else:
-                self._objects[key] = make_object(key)
-        return self._objects[key]
+        if key in self._objects:
+            self._objects.move_to_end(key)
+            return self._objects[key]
+        if isinstance(key, tuple):
+            obj = make_mug(key, units="m", name="mug_procedural")
+        else:
+            obj = make_object(key)
+        self._objects[key] = obj
+        while len(self._objects) > self.scene_cache_size:
+            self._objects.popitem(last=False)
+        return obj
 
     def _scene(self, key: Any) -> GraspScene:
-        if key not in self._scenes:
-            self._scenes[key] = build_grasp_scene(self._mug_object(key))
-        return self._scenes[key]
+        if key in self._scenes:
+            self._scenes.move_to_end(key)
+            return self._scenes[key]
+        scene = build_grasp_scene(self._mug_object(key))
+        self._scenes[key] = scene
+        while len(self._scenes) > self.scene_cache_size:
+            _, old = self._scenes.popitem(last=False)
+            old.close()
+        return scene
 
     # ------------------------------------------------------------------ gym API
     def _sample_procedural(self) -> tuple[float, float, float]:
@@ -412,12 +492,21 @@ class TaskGraspEnv(gym.Env):
         scene = self._scene(ep["mug"])
         out = execute_grasp(scene, grasp, ep["task"], yaw=ep["yaw"], config=self.grasp_config)
         ep["done"] = True
+        unstable = _instability(scene)
         reward, parts = self._get_rew(out)
+        if unstable:
+            # The physics blew up: the outcome means nothing, so it is a failure, and says so.
+            gym.logger.warn(
+                f"TaskGrasp-v0: the simulation became unstable during the grasp ({unstable}); "
+                "the trial is scored as a failure (info['simulation_unstable'])"
+            )
+            reward, parts = 0.0, {k: 0.0 for k in parts}
         info = self._reset_info()
         info.update(parts)
+        info["simulation_unstable"] = unstable
         info.update(
             {
-                "is_success": bool(out.success),
+                "is_success": bool(out.success) and not unstable,
                 "lifted": bool(out.lifted),
                 "lift_height": float(out.lift_height),
                 "task_ok": bool(out.task_ok),
@@ -456,11 +545,12 @@ class TaskGraspEnv(gym.Env):
     def close(self) -> None:
         for sc in self._scenes.values():
             sc.close()
+        self._scenes.clear()
 
     # ------------------------------------------------------------------ pickling
     def __getstate__(self) -> dict[str, Any]:
         state = self.__dict__.copy()
-        state["_scenes"] = {}  # MuJoCo models/data and GL contexts are rebuilt on demand
+        state["_scenes"] = OrderedDict()  # MuJoCo models/data and GL contexts are rebuilt on demand
         return state
 
     def __setstate__(self, state: dict[str, Any]) -> None:

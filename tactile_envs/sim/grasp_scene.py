@@ -39,6 +39,7 @@ only: the foot carries the mug on the table with 4 contacts instead of ~100 box 
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -203,6 +204,9 @@ class GraspScene(RendererOwner):
     # ---------------------------------------------------------------- object state
     def place_object(self, yaw: float, data: mujoco.MjData | None = None) -> None:
         """Put the object upright at :attr:`rest_position` rotated by ``yaw`` about +z, at rest."""
+        yaw = float(yaw)
+        if not math.isfinite(yaw):
+            raise ValueError(f"yaw must be a finite angle in radians, got {yaw!r}")
         d = self.data if data is None else data
         a = self.object_qpos_adr
         d.qpos[a : a + 3] = self.rest_position

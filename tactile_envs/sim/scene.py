@@ -106,10 +106,15 @@ def _as_pose(object_pose: Any) -> np.ndarray:
         t = np.eye(4)
         t[:3, 3] = a
         a = t
-    if a.shape != (4, 4) or not np.all(np.isfinite(a)):
+    if a.shape != (4, 4):
         raise ValueError(
             "object_pose must be a position (3,) or a homogeneous transform (4, 4), "
             f"got shape {a.shape}"
+        )
+    if not np.all(np.isfinite(a)):
+        raise ValueError(
+            "object_pose must hold finite numbers (a NaN or infinite yaw or position gives "
+            f"this), got {a.tolist()}"
         )
     r = a[:3, :3]
     if not np.allclose(r @ r.T, np.eye(3), atol=1e-6) or np.linalg.det(r) < 0:

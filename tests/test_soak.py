@@ -1,0 +1,100 @@
+"""Memory stays bounded over many episodes (scene and object caches are capped).
+
+The short versions run with the other tests; the long soak (100 procedural TaskGrasp episodes and
+200 exploration episodes) is marked ``soak`` and deselected by default: ``pytest -m soak``.
+"""
+
+from __future__ import annotations
+
+import gc
+import sys
+
+import numpy as np
+import pytest
+
+from tactile_envs.sim.grasp import GraspConfig
+
+pytestmark = pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
+
+FAST = GraspConfig(approach_time=0.2, close_time_max=0.8, lift_time=0.3, hold_time=0.3)
+OBJECTS = ("sphere", "ellipsoid", "rounded_box", "cylinder", "torus", "duck", "teapot")
+SHORT_OBJECTS = OBJECTS[:4]
+
+
+def rss_mb() -> float:
+    gc.collect()
+    with open("/proc/self/status") as fh:
+        for line in fh:
+            if line.startswith("VmRSS:"):
+                return int(line.split()[1]) / 1024.0
+    raise RuntimeError("no VmRSS in /proc/self/status")
+
+
+def grasp_growth(episodes: int, warmup: int, cache: int) -> tuple[float, float]:
+    from tactile_envs.envs.task_grasp import TaskGraspEnv
+
+    env = TaskGraspEnv(
+        mugs="procedural", grasp_config=FAST, disturbance_scale=0.0, scene_cache_size=cache
+    )
+    try:
+        for i in range(episodes):
+            env.reset(seed=i)  # a new procedural mug (and MuJoCo scene) every episode
+            env.step(i % env.action_space.n)
+            if i + 1 == warmup:
+                before = rss_mb()
+            assert len(env._scenes) <= cache and len(env._objects) <= cache
+        return before, rss_mb()
+    finally:
+        env.close()
+
+
+def exploration_growth(
+    episodes: int, warmup: int, cache: int, objects: tuple[str, ...] = OBJECTS
+) -> tuple[float, float]:
+    from tactile_envs.envs.tactile_exploration import TactileExplorationEnv
+
+    env = TactileExplorationEnv(
+        object="sphere", R=16, K=16, touch_budget=3, randomize_pose=True, scene_cache_size=cache
+    )
+    rng = np.random.default_rng(0)
+    try:
+        for i in range(episodes):
+            obs, _ = env.reset(seed=i, options={"object": objects[i % len(objects)]})
+            done = False
+            while not done:
+                valid = np.flatnonzero(obs["candidate_mask"])
+                obs, _, term, trunc, _ = env.step(int(rng.choice(valid)))
+                done = term or trunc
+            if i + 1 == warmup:
+                before = rss_mb()
+        return before, rss_mb()
+    finally:
+        env.close()
+
+
+def test_procedural_task_grasp_memory_is_bounded_short() -> None:
+    # Unbounded caches grew ~11 MB per procedural episode; two cached scenes cap it.
+    before, after = grasp_growth(12, warmup=4, cache=2)
+    assert after - before < 40.0, f"RSS {before:.0f} -> {after:.0f} MB over 8 episodes"
+
+
+def test_exploration_memory_is_bounded_short() -> None:
+    # Four objects through a two-scene cache: every episode builds a scene and evicts one.
+    before, after = exploration_growth(12, warmup=4, cache=2, objects=SHORT_OBJECTS)
+    assert after - before < 40.0, f"RSS {before:.0f} -> {after:.0f} MB over 8 episodes"
+
+
+@pytest.mark.slow
+@pytest.mark.soak
+def test_procedural_task_grasp_soak() -> None:
+    before, after = grasp_growth(100, warmup=10, cache=8)
+    print(f"TaskGrasp-v0 procedural, 100 episodes: RSS {before:.0f} -> {after:.0f} MB")
+    assert after - before < 100.0
+
+
+@pytest.mark.slow
+@pytest.mark.soak
+def test_exploration_soak() -> None:
+    before, after = exploration_growth(200, warmup=14, cache=8)
+    print(f"TactileExploration-v0, 200 episodes over 7 objects: RSS {before:.0f} -> {after:.0f} MB")
+    assert after - before < 100.0
