@@ -194,3 +194,92 @@ def test_codebook_schema_version_is_checked(tmp_path):
     np.savez(path, header=np.asarray(header), leaf_records=np.zeros((2, 25)))
     with pytest.raises(ValueError, match="schema_version 99"):
         TaskGraspEnv(codebook=path)
+
+
+def test_codebook_records_out_of_range_are_refused():
+    from policies.som import load_grasp_dataset
+    from tactile_envs._paths import assets_dir
+
+    records = load_grasp_dataset(assets_dir() / "grasps" / "dataset.npz").records
+    TaskGraspEnv(codebook=records)  # every recorded grasp is in range
+    bad = records[:4].copy()
+    bad[2, 15] = 1e6  # hand_position x
+    with pytest.raises(ValueError, match=r"codebook grasp 2 has hand_position .*1000000\.0.*-0\.3"):
+        TaskGraspEnv(codebook=bad)
+    bad = records[:4].copy()
+    bad[0, 12] = 40.0  # finger velocity
+    with pytest.raises(ValueError, match=r"codebook grasp 0 has finger_velocity .* to \[4, 4, 4\]"):
+        TaskGraspEnv(codebook=bad)
+    bad = records[:4].copy()
+    bad[3, 5] = 3.0  # a 3 m mug
+    with pytest.raises(ValueError, match="codebook grasp 3 has object_dims"):
+        TaskGraspEnv(codebook=bad)
+    bad = records[:4].copy()
+    bad[1, 0:2] = 0.5
+    with pytest.raises(ValueError, match=r"codebook grasp 1 has task code \[0\.5, 0\.5\]"):
+        TaskGraspEnv(codebook=bad)
+
+
+def test_disturbance_scale_is_bounded():
+    with pytest.raises(ValueError, match=r"disturbance_scale must be in \[0, 100\].*1000000000\.0"):
+        TaskGraspEnv(disturbance_scale=1e9)
+    TaskGraspEnv(disturbance_scale=100.0)
+
+
+def test_an_unstable_simulation_is_reported_as_a_failure(monkeypatch):
+    import mujoco
+
+    import tactile_envs.envs.task_grasp as tg
+
+    real = tg.execute_grasp
+
+    def blow_up(scene, *args, **kwargs):
+        out = real(scene, *args, **kwargs)
+        scene.data.warning[int(mujoco.mjtWarning.mjWARN_BADQACC)].number += 1
+        return out
+
+    e = _env()
+    e.reset(seed=0)
+    _, reward, *_, info = e.step(0)
+    assert info["simulation_unstable"] == ""
+    monkeypatch.setattr(tg, "execute_grasp", blow_up)
+    e.reset(seed=0)
+    _, reward, term, _, info = e.step(0)
+    assert info["simulation_unstable"] == "mjWARN_BADQACC x1"
+    assert reward == 0.0 and not info["is_success"] and term
+    assert info["reward_lift"] == info["reward_task"] == info["reward_disturbance"] == 0.0
+    e.close()
+
+
+def test_non_finite_yaw_is_refused_clearly():
+    e = _env()
+    with pytest.raises(ValueError, match=r"options\['yaw'\] must be finite, got nan"):
+        e.reset(seed=0, options={"yaw": float("nan")})
+    e.reset(seed=0)
+    scene = e._scene(e._episode["mug"])
+    with pytest.raises(ValueError, match="yaw must be a finite angle in radians, got nan"):
+        scene.place_object(float("nan"))
+    e.close()
+
+
+def test_scene_and_object_caches_are_bounded(monkeypatch):
+    from tactile_envs.sim.grasp_scene import GraspScene
+
+    closed: list[int] = []
+    real_close = GraspScene.close
+
+    def spy(self):
+        closed.append(id(self))
+        return real_close(self)
+
+    monkeypatch.setattr(GraspScene, "close", spy)
+    e = _env(mugs="procedural", scene_cache_size=2)
+    for i in range(4):
+        e.reset(seed=i)  # a new procedural mug each time
+        assert len(e._scenes) <= 2 and len(e._objects) <= 2
+    assert len(set(closed)) == 2  # the two evicted scenes were closed
+    # The current episode's scene is the most recent one: stepping still works.
+    e.step(0)
+    e.close()
+    with pytest.raises(ValueError, match="scene_cache_size must be an integer >= 1"):
+        _env(scene_cache_size=0)

@@ -120,3 +120,10 @@ def test_set_object_pose_moves_object_for_rays_without_recompiling():
     assert side.status == "contact"
     assert side.point[0] - centre[0] == pytest.approx(0.03 * np.sqrt(2), abs=1e-6)
     np.testing.assert_allclose(sc.object_to_world([0.0, 0.0, 0.03]), centre, atol=1e-12)
+
+
+def test_non_finite_pose_names_the_values_not_the_shape():
+    pose = np.eye(4)
+    pose[0, 0] = np.nan
+    with pytest.raises(ValueError, match="object_pose must hold finite numbers"):
+        build_scene(None, pose)
