@@ -74,20 +74,21 @@ def exploration_growth(
 
 def test_procedural_task_grasp_memory_is_bounded_short() -> None:
     # Unbounded caches grew ~11 MB per procedural episode; two cached scenes cap it.
-    before, after = grasp_growth(12, warmup=4, cache=2)
-    assert after - before < 40.0, f"RSS {before:.0f} -> {after:.0f} MB over 8 episodes"
+    # (RSS rises over the first ~6 episodes as the allocator warms up, then stays flat.)
+    before, after = grasp_growth(20, warmup=8, cache=2)
+    assert after - before < 40.0, f"RSS {before:.0f} -> {after:.0f} MB over 12 episodes"
 
 
 def test_exploration_memory_is_bounded_short() -> None:
     # Four objects through a two-scene cache: every episode builds a scene and evicts one.
-    before, after = exploration_growth(12, warmup=4, cache=2, objects=SHORT_OBJECTS)
-    assert after - before < 40.0, f"RSS {before:.0f} -> {after:.0f} MB over 8 episodes"
+    before, after = exploration_growth(16, warmup=8, cache=2, objects=SHORT_OBJECTS)
+    assert after - before < 30.0, f"RSS {before:.0f} -> {after:.0f} MB over 8 episodes"
 
 
 @pytest.mark.slow
 @pytest.mark.soak
 def test_procedural_task_grasp_soak() -> None:
-    before, after = grasp_growth(100, warmup=10, cache=8)
+    before, after = grasp_growth(100, warmup=12, cache=8)
     print(f"TaskGrasp-v0 procedural, 100 episodes: RSS {before:.0f} -> {after:.0f} MB")
     assert after - before < 100.0
 
