@@ -24,15 +24,20 @@ novel trials twice, with codebook updates (a failed grasp is replaced by a scrip
 the thesis's "human assistance") and frozen. A PNG shows the SOM's grasps on the three novel mugs
 (Figs. 4.19-4.21).
 
+With ``--out DIR`` every finished trial is appended at once to ``DIR/results.jsonl`` (one JSON
+line per planner and trial, flushed to disk) and ``summary.txt`` / ``summary.json`` are rebuilt
+from it; ``--resume`` runs only the trials missing from it (after Ctrl-C, SIGTERM or even
+SIGKILL). A trial that fails is recorded with its error and the others go on (exit status 1).
+
     python scripts/evaluate_grasp.py --trials 10 --workers 2 --curve-trials 24 \\
         --figure docs/grasps_novel.png
+    python scripts/evaluate_grasp.py --trials 10 --out outputs/grasp --resume
 """
 
 from __future__ import annotations
 
 import argparse
 import math
-import multiprocessing as mp
 import os
 import time
 from collections.abc import Sequence
@@ -206,28 +211,56 @@ def run_oracle(
     trials: list[dict[str, Any]],
     workers: int,
     env_kwargs: dict[str, Any],
-) -> list[dict[str, Any]]:
+    on_outcome: Any = None,
+) -> list[dict[str, Any] | None]:
     """:class:`CodebookOracle` on each trial (the best grasp's result and the attempts used)."""
     jobs = [(tr, oracle.ranked_records(tr)) for tr in trials]
-    return _map_in_workers(_run_oracle_trial, jobs, workers, env_kwargs)
+    return _map_in_workers(_run_oracle_trial, jobs, workers, env_kwargs, on_outcome)
 
 
 def run_trials(
-    jobs: list[tuple[dict[str, Any], np.ndarray]], workers: int, env_kwargs: dict[str, Any]
-) -> list[dict[str, Any]]:
+    jobs: list[tuple[dict[str, Any], np.ndarray]],
+    workers: int,
+    env_kwargs: dict[str, Any],
+    on_outcome: Any = None,
+) -> list[dict[str, Any] | None]:
     """Execute (trial, record) jobs in ``TaskGrasp-v0`` (raw actions), in order."""
-    return _map_in_workers(_run_trial, jobs, workers, env_kwargs)
+    return _map_in_workers(_run_trial, jobs, workers, env_kwargs, on_outcome)
 
 
 def _map_in_workers(
-    fn: Any, jobs: list[Any], workers: int, env_kwargs: dict[str, Any]
-) -> list[dict[str, Any]]:
-    """``fn`` over ``jobs`` in order, in this process or a pool of env-holding workers."""
-    if workers <= 1:
-        _init_worker(env_kwargs)
-        return [fn(j) for j in jobs]
-    with mp.get_context("spawn").Pool(workers, _init_worker, (env_kwargs,)) as pool:
-        return pool.map(fn, jobs, chunksize=1)
+    fn: Any,
+    jobs: list[Any],
+    workers: int,
+    env_kwargs: dict[str, Any],
+    on_outcome: Any = None,
+) -> list[dict[str, Any] | None]:
+    """``fn`` over ``jobs``, in this process or a pool of env-holding workers; results in order.
+
+    A job that raises gives ``None`` (and its error to ``on_outcome``, called as each job ends);
+    with ``on_outcome=None`` the first error is raised once all jobs are done. Workers die with
+    this process (:func:`tactile_envs.results.run_jobs`).
+    """
+    from tactile_envs.results import run_jobs
+
+    outcomes = run_jobs(
+        fn, jobs, workers=workers, on_outcome=on_outcome, initializer=_init_worker,
+        initargs=(env_kwargs,),
+    )  # fmt: skip
+    if on_outcome is None:
+        failed = [o for o in outcomes if not o.ok]
+        if failed:
+            first = failed[0].error
+            raise RuntimeError(f"{len(failed)} of {len(jobs)} trials failed; first: {first}")
+    return [o.value if o.ok else None for o in outcomes]
+
+
+TRIAL_KEY_FIELDS = ("planner", "trial", "mug", "task", "yaw")
+RESULTS_KIND = "tactile_envs.evaluate_grasp"
+
+
+def _trial_key(name: str, i: int, tr: dict[str, Any]) -> tuple:
+    return (name, float(i), tr["mug"], tr["task"], float(tr["yaw"]))
 
 
 def evaluate(
@@ -235,24 +268,70 @@ def evaluate(
     trials: list[dict[str, Any]],
     workers: int = 1,
     env_kwargs: dict[str, Any] | None = None,
-) -> dict[str, list[dict[str, Any]]]:
-    """Run every planner on the same trials; results per planner, in trial order."""
+    results_file: Any = None,
+) -> dict[str, list[dict[str, Any] | None]]:
+    """Run every planner on the same trials; results per planner, in trial order.
+
+    Without ``results_file`` a failing trial raises (after the others finish). With a
+    :class:`tactile_envs.results.ResultsFile` (keys :data:`TRIAL_KEY_FIELDS`) each trial is
+    appended to it as it finishes, the trials it already holds are not run again, a failing
+    trial is recorded with its error, and the results are read back from it (``None`` where a
+    trial failed).
+    """
     env_kwargs = dict(env_kwargs or {})
-    jobs, owner = [], []
+    done = set() if results_file is None else results_file.finished_keys()
+    on_outcome = None
+    if results_file is not None:
+
+        def on_outcome(o: Any) -> None:
+            name, i, tr = o.job[0]
+            rec = {"planner": name, "trial": i, **tr, "seconds": round(o.seconds, 3)}
+            if o.ok:
+                rec.update(status="ok", result=o.value)
+            else:
+                rec.update(status="error", error=o.error, traceback=o.traceback)
+                print(f"trial {i} ({tr['mug']}, {tr['task']}) of {name} failed: {o.error}")
+            results_file.append(rec)
+
+    def todo(name: str) -> list[tuple[int, dict[str, Any]]]:
+        return [(i, tr) for i, tr in enumerate(trials) if _trial_key(name, i, tr) not in done]
+
+    jobs, oracle_jobs = [], []
     for name, planner in planners.items():
-        if isinstance(planner, CodebookOracle):
-            continue
-        for tr in trials:
-            jobs.append((tr, plan(planner, tr)))
-            owner.append(name)
-    res = run_trials(jobs, workers, env_kwargs)
-    out: dict[str, list[dict[str, Any]]] = {n: [] for n in planners}
-    for n, r in zip(owner, res):
-        out[n].append(r)
-    for name, planner in planners.items():
-        if isinstance(planner, CodebookOracle):
-            out[name] = run_oracle(planner, trials, workers, env_kwargs)
+        for i, tr in todo(name):
+            if isinstance(planner, CodebookOracle):
+                oracle_jobs.append(((name, i, tr), planner.ranked_records(tr)))
+            else:
+                jobs.append(((name, i, tr), plan(planner, tr)))
+    out: dict[str, list[dict[str, Any] | None]] = {n: [None] * len(trials) for n in planners}
+    for batch, fn in ((jobs, _run_keyed_trial), (oracle_jobs, _run_keyed_oracle_trial)):
+        res = _map_in_workers(fn, batch, workers, env_kwargs, on_outcome)
+        for ((name, i, _), _), r in zip(batch, res):
+            out[name][i] = r
+    if results_file is not None:
+        return read_results(planners, trials, results_file)
     return out
+
+
+def read_results(
+    planners: Sequence[str], trials: list[dict[str, Any]], results_file: Any
+) -> dict[str, list[dict[str, Any] | None]]:
+    """Per planner, in trial order, the results a results file holds (``None``: none or failed)."""
+    out: dict[str, list[dict[str, Any] | None]] = {n: [None] * len(trials) for n in planners}
+    index = {_trial_key(n, i, tr): (n, i) for n in planners for i, tr in enumerate(trials)}
+    for rec in results_file.records:
+        at = index.get(results_file.key(rec))
+        if at is not None and rec.get("status") == "ok":
+            out[at[0]][at[1]] = rec["result"]
+    return out
+
+
+def _run_keyed_trial(job: tuple[tuple[str, int, dict[str, Any]], np.ndarray]) -> dict[str, Any]:
+    return _run_trial((job[0][2], job[1]))
+
+
+def _run_keyed_oracle_trial(job: tuple[tuple[str, int, dict[str, Any]], list]) -> dict[str, Any]:
+    return _run_oracle_trial((job[0][2], job[1]))
 
 
 def summary_table(trials: list[dict[str, Any]], results: dict[str, list[dict[str, Any]]]) -> str:
@@ -263,21 +342,22 @@ def summary_table(trials: list[dict[str, Any]], results: dict[str, list[dict[str
     head = f"{'mug':16s} {'task':15s}" + "".join(f"{n:>{width[n]}s}" for n in names)
     lines = [head, "-" * len(head)]
 
-    def fmt(succ: list[bool]) -> str:
+    def fmt(succ: list[bool]) -> str:  # trials that failed to run (None) are left out
         k, n = int(np.sum(succ)), len(succ)
         lo, hi = wilson_interval(k, n)
-        return f"{k:3d}/{n:<3d} {k / n:4.2f} [{lo:.2f},{hi:.2f}]"
+        return f"{k:3d}/{n:<3d} {k / max(n, 1):4.2f} [{lo:.2f},{hi:.2f}]"
+
+    def successes(n: str, idx: Sequence[int]) -> list[bool]:
+        return [results[n][i]["success"] for i in idx if results[n][i] is not None]
 
     for mug, task in cells:
         idx = [i for i, t in enumerate(trials) if t["mug"] == mug and t["task"] == task]
         row = f"{mug:16s} {task:15s}"
-        row += "".join(
-            f"{fmt([results[n][i]['success'] for i in idx]):>{width[n]}s}" for n in names
-        )
+        row += "".join(f"{fmt(successes(n, idx)):>{width[n]}s}" for n in names)
         lines.append(row)
     lines.append("-" * len(head))
     row = f"{'all':16s} {'both':15s}"
-    row += "".join(f"{fmt([r['success'] for r in results[n]]):>{width[n]}s}" for n in names)
+    row += "".join(f"{fmt(successes(n, range(len(trials)))):>{width[n]}s}" for n in names)
     lines.append(row)
     return "\n".join(lines)
 
@@ -404,24 +484,79 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--disturbance-scale", type=float, default=2.0)
     p.add_argument("--curve-trials", type=int, default=0, help="0: no learning curve")
     p.add_argument("--figure", type=Path, default=None, help="PNG of the SOM's novel-mug grasps")
+    p.add_argument(
+        "--out", type=Path, default=None, help="folder of results.jsonl and summary.txt/.json"
+    )
+    p.add_argument(
+        "--resume", action="store_true", help="run only the trials missing from OUT/results.jsonl"
+    )
     a = p.parse_args(argv)
     if a.trials < 1 or a.workers < 1 or a.curve_trials < 0:
         p.error("--trials and --workers must be >= 1, --curve-trials >= 0")
+    if a.resume and a.out is None:
+        p.error("--resume needs --out (the folder of the run to continue)")
+    env_kwargs = {"mugs": "novel", "disturbance_scale": a.disturbance_scale}
+    TaskGraspEnv(action_type="raw", **env_kwargs)  # bad settings fail here, before any trial
     dataset = load_grasp_dataset(a.dataset)
     codebook = GraspCodebook.load(a.codebook)
-    env_kwargs = {"mugs": "novel", "disturbance_scale": a.disturbance_scale}
     planners = fit_planners(dataset, codebook, a.seed, a.planners)
     trials = make_trials(NOVEL_MUGS, TASK_NAMES, a.trials, a.seed)
+    results_file = None
+    if a.out is not None:
+        from tactile_envs.results import ResultsFile
+
+        config = {
+            "seed": a.seed,
+            "disturbance_scale": a.disturbance_scale,
+            "dataset": str(a.dataset),
+            "codebook": str(a.codebook),
+        }
+        results_file = ResultsFile(
+            a.out / "results.jsonl",
+            kind=RESULTS_KIND,
+            key_fields=TRIAL_KEY_FIELDS,
+            config=config,
+            resume=a.resume,
+        )
+    from tactile_envs.results import handle_sigterm
+
     t0 = time.perf_counter()
-    results = evaluate(planners, trials, a.workers, env_kwargs)
+    interrupted = False
+    with handle_sigterm():
+        try:
+            results = evaluate(planners, trials, a.workers, env_kwargs, results_file)
+        except KeyboardInterrupt:
+            if results_file is None:
+                raise
+            interrupted = True
+            results = read_results(planners, trials, results_file)
+        finally:
+            if results_file is not None:
+                results_file.close()
+    table = summary_table(trials, results)
+    missing = {n: sum(r is None for r in res) for n, res in results.items()}
+    if results_file is not None:
+        from tactile_envs.io import atomic_write_json, atomic_write_text
+
+        atomic_write_text(a.out / "summary.txt", table + "\n")
+        atomic_write_json(a.out / "summary.json", _summary_json(trials, results))
+    if interrupted:
+        print(table)
+        print(
+            f"interrupted: {sum(len(trials) - m for m in missing.values())} of "
+            f"{len(trials) * len(planners)} trials are in {results_file.path}; rerun with "
+            "--resume to finish"
+        )
+        return 130
     print(
         f"{len(trials)} trials x {len(planners)} planners in {time.perf_counter() - t0:.0f} s "
         f"(codebook: {codebook.n_leaves} grasps; disturbance {a.disturbance_scale} x weight)"
     )
-    print(summary_table(trials, results))
+    print(table)
     for name, res in results.items():
-        if res and "attempts" in res[0]:
-            att = np.array([r["attempts"] for r in res])
+        done = [r for r in res if r is not None]
+        if done and "attempts" in done[0]:
+            att = np.array([r["attempts"] for r in done])
             print(f"{name}: {att.sum()} grasps executed, {att.mean():.1f} per trial")
     if a.curve_trials:
         curve = learning_curve(codebook, a.curve_trials, a.seed, a.workers, env_kwargs)
@@ -437,7 +572,41 @@ def main(argv: list[str] | None = None) -> int:
         for line in grasp_figure(codebook, a.figure, a.seed, env_kwargs):
             print("figure:", line)
         print(f"figure -> {a.figure}")
+    if any(missing.values()):
+        per = ", ".join(f"{n}: {m}" for n, m in missing.items() if m)
+        print(f"{sum(missing.values())} trials failed ({per}); their errors are listed above")
+        if results_file is not None:
+            print(f"(and in {results_file.path}); rerun with --resume to retry them")
+        return 1
     return 0
+
+
+def _summary_json(
+    trials: list[dict[str, Any]], results: dict[str, list[dict[str, Any] | None]]
+) -> dict[str, Any]:
+    """Success counts with Wilson intervals per planner (overall and per mug x task)."""
+    out: dict[str, Any] = {}
+    for name, res in results.items():
+        cells: dict[str, Any] = {}
+        for mug, task in sorted({(t["mug"], t["task"]) for t in trials}):
+            succ = [
+                r["success"]
+                for t, r in zip(trials, res)
+                if r is not None and (t["mug"], t["task"]) == (mug, task)
+            ]
+            k, n = int(np.sum(succ)), len(succ)
+            ci = wilson_interval(k, n)
+            cells[f"{mug}|{task}"] = {"successes": k, "trials": n, "wilson95": ci}
+        succ = [r["success"] for r in res if r is not None]
+        k, n = int(np.sum(succ)), len(succ)
+        out[name] = {
+            "successes": k,
+            "trials": n,
+            "not_run_or_failed": sum(r is None for r in res),
+            "wilson95": wilson_interval(k, n),
+            "cells": cells,
+        }
+    return out
 
 
 if __name__ == "__main__":

@@ -271,7 +271,11 @@ def handle_sigterm() -> Iterator[None]:
 _PR_SET_PDEATHSIG = 1
 
 
-def _die_with_parent(parent_pid: int) -> None:
+def _die_with_parent(
+    parent_pid: int,
+    initializer: Callable[..., None] | None = None,
+    initargs: tuple = (),
+) -> None:
     """Worker initializer: never outlive ``parent_pid``; leave SIGINT to the parent."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
@@ -289,6 +293,8 @@ def _die_with_parent(parent_pid: int) -> None:
                 os._exit(1)
 
     threading.Thread(target=watch, name="parent-watchdog", daemon=True).start()
+    if initializer is not None:
+        initializer(*initargs)
 
 
 class JobOutcome:
@@ -324,6 +330,8 @@ def run_jobs(
     workers: int = 1,
     on_outcome: Callable[[JobOutcome], None] | None = None,
     progress: Callable[[int], Any] | None = None,
+    initializer: Callable[..., None] | None = None,
+    initargs: tuple = (),
     start_method: str = "spawn",
 ) -> list[JobOutcome]:
     """Run ``fn(job)`` for every job; call ``on_outcome`` in the parent as each one finishes.
@@ -332,7 +340,9 @@ def run_jobs(
     becomes that job's :class:`JobOutcome` error; a worker that dies (e.g. killed for memory) is an
     error for the jobs it took down. ``KeyboardInterrupt`` (SIGINT, and SIGTERM within
     :func:`handle_sigterm`) stops the workers and propagates. ``progress(n)`` is called with the
-    number of finished jobs (e.g. a tqdm bar's ``update``). Returns the outcomes in job order.
+    number of finished jobs (e.g. a tqdm bar's ``update``). ``initializer(*initargs)`` runs once
+    per worker before its first job (in this process when running serially). Returns the
+    outcomes in job order.
     """
     jobs = list(jobs)
     outcomes: list[JobOutcome | None] = [None] * len(jobs)
@@ -344,7 +354,11 @@ def run_jobs(
         if progress is not None:
             progress(1)
 
+    if not jobs:
+        return []
     if workers <= 1 or len(jobs) <= 1:
+        if initializer is not None:
+            initializer(*initargs)
         for i, job in enumerate(jobs):
             value, err, tb, sec = _call(fn, job)
             record(JobOutcome(i, job, value, err, tb, sec))
@@ -355,7 +369,7 @@ def run_jobs(
         min(workers, len(jobs)),
         mp_context=ctx,
         initializer=_die_with_parent,
-        initargs=(os.getpid(),),
+        initargs=(os.getpid(), initializer, tuple(initargs)),
     )
     try:
         futures = {pool.submit(_call, fn, job): i for i, job in enumerate(jobs)}

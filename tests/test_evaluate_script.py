@@ -226,3 +226,56 @@ def test_results_file_locks_its_folder_and_drops_a_torn_line(tmp_path: Path) -> 
     assert [json.loads(line).get("a") for line in lines] == [None, 1, 2]
     with pytest.raises(ValueError, match=r"other settings \(x: 1 there, 2 now\)"):
         ResultsFile(tmp_path / "r.jsonl", resume=True, **{**kw, "config": {"x": 2}})
+
+
+# ---------------------------------------------------------------- evaluate_grasp.py trials
+def test_grasp_trials_stream_to_a_results_file_and_resume(tmp_path: Path, monkeypatch) -> None:
+    spec = importlib.util.spec_from_file_location(
+        "evaluate_grasp_under_test", REPO_ROOT / "scripts" / "evaluate_grasp.py"
+    )
+    eg = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(eg)
+    from policies.som import GraspCodebook
+    from tactile_envs._paths import assets_dir
+    from tactile_envs.objects import NOVEL_MUGS
+    from tactile_envs.results import ResultsFile
+    from tactile_envs.sim.grasp import TASK_NAMES, GraspConfig
+
+    fast = GraspConfig(approach_time=0.2, close_time_max=0.8, lift_time=0.3, hold_time=0.3)
+    env_kwargs = {"mugs": "novel", "disturbance_scale": 0.0, "grasp_config": fast}
+    codebook = GraspCodebook.load(assets_dir() / "grasps" / "codebook.npz")
+    planners = {"som": codebook}
+    trials = eg.make_trials(NOVEL_MUGS[:1], TASK_NAMES, 2, seed=3)
+    reference = eg.evaluate(planners, trials, 1, env_kwargs)
+
+    def open_results(resume: bool) -> ResultsFile:
+        return ResultsFile(
+            tmp_path / "results.jsonl", kind=eg.RESULTS_KIND, key_fields=eg.TRIAL_KEY_FIELDS,
+            config={"seed": 3}, resume=resume,
+        )  # fmt: skip
+
+    real = eg._run_trial
+
+    def flaky(job):
+        if job[0] == trials[1]:
+            raise RuntimeError("simulated trial failure")
+        return real(job)
+
+    monkeypatch.setattr(eg, "_run_trial", flaky)
+    with open_results(False) as rf:
+        res = eg.evaluate(planners, trials, 1, env_kwargs, rf)
+    assert res["som"][1] is None and all(r is not None for i, r in enumerate(res["som"]) if i != 1)
+    lines = [json.loads(x) for x in (tmp_path / "results.jsonl").read_text().splitlines()[1:]]
+    assert [r["status"] for r in lines] == ["ok", "error", "ok", "ok"]
+    assert lines[1]["error"] == "RuntimeError: simulated trial failure"
+    # The summary leaves the failed trial out (its mug x task cell counts 1 trial, not 2).
+    assert "/1 " in eg.summary_table(trials, res)
+    monkeypatch.setattr(eg, "_run_trial", real)
+    ran = []
+    monkeypatch.setattr(
+        eg, "_run_keyed_trial", lambda job: ran.append(job) or real((job[0][2], job[1]))
+    )
+    with open_results(True) as rf:
+        res = eg.evaluate(planners, trials, 1, env_kwargs, rf)
+    assert len(ran) == 1  # only the failed trial ran again
+    assert [r["success"] for r in res["som"]] == [r["success"] for r in reference["som"]]
