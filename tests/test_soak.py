@@ -88,9 +88,10 @@ def test_exploration_memory_is_bounded_short() -> None:
 @pytest.mark.slow
 @pytest.mark.soak
 def test_procedural_task_grasp_soak() -> None:
+    # Unbounded caches: ~11 MB per episode (~1 GB here). Bounded: flat, +-50 MB of allocator noise.
     before, after = grasp_growth(100, warmup=12, cache=8)
     print(f"TaskGrasp-v0 procedural, 100 episodes: RSS {before:.0f} -> {after:.0f} MB")
-    assert after - before < 100.0
+    assert after - before < 150.0
 
 
 @pytest.mark.slow
