@@ -218,7 +218,9 @@ def summarise(results: list[dict[str, Any]]) -> dict[str, Any]:
         steps = min(len(rows) for rows in runs)
         entry: dict[str, Any] = {"policy": pol, "object": obj, "noise": noise, "runs": len(runs)}
         for key in (*METRICS, "nu", "alpha"):
-            vals = np.array([[row.get(key, np.nan) for row in rows[:steps]] for rows in runs])
+            vals = np.array(
+                [[row.get(key, np.nan) for row in rows[:steps]] for rows in runs], dtype=float
+            )
             entry[key] = {"mean": np.nanmean(vals, 0).tolist(), "std": np.nanstd(vals, 0).tolist()}
         summary[f"{pol}|{obj}|{noise}"] = entry
     return summary
@@ -248,6 +250,8 @@ def write_outputs(out: Path, results: list[dict[str, Any]]) -> dict[str, Any]:
         w.writeheader()
         for r in results:
             for row in r["rows"]:
+                # Non-finite metrics are null in the results file (strict JSON): "nan" here.
+                row = {k: ("nan" if v is None else v) for k, v in row.items()}
                 w.writerow(
                     {
                         "policy": r["policy"],
@@ -288,7 +292,7 @@ def plot_all(out: Path, results: list[dict[str, Any]], summary: dict[str, Any]) 
             n = min(len(c) for v in curves.values() for c in v)
             plot_error_curves(
                 out / f"{tag}_{key}.png",
-                {k: np.array([c[:n] for c in v]) for k, v in curves.items()},
+                {k: np.array([c[:n] for c in v], dtype=float) for k, v in curves.items()},
                 ylabel=key,
                 title=tag,
             )
@@ -430,12 +434,10 @@ def main(argv: list[str] | None = None) -> int:
         wanted = {job_key(j) for j in jobs}
         failed = [r for r in results_file.failed() if record_key(r) in wanted]
         results = _ordered(results_file.records, jobs)
-        if results:
-            summary = write_outputs(out, results)
-            if not args.no_plots and not interrupted:
-                plot_all(out, results, summary)
-        else:
-            summary = {}
+        # Always rewritten (even when empty or interrupted), so they agree with the results file.
+        summary = write_outputs(out, results)
+        if not args.no_plots:
+            plot_all(out, results, summary)
     n_ok = sum(record_key(r) in wanted for r in results)
     if interrupted:
         print(
