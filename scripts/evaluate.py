@@ -15,7 +15,7 @@ fails is recorded with its error and the others go on; the exit status is then 1
 are listed at the end (``--resume`` retries them).
 
     python scripts/evaluate.py --objects duck teapot --policies multi_fidelity random --seeds 5
-    python scripts/evaluate.py --objects meshes/bunny.obj --up-axis y --workers 2
+    python scripts/evaluate.py --objects path/to/bunny.obj --up-axis y --workers 2
     python scripts/evaluate.py --objects duck teapot --seeds 5 --resume   # after an interruption
 """
 
@@ -50,7 +50,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         "--up-axis",
         choices=("x", "y", "z"),
         default=None,
-        help="up axis of mesh files (the shared meshes are y-up)",
+        help="up axis of mesh files (scanned meshes such as the Stanford bunny are often y-up)",
     )
     p.add_argument("--seeds", type=int, default=3, help="seeds 0..N-1")
     p.add_argument("--noise", nargs="+", type=float, default=[0.0], help="contact noise std (m)")
@@ -194,7 +194,7 @@ def run_one(job: tuple[str, str, int, float, dict[str, Any], bool]) -> dict[str,
                 "surface": est.surface_points.tolist(),
                 "faces": est.surface.faces.tolist(),
                 "touches": est.touches.tolist(),
-                "reference": base.reference_points[::4].tolist(),
+                "reference": base.task.reference.points[::4].tolist(),
             }
     finally:
         env.close()

@@ -18,22 +18,20 @@ from dataclasses import dataclass, field, replace
 from typing import Literal
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 from .gpis import (
     EstimatedSurface,
     GPISPosterior,
+    ReferenceSurface,
     Region,
     SquaredExponentialKernel,
-    bounding_box_diagonal,
     estimate_surface,
-    featured_mask,
     mi_denominators,
     multi_fidelity_weight,
     shape_metrics,
     surface_variation,
-    voxel_iou,
 )
+from .sampling import farthest_point_sampling
 
 __all__ = ["EstimatorConfig", "ReferenceSurface", "ShapeEstimator", "farthest_point_sampling"]
 
@@ -51,7 +49,7 @@ class EstimatorConfig:
         SE kernel of Eq. (3.4) in normalised units; ``noise_var`` is sigma_eps^2.
     prior_mean:
         ``0.0`` (the thesis's zero mean with Williams-Fitzgibbon anchors) or ``"sphere"`` (a sphere
-        fitted to the touches; removes most spurious far level-set pieces, see DESIGN.md).
+        fitted to the touches; removes most spurious far level-set pieces).
     surface_keep:
         Which level-set components form the estimated surface: ``"supported"`` (default) keeps the
         inside regions that hold the interior anchor or lie within 2 voxels of a touch, dropping
@@ -83,95 +81,6 @@ class EstimatorConfig:
     def replace(self, **changes: object) -> EstimatorConfig:
         """A copy with some fields changed (unknown names raise ``TypeError``)."""
         return replace(self, **changes)
-
-
-def farthest_point_sampling(points: np.ndarray, k: int, *, start: int = 0) -> np.ndarray:
-    """Indices of ``k`` points chosen greedily, each farthest from those already chosen.
-
-    Deterministic given ``start``; returns all indices (in FPS order) when ``k >= len(points)``.
-    Cost O(k n) with one vectorised distance update per pick.
-    """
-    pts = np.asarray(points, dtype=np.float64)
-    n = len(pts)
-    if n == 0:
-        return np.zeros(0, dtype=np.int64)
-    k = min(int(k), n)
-    chosen = np.empty(k, dtype=np.int64)
-    chosen[0] = int(start) % n
-    # ||x - c||^2 = ||x||^2 - 2 x.c + ||c||^2: one mat-vec per pick instead of an (n, 3) temporary.
-    sq = np.einsum("ij,ij->i", pts, pts)
-    dist = sq - 2.0 * (pts @ pts[chosen[0]]) + sq[chosen[0]]
-    new = np.empty(n)
-    for i in range(1, k):
-        c = int(np.argmax(dist))
-        chosen[i] = c
-        np.matmul(pts, pts[c], out=new)
-        new *= -2.0
-        new += sq
-        new += sq[c]
-        np.minimum(dist, new, out=dist)
-    return chosen
-
-
-class ReferenceSurface:
-    """Ground-truth surface points with everything the metrics need precomputed.
-
-    Gives the same values as :func:`tactile_envs.gpis.shape_metrics` (Hausdorff Eq. 3.35, Chamfer,
-    directed featured-area Hausdorff over the top ``featured_share`` of points by surface variation
-    Eq. 3.18, F-score at 2% of the bounding-box diagonal, IoU), but keeps the reference KD-tree and
-    the featured mask, and computes the two directed nearest-distance arrays once per call: an env
-    evaluates the estimate after every touch.
-    """
-
-    def __init__(
-        self,
-        points: np.ndarray,
-        *,
-        k: int = 16,
-        featured_share: float = 0.2,
-        fscore_threshold: float | None = None,
-    ) -> None:
-        pts = np.asarray(points, dtype=np.float64)
-        if pts.ndim != 2 or pts.shape[1] != 3 or len(pts) < k + 1 or not np.all(np.isfinite(pts)):
-            raise ValueError(
-                f"reference points must be a finite (N, 3) array with N > {k}, got shape "
-                f"{pts.shape}"
-            )
-        self.points = pts
-        self.tree = cKDTree(pts)
-        self.gamma = np.asarray(surface_variation(pts, k))
-        self.featured = featured_mask(pts, share=featured_share, gamma=self.gamma)
-        self.featured_share = float(featured_share)
-        self.diagonal = bounding_box_diagonal(pts)
-        self.threshold = 0.02 * self.diagonal if fscore_threshold is None else fscore_threshold
-
-    def metrics(
-        self, estimate: np.ndarray, occupancy: tuple[np.ndarray, np.ndarray] | None = None
-    ) -> dict[str, float]:
-        """Metrics of ``estimate`` (M, 3) points; ``occupancy = (true_mask, posterior_mean)``."""
-        est = np.asarray(estimate, dtype=np.float64).reshape(-1, 3)
-        diag, t = self.diagonal, self.threshold
-        out: dict[str, float] = {"bbox_diagonal": diag, "n_estimate": float(len(est))}
-        if len(est) == 0:
-            inf = float("inf")
-            out.update(hausdorff=inf, chamfer=inf, featured_hausdorff=inf)
-            out.update(fscore=0.0, precision=0.0, recall=0.0)
-        else:
-            d_ref, _ = cKDTree(est).query(self.points, k=1)  # reference -> estimate
-            d_est, _ = self.tree.query(est, k=1)  # estimate -> reference
-            out["hausdorff"] = float(max(d_ref.max(), d_est.max()))
-            out["chamfer"] = 0.5 * (float(d_ref.mean()) + float(d_est.mean()))
-            out["featured_hausdorff"] = float(d_ref[self.featured].max())
-            precision = float(np.mean(d_est <= t))
-            recall = float(np.mean(d_ref <= t))
-            f = 0.0 if precision + recall == 0 else 2 * precision * recall / (precision + recall)
-            out.update(fscore=f, precision=precision, recall=recall)
-        for key in ("hausdorff", "chamfer", "featured_hausdorff"):
-            out[f"{key}_norm"] = out[key] / diag
-        out.update(fscore_threshold=t, fscore_threshold_norm=t / diag)
-        if occupancy is not None:
-            out["iou"] = voxel_iou(occupancy[0], occupancy[1])
-        return out
 
 
 @dataclass
@@ -268,6 +177,15 @@ class ShapeEstimator:
         """Number of surface contacts conditioned on."""
         return len(self._touches)
 
+    @property
+    def grid_shape(self) -> tuple[int, int, int]:
+        """Shape ``(R, R, R)`` of the posterior grids."""
+        return tuple(self.posterior.grid.shape)
+
+    def grid_points(self) -> np.ndarray:
+        """World coordinates of the posterior grid points, shape (R^3, 3) in grid order."""
+        return self.region.to_world(self.posterior.grid.points)
+
     def mean_grid(self) -> np.ndarray:
         """Posterior mean ``mu`` of Eq. (3.7) on the R^3 grid (a fresh array)."""
         return self.posterior.mean_grid()
@@ -306,19 +224,25 @@ class ShapeEstimator:
         return multi_fidelity_weight(self.mean_variance(), self.kernel.sigma_0)
 
     # ------------------------------------------------------------------ candidates
-    def candidate_indices(self, k: int) -> np.ndarray:
+    def candidate_indices(self, k: int, *, pool: np.ndarray | None = None) -> np.ndarray:
         """Indices into :attr:`surface_points` of ``k`` candidates by farthest-point sampling.
 
         FPS spreads candidates evenly over the estimated surface and is deterministic: it starts
-        from the surface point of highest posterior variance.
+        from the surface point of highest posterior variance. ``pool`` (indices) restricts the
+        choice to those surface points.
         """
         surf = self.surface
         if surf.is_empty:
             return np.zeros(0, dtype=np.int64)
-        if "start" not in self._cache.extra:
+        if "vertex_variance" not in self._cache.extra:
             _, var = self.posterior.predict(surf.vertices)
-            self._cache.extra["start"] = int(np.argmax(var))
-        return farthest_point_sampling(surf.vertices, k, start=self._cache.extra["start"])
+            self._cache.extra["vertex_variance"] = var
+        var = self._cache.extra["vertex_variance"]
+        if pool is None:
+            return farthest_point_sampling(surf.vertices, k, start=int(np.argmax(var)))
+        pool = np.asarray(pool, dtype=np.int64)
+        start = int(np.argmax(var[pool]))
+        return pool[farthest_point_sampling(surf.vertices[pool], k, start=start)]
 
     def candidate_features(
         self, points: np.ndarray, *, normalised: bool = False
@@ -327,8 +251,8 @@ class ShapeEstimator:
 
         ``points`` are candidate touch points (normally on the estimated surface). The MI
         denominator conditions each candidate on the *other* candidates only, with their prior
-        covariance (DESIGN.md's reading of Eq. 3.14). gamma uses the ``k`` nearest estimated-surface
-        points around each candidate.
+        covariance (the reading of Eq. 3.14 that makes the thesis's results possible). gamma uses
+        the ``k`` nearest estimated-surface points around each candidate.
         """
         pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
         u = pts if normalised else self.region.to_normalised(pts)

@@ -4,25 +4,23 @@ from __future__ import annotations
 
 import os
 from collections.abc import Sequence
-from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
 
-from tactile_envs.io import atomic_write
+from tactile_envs.io import atomic_savefig
 
 if TYPE_CHECKING:
     from tactile_envs.estimation import ShapeEstimator
+    from tactile_envs.exploration import ExplorationTask
 
-__all__ = ["atomic_savefig", "plot_error_curves", "plot_estimate", "save_reconstruction_png"]
-
-
-def atomic_savefig(fig, path: str | os.PathLike, **kwargs) -> str:
-    """``fig.savefig`` through :func:`tactile_envs.io.atomic_write` (never a half-written PNG)."""
-    fmt = kwargs.pop("format", None) or (Path(path).suffix.lstrip(".") or "png")
-    with atomic_write(path, "wb") as fh:
-        fig.savefig(fh, format=fmt, **kwargs)
-    return str(path)
+__all__ = [
+    "atomic_savefig",
+    "plot_error_curves",
+    "plot_estimate",
+    "save_episode_png",
+    "save_reconstruction_png",
+]
 
 
 def _equal_axes(ax, pts: np.ndarray) -> None:
@@ -104,6 +102,19 @@ def save_reconstruction_png(
         return atomic_savefig(fig, path, dpi=dpi)
     finally:
         plt.close(fig)
+
+
+def save_episode_png(
+    path: str | os.PathLike, task: ExplorationTask, *, policy: str | None = None
+) -> str:
+    """:func:`save_reconstruction_png` of an exploration episode, its counts in the title."""
+    est = task.estimator
+    who = f" ({policy})" if policy else ""
+    title = (
+        f"{task.obj.name}{who}: {est.n_touches} contacts ({task.initial_contacts} initial, then "
+        f"{task.touches_taken} touches); Hausdorff {task.metrics['hausdorff_norm']:.3f} (norm.)"
+    )
+    return save_reconstruction_png(path, est, task.reference.points, title=title)
 
 
 def plot_error_curves(

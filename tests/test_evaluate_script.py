@@ -235,16 +235,18 @@ def test_grasp_trials_stream_to_a_results_file_and_resume(tmp_path: Path, monkey
     )
     eg = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(eg)
+    from policies.grasping import CodebookPlanner
     from policies.som import GraspCodebook
     from tactile_envs._paths import assets_dir
+    from tactile_envs.grasp_records import TASK_NAMES
     from tactile_envs.objects import NOVEL_MUGS
     from tactile_envs.results import ResultsFile
-    from tactile_envs.sim.grasp import TASK_NAMES, GraspConfig
+    from tactile_envs.sim.grasp import GraspConfig
 
     fast = GraspConfig(approach_time=0.2, close_time_max=0.8, lift_time=0.3, hold_time=0.3)
     env_kwargs = {"mugs": "novel", "disturbance_scale": 0.0, "grasp_config": fast}
     codebook = GraspCodebook.load(assets_dir() / "grasps" / "codebook.npz")
-    planners = {"som": codebook}
+    planners = {"som": CodebookPlanner(codebook, "som")}
     trials = eg.make_trials(NOVEL_MUGS[:1], TASK_NAMES, 2, seed=3)
     reference = eg.evaluate(planners, trials, 1, env_kwargs)
 

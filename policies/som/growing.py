@@ -17,8 +17,8 @@ Proposed rule (Table 4.2), with ``d_i = ||psi_i - omega_{beta_i}||^2`` and ``J_j
     and redundant: each of its members is within ``iota_high`` of another neuron, so removing it
     cannot create a new insertion. Growing then terminates with every ``d_i <= iota_high``
     (tests/test_som_growing.py checks it).
-  * ``"tight"``: remove a neuron whose cluster is empty or has ``J_j < iota_low`` (DESIGN.md's
-    reading); it can oscillate (removal, then re-insertion) and stops at ``max_iter``.
+  * ``"tight"``: remove a neuron whose cluster is empty or has ``J_j < iota_low``; it can
+    oscillate (removal, then re-insertion) and stops at ``max_iter``.
   * ``"as_written"``: Table 4.2 literally.
   * ``"none"``: insert only.
 
@@ -49,13 +49,11 @@ from __future__ import annotations
 
 import numpy as np
 from scipy.spatial.distance import cdist
+from sklearn.base import BaseEstimator
 
-from ._validation import (
-    check_choice,
-    check_data,
-    check_positive_float,
-    check_positive_int,
-)
+from tactile_envs.validation import check_choice, check_data, positive_float, positive_int
+
+from ._params import store_params
 from .initialization import INIT_METHODS, initial_neurons
 from .som import (
     NeuronMapMixin,
@@ -70,14 +68,9 @@ INSERT_RULES: tuple[str, ...] = ("one", "all")
 THRESHOLD_METRICS: tuple[str, ...] = ("euclidean", "squared")
 
 
-class _GrowingBase(NeuronMapMixin):
-    """Shared outer loop and scikit-learn plumbing of the two growing SOMs."""
-
-    _param_names: tuple[str, ...] = ()
-
-    def get_params(self, deep: bool = True) -> dict[str, object]:
-        """Constructor parameters, as scikit-learn's ``BaseEstimator.get_params``."""
-        return {n: getattr(self, n) for n in self._param_names}
+class _GrowingBase(NeuronMapMixin, BaseEstimator):
+    """Shared outer loop of the two growing SOMs (scikit-learn estimators: the constructor only
+    stores the hyperparameters, ``fit`` sets the trailing-underscore attributes)."""
 
     def _refine(self, X: np.ndarray, w: np.ndarray, sigma0: float, n_batch: int) -> np.ndarray:
         for t in range(1, n_batch + 1):
@@ -85,7 +78,7 @@ class _GrowingBase(NeuronMapMixin):
         return w
 
     def _start(self, X: np.ndarray) -> np.ndarray:
-        k0 = check_positive_int(self.n_initial, "n_initial")
+        k0 = positive_int(self.n_initial, "n_initial")
         if isinstance(self.init, str):
             check_choice(self.init, "init", INIT_METHODS)
             if k0 > X.shape[0]:
@@ -152,21 +145,6 @@ class AutoGrowingSOM(_GrowingBase):
     ``max_distance_history_`` (after each iteration's refinement, before its insert/remove).
     """
 
-    _param_names = (
-        "iota_low",
-        "iota_high",
-        "max_iter",
-        "n_batch_iter",
-        "sigma_h0",
-        "n_initial",
-        "init",
-        "sigma_k",
-        "removal",
-        "insert",
-        "threshold_metric",
-        "random_state",
-    )
-
     def __init__(
         self,
         iota_low: float = 0.2,
@@ -183,26 +161,15 @@ class AutoGrowingSOM(_GrowingBase):
         threshold_metric: str = "euclidean",
         random_state: int | np.random.Generator | None = None,
     ) -> None:
-        self.iota_low = iota_low
-        self.iota_high = iota_high
-        self.max_iter = max_iter
-        self.n_batch_iter = n_batch_iter
-        self.sigma_h0 = sigma_h0
-        self.n_initial = n_initial
-        self.init = init
-        self.sigma_k = sigma_k
-        self.removal = removal
-        self.insert = insert
-        self.threshold_metric = threshold_metric
-        self.random_state = random_state
+        store_params(self, locals())
 
     def fit(self, X: object, y: object = None) -> AutoGrowingSOM:
         """Grow from ``n_initial`` neurons until Table 4.2 neither inserts nor removes."""
         X = check_data(X)
-        lo = check_positive_float(self.iota_low, "iota_low", allow_zero=True)
-        hi = check_positive_float(self.iota_high, "iota_high")
-        max_iter = check_positive_int(self.max_iter, "max_iter")
-        n_batch = check_positive_int(self.n_batch_iter, "n_batch_iter")
+        lo = positive_float(self.iota_low, "iota_low", allow_zero=True)
+        hi = positive_float(self.iota_high, "iota_high")
+        max_iter = positive_int(self.max_iter, "max_iter")
+        n_batch = positive_int(self.n_batch_iter, "n_batch_iter")
         removal = check_choice(self.removal, "removal", REMOVAL_RULES)
         insert = check_choice(self.insert, "insert", INSERT_RULES)
         metric = check_choice(self.threshold_metric, "threshold_metric", THRESHOLD_METRICS)
@@ -210,7 +177,7 @@ class AutoGrowingSOM(_GrowingBase):
         sigma0 = (
             np.sqrt(hi) / 4.0
             if self.sigma_h0 is None
-            else check_positive_float(self.sigma_h0, "sigma_h0")
+            else positive_float(self.sigma_h0, "sigma_h0")
         )
         w = self._start(X)
         hist: dict[str, list[float]] = {"n": [], "J": [], "max": []}
@@ -294,17 +261,6 @@ class DensityGrowingSOM(_GrowingBase):
     iterations (it has no accuracy target). Parameters and attributes as :class:`AutoGrowingSOM`.
     """
 
-    _param_names = (
-        "max_iter",
-        "n_batch_iter",
-        "sigma_h0",
-        "removal_fraction",
-        "n_initial",
-        "init",
-        "sigma_k",
-        "random_state",
-    )
-
     def __init__(
         self,
         max_iter: int = 50,
@@ -317,22 +273,15 @@ class DensityGrowingSOM(_GrowingBase):
         sigma_k: float = 1.0,
         random_state: int | np.random.Generator | None = None,
     ) -> None:
-        self.max_iter = max_iter
-        self.n_batch_iter = n_batch_iter
-        self.sigma_h0 = sigma_h0
-        self.removal_fraction = removal_fraction
-        self.n_initial = n_initial
-        self.init = init
-        self.sigma_k = sigma_k
-        self.random_state = random_state
+        store_params(self, locals())
 
     def fit(self, X: object, y: object = None) -> DensityGrowingSOM:
         """Grow for ``max_iter`` iterations by the density rule."""
         X = check_data(X)
-        max_iter = check_positive_int(self.max_iter, "max_iter")
-        n_batch = check_positive_int(self.n_batch_iter, "n_batch_iter")
-        sigma0 = check_positive_float(self.sigma_h0, "sigma_h0")
-        frac = check_positive_float(self.removal_fraction, "removal_fraction", allow_zero=True)
+        max_iter = positive_int(self.max_iter, "max_iter")
+        n_batch = positive_int(self.n_batch_iter, "n_batch_iter")
+        sigma0 = positive_float(self.sigma_h0, "sigma_h0")
+        frac = positive_float(self.removal_fraction, "removal_fraction", allow_zero=True)
         w = self._start(X)
         hist: dict[str, list[float]] = {"n": [], "J": [], "max": []}
         n_ins = n_rem = 0

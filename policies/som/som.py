@@ -23,13 +23,11 @@ from __future__ import annotations
 
 import numpy as np
 from scipy.spatial.distance import cdist
+from sklearn.base import BaseEstimator
 
-from ._validation import (
-    check_choice,
-    check_data,
-    check_positive_float,
-    check_positive_int,
-)
+from tactile_envs.validation import check_choice, check_data, positive_float, positive_int
+
+from ._params import store_params
 from .initialization import INIT_METHODS, initial_neurons
 
 NEIGHBOURHOODS: tuple[str, ...] = ("weights", "lattice")
@@ -135,8 +133,12 @@ class NeuronMapMixin:
         return -float(d2.sum())
 
 
-class BatchSOM(NeuronMapMixin):
-    """Batch-learning SOM of thesis Section 4.3 (Eq. 4.1-4.4), scikit-learn style.
+class BatchSOM(NeuronMapMixin, BaseEstimator):
+    """Batch-learning SOM of thesis Section 4.3 (Eq. 4.1-4.4), a scikit-learn estimator.
+
+    The constructor only stores the hyperparameters (``get_params`` / ``set_params`` /
+    ``sklearn.base.clone`` come from ``BaseEstimator``); ``fit`` sets the trailing-underscore
+    attributes.
 
     Parameters
     ----------
@@ -193,23 +195,7 @@ class BatchSOM(NeuronMapMixin):
         tol: float = 1e-10,
         random_state: int | np.random.Generator | None = None,
     ) -> None:
-        self.n_neurons = n_neurons
-        self.sigma_h0 = sigma_h0
-        self.max_iter = max_iter
-        self.neighbourhood = neighbourhood
-        self.lattice_shape = lattice_shape
-        self.init = init
-        self.sigma_k = sigma_k
-        self.tol = tol
-        self.random_state = random_state
-
-    # -- scikit-learn API ------------------------------------------------------------------
-    def get_params(self, deep: bool = True) -> dict[str, object]:
-        """Constructor parameters, as scikit-learn's ``BaseEstimator.get_params``."""
-        names = (
-            "n_neurons sigma_h0 max_iter neighbourhood lattice_shape init sigma_k tol random_state"
-        )
-        return {n: getattr(self, n) for n in names.split()}
+        store_params(self, locals())
 
     def _initial_weights(self, X: np.ndarray, k: int) -> np.ndarray:
         if isinstance(self.init, str):
@@ -229,7 +215,7 @@ class BatchSOM(NeuronMapMixin):
 
     def _resolve_sigma(self, X: np.ndarray) -> float:
         if self.sigma_h0 is not None:
-            return check_positive_float(self.sigma_h0, "sigma_h0")
+            return positive_float(self.sigma_h0, "sigma_h0")
         if self.neighbourhood == "lattice":
             return 1.0
         spread = float(np.sqrt(np.sum(np.var(X, axis=0))))
@@ -238,12 +224,12 @@ class BatchSOM(NeuronMapMixin):
     def fit(self, X: object, y: object = None) -> BatchSOM:
         """Initialise the neurons and run up to ``max_iter`` batch iterations (Eq. 4.1-4.4)."""
         X = check_data(X)
-        k = check_positive_int(self.n_neurons, "n_neurons")
+        k = positive_int(self.n_neurons, "n_neurons")
         if k > X.shape[0] and isinstance(self.init, str):
             raise ValueError(f"n_neurons={k} exceeds the number of samples ({X.shape[0]})")
-        t_max = check_positive_int(self.max_iter, "max_iter")
+        t_max = positive_int(self.max_iter, "max_iter")
         check_choice(self.neighbourhood, "neighbourhood", NEIGHBOURHOODS)
-        tol = check_positive_float(self.tol, "tol", allow_zero=True)
+        tol = positive_float(self.tol, "tol", allow_zero=True)
         positions = (
             lattice_positions(k, self.lattice_shape) if self.neighbourhood == "lattice" else None
         )

@@ -8,11 +8,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._validation import check_positive_float, check_positive_int
+from tactile_envs.rotations import yaw_pitch_to_quat
+from tactile_envs.validation import positive_float, positive_int
+
 from .records import GraspDataset, pack_grasp_record
 
 #: Training mugs of Table 4.5: name -> main-body (length, width, height) in metres.
-TRAINING_MUGS: dict[str, tuple[float, float, float]] = {
+TRAINING_MUG_DIMENSIONS: dict[str, tuple[float, float, float]] = {
     "thermos": (0.080, 0.079, 0.116),
     "blue": (0.086, 0.087, 0.101),
     "black": (0.082, 0.082, 0.096),
@@ -23,7 +25,7 @@ TRAINING_MUGS: dict[str, tuple[float, float, float]] = {
     "pluto": (0.114, 0.113, 0.094),
 }
 #: Novel mugs of Table 4.7.
-NOVEL_MUGS: dict[str, tuple[float, float, float]] = {
+NOVEL_MUG_DIMENSIONS: dict[str, tuple[float, float, float]] = {
     "sushi": (0.080, 0.080, 0.089),
     "piglet": (0.091, 0.091, 0.151),
     "stormtrooper": (0.101, 0.092, 0.094),
@@ -84,9 +86,9 @@ def concentric_circles(
     ``spacing = 0.45`` is the one value we calibrated: with it the proposed growing (thresholds
     0.2 / 0.3) converges to about the thesis's 126 centroids. Everything else is then a prediction.
     """
-    n_circles = check_positive_int(n_circles, "n_circles")
-    n_per_circle = check_positive_int(n_per_circle, "n_per_circle")
-    spacing = check_positive_float(spacing, "spacing")
+    n_circles = positive_int(n_circles, "n_circles")
+    n_per_circle = positive_int(n_per_circle, "n_per_circle")
+    spacing = positive_float(spacing, "spacing")
     r = np.repeat(np.arange(1, n_circles + 1) * spacing, n_per_circle)
     theta = rng.uniform(0.0, 2.0 * np.pi, size=r.size)
     return np.column_stack([r * np.cos(theta), r * np.sin(theta)])
@@ -104,9 +106,9 @@ def flower(
     ``R = 1.5`` is our choice, calibrated so that the proposed growing (0.1 / 0.2) ends near the
     thesis's 51 centroids.
     """
-    n = check_positive_int(n, "n")
-    radius = check_positive_float(radius, "radius")
-    petals = check_positive_int(petals, "petals")
+    n = positive_int(n, "n")
+    radius = positive_float(radius, "radius")
+    petals = positive_int(petals, "petals")
     out: list[np.ndarray] = []
     total = 0
     while total < n:
@@ -117,22 +119,6 @@ def flower(
         out.append(keep)
         total += keep.shape[0]
     return np.vstack(out)[:n]
-
-
-def _yaw_pitch_quaternion(yaw: float, pitch: float) -> np.ndarray:
-    """(w, x, y, z) of a rotation ``Rz(yaw) Ry(pitch)``."""
-    qz = np.array([np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2)])
-    qy = np.array([np.cos(pitch / 2), 0.0, np.sin(pitch / 2), 0.0])
-    w1, x1, y1, z1 = qz
-    w2, x2, y2, z2 = qy
-    return np.array(
-        [
-            w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2,
-            w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
-            w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
-            w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2,
-        ]
-    )
 
 
 def synthetic_grasp_dataset(
@@ -152,8 +138,8 @@ def synthetic_grasp_dataset(
     dims, so the grasp for the nearest dims is the right answer; ``noise`` is the relative jitter.
     Not physically validated: the MuJoCo demonstrator replaces it.
     """
-    n = check_positive_int(n_per_object_task, "n_per_object_task")
-    mugs = TRAINING_MUGS if mugs is None else mugs
+    n = positive_int(n_per_object_task, "n_per_object_task")
+    mugs = TRAINING_MUG_DIMENSIONS if mugs is None else mugs
     recs: list[np.ndarray] = []
     names: list[str] = []
     for name, dims in mugs.items():
@@ -168,14 +154,14 @@ def synthetic_grasp_dataset(
                     joints = np.array([0.6, 0.3, 0.3, 0.3]) * jit[:4]
                     vel = np.array([1.0, 1.0, 0.9]) * jit[4:7]
                     pos = np.array([0.0, 0.0, 0.5 * H + 0.03]) * jit[7:10]
-                    quat = _yaw_pitch_quaternion(yaw, np.pi)
+                    quat = yaw_pitch_to_quat(yaw, np.pi)
                     gauge = np.array([0.2, 0.2, 0.25]) * (width / 0.09) * jit[14:17]
                 else:
                     joints = np.array([0.0, 0.1, 0.1, 0.1]) * jit[:4]
                     vel = np.array([1.0, 1.0, 0.85]) * jit[4:7]
                     z = 0.5 * H - 0.06 if H > 0.12 else 0.0
                     pos = np.r_[-(0.5 * width + 0.03) * approach[:2], z] * jit[7:10]
-                    quat = _yaw_pitch_quaternion(yaw, 0.5 * np.pi)
+                    quat = yaw_pitch_to_quat(yaw, 0.5 * np.pi)
                     gauge = np.array([0.3, 0.3, 0.35]) * (width / 0.09) * jit[14:17]
                 quat = quat + noise * rng.standard_normal(4)
                 recs.append(
