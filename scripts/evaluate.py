@@ -226,7 +226,19 @@ def summarise(results: list[dict[str, Any]]) -> dict[str, Any]:
     return summary
 
 
-def write_outputs(out: Path, results: list[dict[str, Any]]) -> dict[str, Any]:
+def clear_outputs(out: Path) -> None:
+    """Remove the derived outputs of an earlier build (PNGs, ``runs.csv``, ``summary.json``).
+
+    The outputs are a set rebuilt from the results file: figures first, then ``runs.csv``, then
+    ``summary.json`` last. A kill while they are rebuilt therefore leaves some new files and no
+    summary, never new data beside old figures; ``summary.json`` present means the set is whole.
+    """
+    for path in (*out.glob("*.png"), out / "runs.csv", out / "summary.json"):
+        path.unlink(missing_ok=True)
+
+
+def write_outputs(out: Path, results: list[dict[str, Any]], summary: dict[str, Any]) -> None:
+    """``runs.csv`` then ``summary.json`` (written last: it marks the output set complete)."""
     keys = [
         "policy",
         "object",
@@ -266,9 +278,7 @@ def write_outputs(out: Path, results: list[dict[str, Any]]) -> dict[str, Any]:
 
     with atomic_write(out / "runs.csv", "w", newline="") as f:
         write_csv(f)
-    summary = summarise(results)
     atomic_write_json(out / "summary.json", summary, indent=1)
-    return summary
 
 
 def plot_all(out: Path, results: list[dict[str, Any]], summary: dict[str, Any]) -> None:
@@ -434,10 +444,13 @@ def main(argv: list[str] | None = None) -> int:
         wanted = {job_key(j) for j in jobs}
         failed = [r for r in results_file.failed() if record_key(r) in wanted]
         results = _ordered(results_file.records, jobs)
-        # Always rewritten (even when empty or interrupted), so they agree with the results file.
-        summary = write_outputs(out, results)
+        # Always rebuilt as a set (even when empty or interrupted), so it agrees with the results
+        # file; see clear_outputs for the order.
+        summary = summarise(results)
+        clear_outputs(out)
         if not args.no_plots:
             plot_all(out, results, summary)
+        write_outputs(out, results, summary)
     n_ok = sum(record_key(r) in wanted for r in results)
     if interrupted:
         print(

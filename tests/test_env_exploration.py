@@ -252,3 +252,58 @@ def test_target_on_the_far_face_of_the_region_still_gets_a_line() -> None:
     res = env.simulate_touch(task.line(target, np.array([-1.0, 0.0, 0.0])))
     assert res.status == "contact"
     assert res.point[0] == pytest.approx(hi[0], abs=2e-3)
+
+
+def test_bad_point_actions_are_refused_not_reshaped() -> None:
+    env = make(action_type="point")
+    env.reset(seed=0)
+    for bad in (
+        np.zeros((3, 1)),
+        np.zeros((1, 3)),
+        np.array(["0.1", "0.2", "0.3"]),
+        np.array([0.1 + 1j, 0.0, 0.0]),
+        [0.1, 0.2],
+    ):
+        with pytest.raises(ValueError, match="point action"):
+            env.step(bad)
+
+
+def test_step_after_termination_raises() -> None:
+    env = make(touch_budget=2)
+    env.reset(seed=0)
+    env.step(0)
+    _, _, term, _, info = env.step(1)
+    assert term and info["touches_taken"] == 2
+    with pytest.raises(RuntimeError, match="terminated"):
+        env.step(2)
+    env.reset(seed=1)  # a new episode steps again
+    env.step(0)
+
+
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        ({"object_size": 150.0}, "object_size must be between"),
+        ({"object_size": 0.00015}, "object_size must be between"),
+        ({"R": 1000}, r"R=1000 needs about .* GiB .*limit is 8 GiB"),
+        ({"exclusion_radius": -1.0}, "exclusion_radius"),
+    ],
+)
+def test_bad_constructor_arguments_name_the_value(kwargs, match) -> None:
+    with pytest.raises(ValueError, match=match):
+        TactileExplorationEnv(**{**SMALL, **kwargs})
+
+
+@pytest.mark.parametrize(
+    "options, match",
+    [
+        ({"position_offset": [5.0, 0.0]}, r"within \+-0.1 m"),
+        ({"position_offset": [0.0]}, "2 numbers"),
+        ({"yaw": float("nan")}, "yaw must be finite"),
+        ({"colour": "red"}, "unknown reset option"),
+    ],
+)
+def test_bad_reset_options_name_the_value(options, match) -> None:
+    env = TactileExplorationEnv(**SMALL)
+    with pytest.raises(ValueError, match=match):
+        env.reset(seed=0, options=options)

@@ -101,6 +101,27 @@ def test_resume_after_a_partial_results_file_gives_the_same_rows(evaluate, tmp_p
     assert len(_records(part / "results.jsonl")) == 4
 
 
+def test_a_kill_while_plotting_never_leaves_new_data_beside_old_figures(
+    evaluate, tmp_path: Path, monkeypatch
+) -> None:
+    out = tmp_path / "out"
+    args = [a for a in _args(out) if a != "--no-plots"]
+    assert evaluate.main(args) == 0
+    assert (out / "summary.json").is_file() and list(out.glob("*.png"))
+
+    def killed(*_a, **_k):
+        raise KeyboardInterrupt  # a kill in the middle of the rebuilt figures
+
+    monkeypatch.setattr(evaluate, "plot_all", killed)
+    with pytest.raises(KeyboardInterrupt):
+        evaluate.main([*args, "--resume"])
+    # The old set is gone and the new one is incomplete: no summary, no stale figure.
+    assert not (out / "summary.json").exists() and not list(out.glob("*.png"))
+    monkeypatch.undo()
+    assert evaluate.main([*args, "--resume"]) == 0
+    assert (out / "summary.json").is_file() and list(out.glob("*.png"))
+
+
 def test_resume_refuses_other_settings(evaluate, tmp_path: Path, capsys) -> None:
     out = tmp_path / "out"
     assert evaluate.main(_args(out, "--seeds", "1")) == 0
