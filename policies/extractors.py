@@ -412,7 +412,8 @@ class CandidateDQNPolicy(DQNPolicy):
         return CandidateQNetwork(**net_args).to(self.device)
 
 
-#: Policy names accepted in ``scripts/train.py`` configs (besides SB3's own strings).
+#: The policy classes by name (hyperparameter files name them by module path:
+#: ``policy: policies.extractors.CandidateActorCriticPolicy``).
 POLICY_CLASSES: dict[str, Any] = {
     "CandidateActorCriticPolicy": CandidateActorCriticPolicy,
     "MaskableCandidateActorCriticPolicy": MaskableCandidateActorCriticPolicy,

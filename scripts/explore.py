@@ -2,8 +2,10 @@
 
 By default the built-in rubber-duck-like object is explored for 50 touches by the multi-fidelity
 sampler (thesis Table 3.2), the mutual-information-only sampler (Table 3.1) and random touches, on
-the same object, seed and noise; the script prints the Hausdorff, featured-area Hausdorff and
-Chamfer distances after 10/20/50 touches and writes PNGs (reconstructions and error curves).
+the same object, seed and noise; the script shows a progress bar per policy, prints the Hausdorff,
+featured-area Hausdorff and Chamfer distances after 10/20/50 touches and writes
+``explore_results.csv`` (one row per policy and touch), ``explore_results.json`` (the same rows
+and the arguments) and PNGs (reconstructions and error curves).
 
     tactile-explore                               # defaults
     tactile-explore --object path/to/bunny.obj --up-axis y --out outputs/bunny   # a y-up mesh
@@ -13,9 +15,12 @@ Chamfer distances after 10/20/50 touches and writes PNGs (reconstructions and er
 from __future__ import annotations
 
 import argparse
+import csv
+import io
 import os
 import sys
 from pathlib import Path
+from typing import Any
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
@@ -23,38 +28,142 @@ import numpy as np
 
 DEFAULT_POLICIES = ("multi_fidelity", "mutual_information", "random")
 REPORT_AT = (10, 20, 50)
+#: Columns of explore_results.csv (the first ones; contact coordinates follow when present).
+CSV_COLUMNS = (
+    "policy",
+    "step",
+    "n_contacts",
+    "hausdorff_norm",
+    "featured_hausdorff_norm",
+    "chamfer_norm",
+    "fscore",
+    "iou",
+    "hausdorff",
+    "featured_hausdorff",
+    "chamfer",
+    "nu",
+    "alpha",
+    "reward",
+    "miss",
+    "cx",
+    "cy",
+    "cz",
+)
 
 
-def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
-    p = argparse.ArgumentParser(prog="tactile-explore", description=__doc__.split("\n\n")[0])
-    p.add_argument("--object", default="duck", help="built-in name or mesh path (default: duck)")
+def _parser() -> argparse.ArgumentParser:
+    from policies.rollout import POLICIES
+
+    p = argparse.ArgumentParser(
+        prog="tactile-explore",
+        description=__doc__.split("\n\n")[0],
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+    )
+    p.add_argument(
+        "--object",
+        default="duck",
+        help="built-in object name (tactile_envs.objects.list_objects()) or an OBJ/STL/PLY path",
+    )
     p.add_argument(
         "--policy",
         action="append",
-        help=f"policy to run (repeatable; default: {', '.join(DEFAULT_POLICIES)})",
+        default=None,
+        help=f"policy to run, repeatable: {', '.join(POLICIES)} or learned:PATH.zip "
+        f"(default: {' '.join(DEFAULT_POLICIES)})",
     )
     p.add_argument(
         "--up-axis",
         choices=("x", "y", "z"),
         default=None,
-        help="up axis of a mesh file (the shared bunny/spot/armadillo/teapot are y-up)",
+        help="up axis of a mesh file (the Stanford bunny, Spot, the armadillo and the Utah teapot "
+        "files are y-up); unset: read as z-up, with a warning if the mesh looks y-up",
     )
-    p.add_argument("--budget", type=int, default=50, help="touches after the initial six")
+    p.add_argument("--budget", type=int, default=50, help="touches after the initial ones")
     p.add_argument("--noise", type=float, default=0.0, help="contact noise std (m)")
-    p.add_argument("--touch-model", choices=("ray", "physics"), default="ray")
-    p.add_argument("--initial", choices=("axes", "extremes"), default="axes")
-    p.add_argument("--R", type=int, default=41, help="grid resolution (thesis: 41)")
-    p.add_argument("--K", type=int, default=256, help="candidates per step")
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--out", default="outputs/explore", help="output folder for CSV/JSON/PNGs")
+    p.add_argument(
+        "--touch-model",
+        choices=("ray", "physics"),
+        default="ray",
+        help="ray: the touch line is cast against the object (fast); physics: the WAM arm "
+        "executes each touch in MuJoCo and the contact comes from the simulation",
+    )
+    p.add_argument(
+        "--initial",
+        choices=("axes", "extremes"),
+        default="axes",
+        help="the six initial contacts before the policy: axes (touches from above, from +-x "
+        "and +-y at mid height, and the bottom point on the table: what a robot can do) or "
+        "extremes (the object's true extreme points, as in the thesis's simulations)",
+    )
+    p.add_argument("--R", type=int, default=32, help="GPIS grid resolution per axis (thesis: 41)")
+    p.add_argument("--K", type=int, default=128, help="candidate touch points per step")
+    p.add_argument(
+        "--seed", type=int, default=0, help="seed of the object pose, noise and random policies"
+    )
+    p.add_argument(
+        "--out", default="outputs/explore", help="output folder for the CSV, JSON and PNGs"
+    )
     p.add_argument("--no-plots", action="store_true", help="skip the PNGs")
-    return p.parse_args(argv)
+    p.add_argument("--no-progress", action="store_true", help="no progress bars")
+    return p
+
+
+def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
+    return _parser().parse_args(argv)
+
+
+def _check_args(parser: argparse.ArgumentParser, args: argparse.Namespace) -> None:
+    """One-line ``error:`` (exit 2) for a bad number, object, mesh, policy name or --out."""
+    from policies.rollout import POLICIES
+
+    for flag, value, low in (("--budget", args.budget, 1), ("--R", args.R, 8), ("--K", args.K, 1)):
+        if value < low:
+            parser.error(f"argument {flag}: must be >= {low}, got {value}")
+    if not np.isfinite(args.noise) or args.noise < 0:
+        parser.error(f"argument --noise: must be a finite number >= 0 (m), got {args.noise}")
+    for name in args.policy or ():
+        if name.startswith("learned:"):
+            path = Path(name.split(":", 1)[1])
+            if not path.is_file():
+                parser.error(f"argument --policy: {name!r}: no model file at {str(path)!r}")
+        elif name not in POLICIES:
+            parser.error(
+                f"argument --policy: unknown policy {name!r}; choose from "
+                f"{', '.join(POLICIES)} or learned:PATH.zip"
+            )
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        parser.error(f"argument --out: {str(out)!r} is a file, not a folder")
+    from tactile_envs.objects import make_object
+
+    kwargs = {"up_axis": args.up_axis} if args.up_axis else {}
+    try:
+        make_object(args.object, **kwargs)
+    except (ValueError, OSError) as exc:  # unknown name, missing or unusable mesh file
+        parser.error(f"argument --object: {str(exc).splitlines()[0]}")
+
+
+def write_csv(path: Path, results: dict[str, list[dict[str, Any]]]) -> Path:
+    """One row per policy and touch (step 0: after the initial touches)."""
+    from tactile_envs.io import atomic_write_text
+
+    extra = sorted({k for rows in results.values() for r in rows for k in r} - set(CSV_COLUMNS))
+    columns = [*CSV_COLUMNS, *extra]
+    buf = io.StringIO()
+    writer = csv.DictWriter(buf, fieldnames=columns, restval="", lineterminator="\n")
+    writer.writeheader()
+    for name, rows in results.items():
+        for r in rows:
+            writer.writerow({"policy": name, **r})
+    return atomic_write_text(path, buf.getvalue())
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = parse_args(argv)
+    parser = _parser()
+    args = parser.parse_args(argv)
     import gymnasium as gym
     from threadpoolctl import threadpool_limits
+    from tqdm import tqdm
 
     threadpool_limits(1)  # many small factorisations per touch: one BLAS thread is fastest
 
@@ -63,6 +172,7 @@ def main(argv: list[str] | None = None) -> int:
     from tactile_envs.io import atomic_write_json
     from tactile_envs.viz import plot_error_curves
 
+    _check_args(parser, args)
     policies = args.policy or list(DEFAULT_POLICIES)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -81,8 +191,24 @@ def main(argv: list[str] | None = None) -> int:
     results: dict[str, list[dict]] = {}
     try:
         for name in policies:
-            policy = make_policy(name, env, seed=args.seed)
-            rows = run_episode(env, policy, seed=args.seed)
+            try:
+                policy = make_policy(name, env, seed=args.seed)
+            except ValueError as exc:  # e.g. a model trained for another observation space
+                parser.error(f"argument --policy: {name!r}: {str(exc).splitlines()[0]}")
+            with tqdm(
+                total=args.budget,
+                desc=f"{name:>20s}",
+                unit="touch",
+                disable=args.no_progress,
+                dynamic_ncols=True,
+                file=sys.stderr,
+            ) as bar:
+
+                def progress(step: int, info: dict[str, Any], bar: Any = bar) -> None:
+                    bar.update(1)
+                    bar.set_postfix(chamfer=f"{info['chamfer_norm']:.4f}", refresh=False)
+
+                rows = run_episode(env, policy, seed=args.seed, on_step=progress)
             results[name] = rows
             if not args.no_plots:
                 env.unwrapped.save_reconstruction(
@@ -119,6 +245,7 @@ def main(argv: list[str] | None = None) -> int:
     print("(distances as a fraction of the object's bounding-box diagonal)")
 
     atomic_write_json(out / "explore_results.json", {"args": vars(args), "results": results})
+    write_csv(out / "explore_results.csv", results)
     if not args.no_plots:
         for key, label in (
             ("chamfer_norm", "Chamfer / diagonal"),
@@ -126,7 +253,8 @@ def main(argv: list[str] | None = None) -> int:
         ):
             curves = {n: np.array([[r[key] for r in rows]]) for n, rows in results.items()}
             plot_error_curves(out / f"curve_{key}.png", curves, ylabel=label, title=args.object)
-    print(f"wrote {out}/explore_results.json and PNGs", flush=True)
+    written = "explore_results.csv, explore_results.json" + ("" if args.no_plots else " and PNGs")
+    print(f"wrote {written} to {out}/", flush=True)
     return 0
 
 

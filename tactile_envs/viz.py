@@ -24,12 +24,17 @@ __all__ = [
 
 
 def _equal_axes(ax, pts: np.ndarray) -> None:
+    from matplotlib.ticker import MaxNLocator
+
     lo, hi = pts.min(axis=0), pts.max(axis=0)
     c, r = 0.5 * (lo + hi), 0.5 * float(np.max(hi - lo))
     ax.set_xlim(c[0] - r, c[0] + r)
     ax.set_ylim(c[1] - r, c[1] + r)
     ax.set_zlim(c[2] - r, c[2] + r)
     ax.set_box_aspect((1, 1, 1))
+    # 3-4 ticks per axis: seen edge-on (the second view) more labels run into each other
+    for axis in (ax.xaxis, ax.yaxis, ax.zaxis):
+        axis.set_major_locator(MaxNLocator(nbins=3))
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
     ax.set_zlabel("z [m]")
@@ -76,8 +81,12 @@ def save_reconstruction_png(
     title: str = "",
     views: Sequence[tuple[float, float]] = ((20.0, -60.0), (20.0, 120.0)),
     dpi: int = 110,
+    contacts_label: str = "contact points",
 ) -> str:
-    """Save a PNG: the ground-truth surface points, then the estimate from each of ``views``."""
+    """Save a PNG: the ground-truth surface points, then the estimate from each of ``views``.
+
+    A legend under the panels says what the red dots (``contacts_label``) and the surface are.
+    """
     import matplotlib
 
     matplotlib.use("Agg", force=False)
@@ -97,7 +106,15 @@ def save_reconstruction_png(
         ax.set_title(f"estimate (view {i + 1})")
     if title:
         fig.suptitle(title)
-    fig.tight_layout()
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Patch
+
+    handles = [
+        Patch(color="tab:orange", label="estimated surface (GPIS zero level set)"),
+        Line2D([], [], ls="", marker="o", color="red", label=contacts_label),
+    ]
+    fig.legend(handles=handles, loc="lower center", ncol=2, frameon=False)
+    fig.tight_layout(rect=(0.0, 0.06, 1.0, 1.0))
     try:
         return atomic_savefig(fig, path, dpi=dpi)
     finally:
@@ -109,12 +126,19 @@ def save_episode_png(
 ) -> str:
     """:func:`save_reconstruction_png` of an exploration episode, its counts in the title."""
     est = task.estimator
-    who = f" ({policy})" if policy else ""
+    who = f", policy {policy}" if policy else ""
     title = (
-        f"{task.obj.name}{who}: {est.n_touches} contacts ({task.initial_contacts} initial, then "
-        f"{task.touches_taken} touches); Hausdorff {task.metrics['hausdorff_norm']:.3f} (norm.)"
+        f"{task.obj.name}{who}: {task.touches_taken} touches; Hausdorff "
+        f"{task.metrics['hausdorff_norm']:.3f}, Chamfer {task.metrics['chamfer_norm']:.4f} "
+        "(of the bounding-box diagonal)"
     )
-    return save_reconstruction_png(path, est, task.reference.points, title=title)
+    label = (
+        f"{est.n_touches} contact points: {task.initial_contacts} initial + "
+        f"{est.n_touches - task.initial_contacts} from the touches"
+    )
+    return save_reconstruction_png(
+        path, est, task.reference.points, title=title, contacts_label=label
+    )
 
 
 def plot_error_curves(

@@ -6,8 +6,9 @@ import ctypes.util
 import os
 from pathlib import Path
 
-# Headless rendering must be chosen before mujoco is imported anywhere: OSMesa when Debian's
-# libosmesa6 is installed (CI installs it), else EGL (libegl1 + Mesa, present on most systems).
+# Headless rendering must be chosen before mujoco is imported anywhere. MUJOCO_GL decides
+# (.ci/run runs the suite under egl, the package's default, and the `render` tests again under
+# osmesa); unset, OSMesa when Debian's libosmesa6 is installed, else EGL (libegl1 + Mesa).
 if "MUJOCO_GL" not in os.environ:
     os.environ["MUJOCO_GL"] = "osmesa" if ctypes.util.find_library("OSMesa") else "egl"
 os.environ.setdefault("PYOPENGL_PLATFORM", os.environ["MUJOCO_GL"])

@@ -196,6 +196,7 @@ def test_random_touches_reduce_chamfer_on_average() -> None:
     assert np.mean(drops) > 0, drops
 
 
+@pytest.mark.render
 def test_render_rgb_array_not_blank() -> None:
     env = make(render_mode="rgb_array", render_size=(160, 120))
     env.reset(seed=0)

@@ -48,6 +48,7 @@ def test_default_codebook_and_spaces(env):
     assert info["mug"] == "mug_black" and info["task"] in ("transportation", "delivery")
 
 
+@pytest.mark.render
 def test_gymnasium_and_sb3_check_env():
     from gymnasium.utils.env_checker import check_env
     from stable_baselines3.common.env_checker import check_env as sb3_check_env
@@ -58,6 +59,7 @@ def test_gymnasium_and_sb3_check_env():
     e.close()
 
 
+@pytest.mark.render
 def test_step_returns_plain_types_and_reward_parts(env):
     env.reset(seed=3, options={"task": "delivery"})
     obs, reward, terminated, truncated, info = env.step(0)

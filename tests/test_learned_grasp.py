@@ -14,25 +14,29 @@ from tactile_envs.envs.task_grasp import TaskGraspEnv
 from tactile_envs.grasp_records import TASK_NAMES
 from tactile_envs.objects import NOVEL_MUGS
 from tactile_scripts import evaluate_grasp
-from tactile_scripts import train as train_mod
 
 REPO = Path(__file__).resolve().parent.parent
-CONFIG = REPO / "scripts" / "configs" / "taskgrasp_ppo.yaml"
+CONFIG = REPO / "scripts" / "configs" / "ppo.yml"
 
 
 @pytest.fixture(scope="module")
 def untrained(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """An untrained PPO of the TaskGrasp config, saved with a manifest like train.py's."""
-    env_id, cfg = train_mod.load_config(CONFIG)
-    env = train_mod.make_env(env_id, cfg["env_kwargs"], n_envs=1, seed=0)
+    """An untrained PPO of the TaskGrasp hyperparameters, saved with a manifest like train.py's."""
+    import yaml
+    from stable_baselines3 import PPO
+
+    settings = yaml.safe_load(CONFIG.read_text())["TaskGrasp-v0"]
+    env = TaskGraspEnv(**settings["env_kwargs"])
     try:
-        model = train_mod.build_model(cfg, env, seed=3)
+        model = PPO(
+            settings["policy"], env, seed=3, policy_kwargs=settings["policy_kwargs"], device="cpu"
+        )
     finally:
         env.close()
     out = tmp_path_factory.mktemp("tg")
     model.save(out / "tg.zip")
     (out / "tg.json").write_text(
-        json.dumps({"algo": "ppo", "env_id": env_id, "env_kwargs": cfg["env_kwargs"]})
+        json.dumps({"algo": "ppo", "env_id": "TaskGrasp-v0", "env_kwargs": settings["env_kwargs"]})
     )
     return out / "tg.zip"
 

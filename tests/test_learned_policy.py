@@ -9,6 +9,7 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 import pytest
+import yaml
 
 import tactile_envs  # noqa: F401
 from policies import make_policy, run_episode
@@ -49,21 +50,33 @@ def test_checkpoint_is_small_and_its_manifest_reproducible(env_id: str) -> None:
     assert manifest["env_id"] == env_id
     assert path.stat().st_size < 2 * 1024 * 1024
     assert manifest["model_sha256"] == hashlib.sha256(path.read_bytes()).hexdigest()
-    assert manifest["command"].startswith("python scripts/train.py --config scripts/configs/")
+    assert manifest["command"].startswith("python scripts/train.py ")
     assert isinstance(manifest["seed"], int)
     assert manifest["algo"] in ("ppo", "maskable_ppo", "dqn", "sac", "a2c")
     # trained to the end, or stopped by the wall-clock limit the manifest records
     assert manifest["num_timesteps_done"] >= manifest["n_timesteps"] or (
         manifest["stopped_by_time_limit"] and manifest["time_limit_s"] > 0
     )
-    assert (REPO / manifest["config_path"]).is_file()
     parent = manifest.get("init_from")
     if parent:  # continued from an earlier run: the lineage can be repeated command by command
-        assert parent["command"].startswith("python scripts/train.py --config scripts/configs/")
+        assert parent["command"].startswith("python scripts/train.py ")
         assert len(parent["sha256"]) == 64
         assert (
             manifest["total_timesteps"] == parent["num_timesteps"] + manifest["num_timesteps_done"]
         )
+    # rl-zoo3's hyperparameter file holds the settings these checkpoints were trained with
+    zoo = yaml.safe_load((REPO / "scripts" / "configs" / "ppo.yml").read_text())[env_id]
+    cfg = manifest["config"]
+    assert zoo["env_kwargs"] == manifest["env_kwargs"]
+    assert zoo["policy"].rsplit(".", 1)[-1] == cfg["policy"]
+    assert zoo["policy_kwargs"] == cfg["policy_kwargs"]
+    assert zoo["n_envs"] == cfg["n_envs"]
+    scale = {"tactile_envs.wrappers.ScaleReward": {"scale": cfg["reward_scale"]}}
+    assert (scale in zoo.get("env_wrapper", [])) == (cfg["reward_scale"] != 1.0)
+    skip = {"n_timesteps", "policy", "policy_kwargs", "n_envs", "env_kwargs", "env_wrapper"}
+    for key, value in zoo.items():
+        if key not in skip:
+            assert cfg[key] == value, key
     if env_id == "TactileExploration-v0":
         for obj in ("duck", "bunny", "spot"):  # held out for evaluation
             assert obj not in json.dumps(manifest["env_kwargs"]["object"])

@@ -78,6 +78,32 @@ def test_up_axis_turns_y_up_files(box_files: dict[str, Path]) -> None:
         load_mesh_object(box_files["stl"], up_axis="w")
 
 
+def test_a_mesh_that_looks_y_up_warns_unless_the_up_axis_is_given(tmp_path: Path) -> None:
+    """The rule: y is the largest extent (within 5%) and z the smallest, below 85% of y."""
+    import warnings
+
+    from tactile_envs.objects.mesh_io import UpAxisWarning, looks_y_up
+
+    assert looks_y_up([0.156, 0.154, 0.121])  # the Stanford bunny's file extents (y-up)
+    assert not looks_y_up([2.0, 1.0, 0.5])  # a flat slab lying on the table
+    assert not looks_y_up([6.4, 3.15, 4.0])  # the Utah teapot (y-up, but flatter than deep)
+    upright = trimesh.creation.box(extents=(1.0, 1.5, 0.8))  # 1.5 tall along y
+    path = tmp_path / "upright.stl"
+    upright.export(path)
+    kw = dict(size=0.15, sdf_resolution=24, n_points=50)
+    with pytest.warns(UpAxisWarning, match=r"looks y-up .*up_axis='y'") as record:
+        obj = load_mesh_object(path, **kw)
+    assert len(record) == 1 and str(path) in str(record[0].message)
+    assert obj.info["up_axis"] == "z"
+    np.testing.assert_allclose(obj.extent, [0.1, 0.15, 0.08], atol=1e-12)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", UpAxisWarning)
+        np.testing.assert_allclose(
+            load_mesh_object(path, up_axis="y", **kw).extent, [0.1, 0.08, 0.15], atol=1e-12
+        )
+        load_mesh_object(path, up_axis="z", **kw)  # said explicitly: no warning
+
+
 def test_bad_files_get_clear_errors(tmp_path: Path) -> None:
     missing = tmp_path / "nope.obj"
     with pytest.raises(MeshFileNotFoundError, match="nope.obj") as err:
@@ -191,7 +217,7 @@ def test_bunny_rays_hit_the_triangles(bunny: ShapeObject) -> None:
 @pytest.mark.parametrize("name", ["spot", "armadillo"])
 def test_other_closed_meshes_load(shared_meshes: Path, name: str) -> None:
     obj = load_mesh_object(
-        shared_meshes / f"{name}.obj", size=0.12, sdf_resolution=40, n_points=200
+        shared_meshes / f"{name}.obj", size=0.12, up_axis="y", sdf_resolution=40, n_points=200
     )
     assert obj.mesh.is_watertight
     if HAVE_DECIMATION:

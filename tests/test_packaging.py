@@ -65,7 +65,7 @@ def test_wheel_contains_every_asset_and_package(wheel: Path) -> None:
         for p in (REPO / src).rglob("*.py"):
             rel = p.relative_to(REPO / src).as_posix()
             assert f"{dst}/{rel}" in names, f"{src}/{rel} missing from wheel (add its package)"
-    for cfg in (REPO / "scripts" / "configs").glob("*.yaml"):
+    for cfg in (REPO / "scripts" / "configs").glob("*.yml"):
         assert f"tactile_scripts/configs/{cfg.name}" in names, f"config {cfg.name} missing"
     entry = [n for n in names if n.endswith("entry_points.txt")]
     assert entry, "no console entry points in the wheel"

@@ -16,6 +16,7 @@ def scene():
     s.close()
 
 
+@pytest.mark.render
 def test_render_is_not_blank_and_markers_show(scene):
     img = scene.render(160, 120)
     assert img.shape == (120, 160, 3) and img.dtype == np.uint8

@@ -25,6 +25,7 @@ files are y-up: load them with ``up_axis="y"`` to stand them on the table.
 
 from __future__ import annotations
 
+import warnings
 from pathlib import Path
 from typing import Any
 
@@ -46,6 +47,8 @@ from tactile_envs.objects.shape import ShapeObject
 FloatArray = NDArray[np.float64]
 
 __all__ = [
+    "UpAxisWarning",
+    "looks_y_up",
     "MESH_SUFFIXES",
     "MeshFileNotFoundError",
     "MeshLoadError",
@@ -202,13 +205,26 @@ def _make_watertight(
     return mesh, note
 
 
+class UpAxisWarning(UserWarning):
+    """A mesh file read as z-up looks as if it were y-up (see :func:`looks_y_up`)."""
+
+
+def looks_y_up(extent: np.ndarray) -> bool:
+    """The rule for a y-up file: y is (within 5%) its largest extent and z its smallest, below
+    85% of y. An upright object stored y-up (the Stanford bunny: x 0.156, y 0.154, z 0.121)
+    has its height along y; a flat object stored z-up (a 2 x 1 x 0.5 slab) does not match.
+    """
+    x, y, z = (float(v) for v in np.asarray(extent, dtype=np.float64).reshape(3))
+    return y >= 0.95 * max(x, z) and z <= min(x, y) and z < 0.85 * y
+
+
 def load_mesh_object(
     path: str | Path,
     size: float = 0.15,
     name: str | None = None,
     *,
     repair: bool = False,
-    up_axis: str = "z",
+    up_axis: str | None = None,
     n_points: int = 4000,
     seed: int = 0,
     max_faces: int | None = 20000,
@@ -222,7 +238,9 @@ def load_mesh_object(
     size: largest bounding-box side after scaling, metres.
     name: object name (default: the file's stem).
     repair: close a non-watertight mesh (see the module docstring) instead of refusing it.
-    up_axis: the file's up axis, ``"z"`` (default), ``"y"`` (e.g. the Utah teapot) or ``"x"``.
+    up_axis: the file's up axis, ``"z"``, ``"y"`` (the Stanford bunny, Spot, the Utah teapot)
+        or ``"x"``. ``None`` (default) reads the file as z-up and warns (:class:`UpAxisWarning`)
+        when it looks y-up (see :func:`looks_y_up`); ``"z"`` says it is z-up, without the check.
     n_points: number of reference surface points.
     seed: seed of the reference-point sampling.
     max_faces: decimate meshes with more faces (quadric decimation, kept only if still watertight).
@@ -237,14 +255,25 @@ def load_mesh_object(
     size = float(size)
     if not np.isfinite(size) or size <= 0:
         raise ValueError(f"size must be a positive number of metres, got {size!r}")
-    if up_axis not in _UP_ROTATIONS:
-        raise ValueError(f"up_axis must be one of 'x', 'y', 'z', got {up_axis!r}")
+    if up_axis is not None and up_axis not in _UP_ROTATIONS:
+        raise ValueError(f"up_axis must be one of 'x', 'y', 'z' or None, got {up_axis!r}")
     if int(n_points) < 6:
         raise ValueError(f"n_points must be at least 6, got {n_points!r}")
     if int(sdf_resolution) < 16:
         raise ValueError(f"sdf_resolution must be at least 16, got {sdf_resolution!r}")
     p = Path(path).expanduser()
     mesh = _read(p)
+    if up_axis is None:
+        up_axis = "z"
+        extent = np.ptp(np.asarray(mesh.vertices), axis=0)
+        if looks_y_up(extent):
+            warnings.warn(
+                f"mesh {str(p)!r} looks y-up (extent x {extent[0]:.3g}, y {extent[1]:.3g}, "
+                f"z {extent[2]:.3g}: y is the largest, z the smallest), so read as z-up it lies "
+                "on its side; load it with up_axis='y' (--up-axis y), or up_axis='z' to keep it",
+                UpAxisWarning,
+                stacklevel=2,
+            )
     mesh.vertices = np.asarray(mesh.vertices) @ _UP_ROTATIONS[up_axis].T
     mesh = _to_resting_frame(mesh, size)
     mesh, note = _make_watertight(mesh, p, repair, int(1.5 * sdf_resolution))

@@ -1,12 +1,12 @@
-# DQN on the candidate action: Q-values are the shared per-candidate scores
-# (policies.extractors.CandidateDQNPolicy; invalid candidates masked at action selection).
+# rl-zoo3 hyperparameters for DQN on the candidate action: Q-values are the shared per-candidate
+# scores (policies.extractors.CandidateDQNPolicy; invalid candidates masked at action selection).
 # The replay buffer stores the (R, R, R) grids twice per transition: ~64 KB at R=16, so
 # buffer_size 5000 is ~330 MB.
-#   python scripts/train.py --config scripts/configs/exploration_dqn.yaml --seed 0
+#   python -m rl_zoo3.train --algo dqn --env TactileExploration-v0 --gym-packages tactile_envs \
+#       --conf-file scripts/configs/dqn.yml --seed 0 --eval-freq 2000
 TactileExploration-v0:
-  algo: dqn
   n_timesteps: 20000
-  policy: CandidateDQNPolicy
+  policy: policies.extractors.CandidateDQNPolicy
   policy_kwargs:
     features_extractor_kwargs: {hidden: 64, context_dim: 64, grid: pool, pool: 2}
   n_envs: 1
@@ -16,12 +16,9 @@ TactileExploration-v0:
     K: 32
     touch_budget: 10
     randomize_pose: true
-  reward_scale: 100.0
-  eval_freq: 2000
-  n_eval_episodes: 4
-  save_freq: 5000
-  final_eval_episodes: 4
-  # DQN hyperparameters
+  env_wrapper:
+    - tactile_envs.wrappers.EndOnTouchError
+    - tactile_envs.wrappers.ScaleReward: {scale: 100.0}
   learning_rate: 0.0005
   buffer_size: 5000
   learning_starts: 500
