@@ -126,11 +126,17 @@ def compare(other: Path, args: tuple, repeats: int) -> tuple[float, float]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    p.add_argument("--steps", type=int, default=100)
-    p.add_argument("--physics-steps", type=int, default=5)
-    p.add_argument("--K", type=int, default=128)
-    p.add_argument("--memory-touches", type=int, default=300)
+    p = argparse.ArgumentParser(
+        description=__doc__.split("\n\n")[0], formatter_class=argparse.ArgumentDefaultsHelpFormatter
+    )
+    p.add_argument("--steps", type=int, default=100, help="env steps timed per ray setting")
+    p.add_argument(
+        "--physics-steps", type=int, default=5, help="env steps timed per physics setting"
+    )
+    p.add_argument("--K", type=int, default=128, help="candidate touch points per step")
+    p.add_argument(
+        "--memory-touches", type=int, default=300, help="touches of the memory measurement"
+    )
     p.add_argument("--quick", action="store_true", help="ray touches only, R in {16, 32}")
     p.add_argument(
         "--compare-with",

@@ -194,7 +194,9 @@ def bench_env_step(rng: np.random.Generator, steps: int = 40) -> dict:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(
+        description=__doc__.splitlines()[0], formatter_class=argparse.ArgumentDefaultsHelpFormatter
+    )
     parser.add_argument("--seed", type=int, default=0, help="numpy Generator seed")
     parser.add_argument("--json", type=Path, default=None, help="also write the results here")
     parser.add_argument(
@@ -202,7 +204,7 @@ def main(argv: list[str] | None = None) -> int:
         type=int,
         default=1,
         help=(
-            "BLAS threads for both sides (threadpoolctl; default 1: on a shared, oversubscribed "
+            "BLAS threads for both sides (threadpoolctl; 1: on a shared, oversubscribed "
             "machine threaded BLAS ran 10-30x slower); 0 = leave as configured"
         ),
     )

@@ -32,12 +32,14 @@ def _lines(scene, n: int, rng: np.random.Generator) -> list[tuple[np.ndarray, np
 
 
 def main(argv: list[str] | None = None) -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--object", default="sphere", help="object-library name (default sphere)")
+    ap = argparse.ArgumentParser(
+        description=__doc__.splitlines()[0], formatter_class=argparse.ArgumentDefaultsHelpFormatter
+    )
+    ap.add_argument("--object", default="sphere", help="object-library name")
     ap.add_argument("--ray", type=int, default=2000, help="ray touches to time")
     ap.add_argument("--physics", type=int, default=10, help="physics touches to time")
     ap.add_argument("--steps", type=int, default=5000, help="physics steps to time")
-    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--seed", type=int, default=0, help="seed of the touch targets")
     args = ap.parse_args(argv)
     from tactile_envs.objects import make_object
 

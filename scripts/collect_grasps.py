@@ -24,6 +24,8 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
+from tactile_scripts.cli import HelpFormatter
+
 os.environ.setdefault("MUJOCO_GL", "osmesa")
 
 from policies.grasping import collect_demonstrations
@@ -105,11 +107,18 @@ def collect(
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=HelpFormatter)
     p.add_argument("--per-mug-task", type=int, default=36, help="successful grasps per mug, task")
-    p.add_argument("--workers", type=int, default=max(1, (os.cpu_count() or 1)))
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--mugs", nargs="*", default=list(TRAINING_MUGS), help="registry names")
+    p.add_argument(
+        "--workers",
+        type=int,
+        default=max(1, (os.cpu_count() or 1)),
+        help="parallel simulation processes",
+    )
+    p.add_argument("--seed", type=int, default=0, help="seed of the demonstrator's trials")
+    p.add_argument(
+        "--mugs", nargs="*", default=list(TRAINING_MUGS), help="training mugs (registry names)"
+    )
     p.add_argument("--disturbance-scale", type=float, default=2.0, help="x mug weight")
     p.add_argument(
         "--attempts-factor",
@@ -117,8 +126,18 @@ def main(argv: list[str] | None = None) -> int:
         default=10,
         help="at most this many trials per wanted grasp (10 fills every training mug and task)",
     )
-    p.add_argument("--out", type=Path, default=Path("assets/grasps/dataset.npz"))
-    p.add_argument("--codebook-out", type=Path, default=Path("assets/grasps/codebook.npz"))
+    p.add_argument(
+        "--out",
+        type=Path,
+        default=Path("assets/grasps/dataset.npz"),
+        help="the grasp dataset (.npz)",
+    )
+    p.add_argument(
+        "--codebook-out",
+        type=Path,
+        default=Path("assets/grasps/codebook.npz"),
+        help="the multi-step SOM codebook (.npz)",
+    )
     p.add_argument(
         "--representative",
         choices=("centroid", "medoid"),
@@ -139,7 +158,7 @@ def main(argv: list[str] | None = None) -> int:
         action="store_true",
         help="do not simulate: refit the codebook from the existing --out dataset",
     )
-    p.add_argument("--no-progress", action="store_true")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
     a = p.parse_args(argv)
     if a.per_mug_task < 1:
         p.error(f"--per-mug-task must be >= 1, got {a.per_mug_task}")

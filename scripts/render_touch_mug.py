@@ -21,12 +21,16 @@ from tactile_envs.sim import TouchExecutor, build_scene
 
 
 def main(argv: list[str] | None = None) -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument(
-        "--out", default=str(Path(__file__).resolve().parent.parent / "docs/images/touch_mug.png")
+    ap = argparse.ArgumentParser(
+        description=__doc__.splitlines()[0], formatter_class=argparse.ArgumentDefaultsHelpFormatter
     )
-    ap.add_argument("--width", type=int, default=1200)
-    ap.add_argument("--height", type=int, default=900)
+    ap.add_argument(
+        "--out",
+        default=str(Path(__file__).resolve().parent.parent / "docs/images/touch_mug.png"),
+        help="PNG to write",
+    )
+    ap.add_argument("--width", type=int, default=1200, help="image width (pixels)")
+    ap.add_argument("--height", type=int, default=900, help="image height (pixels)")
     args = ap.parse_args(argv)
     obj = make_object("mug_thermos")
     scene = build_scene(obj)

@@ -130,12 +130,14 @@ def on_boundary(points: np.ndarray, spacing: float) -> np.ndarray:
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p = argparse.ArgumentParser(
+        description=__doc__.split("\n\n")[0], formatter_class=argparse.ArgumentDefaultsHelpFormatter
+    )
     p.add_argument("--runs", type=int, default=20, help="random initial sets (seeds 0..runs-1)")
     p.add_argument("--candidates", type=int, default=11, help="candidate grid points per axis")
     p.add_argument("--mi-noise", type=float, default=1e-6, help="noise in the MI variances")
-    p.add_argument("--out", default="outputs/fig3_2")
-    p.add_argument("--no-plots", action="store_true")
+    p.add_argument("--out", default="outputs/fig3_2", help="output folder (JSON, PNGs)")
+    p.add_argument("--no-plots", action="store_true", help="skip the PNGs")
     args = p.parse_args(argv)
     stats = {}
     for crit in ("variance", "mi"):

@@ -54,16 +54,20 @@ def _table(head: tuple[str, ...], rows: list[tuple]) -> str:
 
 
 def main(argv: list[str] | None = None) -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--out", type=Path, default=Path("som_growing_out"))
+    ap = argparse.ArgumentParser(
+        description=__doc__.splitlines()[0], formatter_class=argparse.ArgumentDefaultsHelpFormatter
+    )
+    ap.add_argument(
+        "--out", type=Path, default=Path("som_growing_out"), help="output folder (tables, PNGs)"
+    )
     ap.add_argument("--runs", type=int, default=100, help="Monte Carlo runs (thesis: 100)")
     ap.add_argument("--iters", type=int, default=50, help="growing iterations per MC run")
-    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--seed", type=int, default=0, help="seed of the Monte Carlo runs")
     ap.add_argument(
         "--density-sigma-h0",
         type=float,
         default=None,
-        help="sigma_h(0) of the density-based method (default: the proposed method's, iota_high/4)",
+        help="sigma_h(0) of the density-based method (unset: the proposed method's, iota_high/4)",
     )
     args = ap.parse_args(argv)
     if args.runs < 1 or args.iters < 1:

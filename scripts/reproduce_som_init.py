@@ -70,10 +70,14 @@ def two_batch_iterations(X: np.ndarray, W: np.ndarray, sigma_h0: float = 0.05) -
 
 
 def main(argv: list[str] | None = None) -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--out", type=Path, default=Path("som_init_out"))
+    ap = argparse.ArgumentParser(
+        description=__doc__.splitlines()[0], formatter_class=argparse.ArgumentDefaultsHelpFormatter
+    )
+    ap.add_argument(
+        "--out", type=Path, default=Path("som_init_out"), help="output folder (tables, PNGs)"
+    )
     ap.add_argument("--runs", type=int, default=20, help="random draws of each dataset")
-    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--seed", type=int, default=0, help="seed of the random draws")
     args = ap.parse_args(argv)
     if args.runs < 1:
         ap.error(f"--runs must be >= 1, got {args.runs}")

@@ -121,7 +121,9 @@ def run(n_ref: int, n_select: int, runs: int, method: str, seed: int = 0) -> tup
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap = argparse.ArgumentParser(
+        description=__doc__.split("\n\n")[0], formatter_class=argparse.ArgumentDefaultsHelpFormatter
+    )
     ap.add_argument("--runs", type=int, default=100, help="Monte Carlo runs (sequential)")
     ap.add_argument(
         "--conventional-runs",

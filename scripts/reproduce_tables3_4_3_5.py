@@ -117,15 +117,29 @@ def run_one(job: tuple) -> tuple:
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--objects", nargs="+", default=["duck", "bunny"], choices=["duck", "bunny"])
+    ap = argparse.ArgumentParser(
+        description=__doc__.split("\n\n")[0], formatter_class=argparse.ArgumentDefaultsHelpFormatter
+    )
+    ap.add_argument(
+        "--objects",
+        nargs="+",
+        default=["duck", "bunny"],
+        choices=["duck", "bunny"],
+        help="objects (the bunny needs TACTILE_ENVS_MESHES)",
+    )
     ap.add_argument("--runs", type=int, default=20, help="Monte Carlo runs per setting")
     ap.add_argument("--sets", type=int, default=None, help="only the first N hyperparameter sets")
-    ap.add_argument("--budget", type=int, default=50)
-    ap.add_argument("--noise-var", type=float, default=0.01)
-    ap.add_argument("--max-candidates", type=int, default=600)
+    ap.add_argument("--budget", type=int, default=50, help="touches per run")
+    ap.add_argument(
+        "--noise-var", type=float, default=0.01, help="GPIS noise variance of the contacts"
+    )
+    ap.add_argument(
+        "--max-candidates", type=int, default=600, help="estimated-surface points scored per touch"
+    )
     ap.add_argument("--prior-mean", default="sphere", help="'sphere' or a number (thesis: 0)")
-    ap.add_argument("--workers", type=int, default=min(2, os.cpu_count() or 1))
+    ap.add_argument(
+        "--workers", type=int, default=min(2, os.cpu_count() or 1), help="parallel processes"
+    )
     args = ap.parse_args(argv)
     from tqdm import tqdm
 

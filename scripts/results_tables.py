@@ -28,6 +28,8 @@ from pathlib import Path
 
 import numpy as np
 
+from tactile_scripts.cli import HelpFormatter
+
 __all__ = ["load_runs", "metric_table", "reach_table", "main"]
 
 METRIC_TITLES = {
@@ -233,19 +235,26 @@ def _labels(pairs: Sequence[str]) -> dict[str, str]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=HelpFormatter)
     p.add_argument("folders", nargs="+", help="evaluate.py output folders (or runs.csv files)")
-    p.add_argument("--steps", type=int, nargs="+", default=[0, 10, 20, 50])
+    p.add_argument(
+        "--steps",
+        type=int,
+        nargs="+",
+        default=[0, 10, 20, 50],
+        help="touch counts of the columns (0: after the initial touches)",
+    )
     p.add_argument(
         "--metrics",
         nargs="+",
         default=["chamfer_norm", "hausdorff_norm"],
         choices=sorted(METRIC_TITLES),
+        help="one table per metric",
     )
     p.add_argument("--policies", nargs="+", default=None, help="row order (default: as found)")
     p.add_argument("--reference", default=None, help="policy for the touches-to-reach table")
     p.add_argument("--label", nargs="*", default=[], help="POLICY=TEXT row labels")
-    p.add_argument("--noise", type=float, default=0.0)
+    p.add_argument("--noise", type=float, default=0.0, help="contact noise level of the rows")
     p.add_argument("--out", type=Path, default=None, help="also write the tables here (atomic)")
     a = p.parse_args(argv)
     if any(s < 0 for s in a.steps):

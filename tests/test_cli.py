@@ -10,20 +10,43 @@ from pathlib import Path
 
 import pytest
 
-from tactile_scripts import explore, train
+from tactile_scripts import explore
 
-#: Every script's parser (built without running anything).
-PARSERS = {"explore": explore._parser, "train": train._parser}
+#: Every command-line script (module of tactile_scripts with a main(argv)).
+SCRIPTS = sorted(
+    p.stem
+    for p in (Path(__file__).resolve().parent.parent / "scripts").glob("*.py")
+    if p.stem not in ("__init__", "cli") and "def main(" in p.read_text()
+)
 
 
-@pytest.mark.parametrize("name", sorted(PARSERS))
-def test_every_flag_has_help_and_the_defaults_are_shown(name: str) -> None:
-    parser = PARSERS[name]()
-    assert parser.formatter_class is argparse.ArgumentDefaultsHelpFormatter
+class _Parsed(Exception):
+    def __init__(self, parser: argparse.ArgumentParser) -> None:
+        self.parser = parser
+
+
+def _parser_of(name: str, monkeypatch) -> argparse.ArgumentParser:
+    """The parser a script's main() builds (stopped where it would parse the command line)."""
+    import importlib
+
+    def stop(self, *args, **kwargs):
+        raise _Parsed(self)
+
+    module = importlib.import_module(f"tactile_scripts.{name}")
+    monkeypatch.setattr(argparse.ArgumentParser, "parse_args", stop)
+    monkeypatch.setattr(argparse.ArgumentParser, "parse_known_args", stop)
+    with pytest.raises(_Parsed) as info:
+        module.main([])
+    return info.value.parser
+
+
+@pytest.mark.parametrize("name", SCRIPTS)
+def test_every_flag_has_help_and_the_defaults_are_shown(name: str, monkeypatch) -> None:
+    parser = _parser_of(name, monkeypatch)
+    assert issubclass(parser.formatter_class, argparse.ArgumentDefaultsHelpFormatter), name
     for action in parser._actions:
-        assert action.help, f"{name}: {action.option_strings} has no help"
-    text = parser.format_help()
-    assert "(default:" in text
+        assert action.help, f"{name}: {action.option_strings or action.dest} has no help"
+    assert "(default:" in parser.format_help()
 
 
 def test_explore_defaults_match_the_env_and_the_readme() -> None:
