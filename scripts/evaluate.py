@@ -17,6 +17,12 @@ are listed at the end (``--resume`` retries them).
     python scripts/evaluate.py --objects duck teapot --policies multi_fidelity random --seeds 5
     python scripts/evaluate.py --objects path/to/bunny.obj --up-axis y --workers 2
     python scripts/evaluate.py --objects duck teapot --seeds 5 --resume   # after an interruption
+    python scripts/evaluate.py --objects duck teapot --seeds 20 --backend ray --address HEAD:6379
+
+``--backend ray`` runs one Ray task (one CPU, one BLAS thread) per episode, on a local Ray runtime
+or on a cluster (``--address``); the episodes stream back as they finish and are written exactly
+as with the local backend (the same rows, bit for bit, for the same seeds). Every node needs the
+project installed and the same files at the same paths (mesh files, ``learned:PATH`` models).
 """
 
 from __future__ import annotations
@@ -37,9 +43,15 @@ import numpy as np
 METRICS = ("hausdorff_norm", "featured_hausdorff_norm", "chamfer_norm", "fscore", "iou")
 
 
-def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
-    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    p.add_argument("--objects", nargs="+", default=["duck"], help="names or mesh paths")
+def _parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="evaluate.py",
+        description=__doc__.split("\n\n")[0],
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+    )
+    p.add_argument(
+        "--objects", nargs="+", default=["duck"], help="built-in object names or mesh file paths"
+    )
     p.add_argument(
         "--policies",
         nargs="+",
@@ -50,26 +62,61 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         "--up-axis",
         choices=("x", "y", "z"),
         default=None,
-        help="up axis of mesh files (scanned meshes such as the Stanford bunny are often y-up)",
+        help="up axis of mesh files (the Stanford bunny, Spot, the armadillo and the Utah teapot "
+        "files are y-up); unset: z-up, with a warning if a mesh looks y-up",
     )
-    p.add_argument("--seeds", type=int, default=3, help="seeds 0..N-1")
-    p.add_argument("--noise", nargs="+", type=float, default=[0.0], help="contact noise std (m)")
-    p.add_argument("--budget", type=int, default=50)
-    p.add_argument("--R", type=int, default=41)
-    p.add_argument("--K", type=int, default=256)
-    p.add_argument("--initial", choices=("axes", "extremes"), default="axes")
-    p.add_argument("--touch-model", choices=("ray", "physics"), default="ray")
+    p.add_argument("--seeds", type=int, default=3, help="seeds 0..N-1 (one episode each)")
+    p.add_argument(
+        "--noise", nargs="+", type=float, default=[0.0], help="contact noise std levels (m)"
+    )
+    p.add_argument("--budget", type=int, default=50, help="touches per episode after the initial")
+    p.add_argument("--R", type=int, default=32, help="GPIS grid resolution per axis (thesis: 41)")
+    p.add_argument("--K", type=int, default=128, help="candidate touch points per step")
+    p.add_argument(
+        "--initial",
+        choices=("axes", "extremes"),
+        default="axes",
+        help="initial touches: axes (what a robot can do) or extremes (the true extreme points)",
+    )
+    p.add_argument(
+        "--touch-model",
+        choices=("ray", "physics"),
+        default="ray",
+        help="ray: touch lines cast against the object; physics: the WAM executes each touch",
+    )
     p.add_argument("--randomize-pose", action="store_true", help="random yaw/position per seed")
     p.add_argument("--env-kwargs", default="{}", help="extra env kwargs as JSON")
-    p.add_argument("--workers", type=int, default=min(2, os.cpu_count() or 1))
-    p.add_argument("--out", default="outputs/evaluate")
-    p.add_argument("--no-plots", action="store_true")
+    p.add_argument(
+        "--backend",
+        choices=("local", "ray"),
+        default="local",
+        help="local: --workers processes on this machine; ray: one Ray task (1 CPU) per episode "
+        "on a Ray runtime (the 'ray' extra)",
+    )
+    p.add_argument(
+        "--address",
+        default=None,
+        help="with --backend ray: the Ray cluster to use (HOST:PORT of `ray start --head`, or "
+        "auto); unset: a local Ray runtime with --workers CPUs",
+    )
+    p.add_argument(
+        "--workers",
+        type=int,
+        default=min(2, os.cpu_count() or 1),
+        help="parallel episodes (with --backend ray and no --address: the local runtime's CPUs)",
+    )
+    p.add_argument("--out", default="outputs/evaluate", help="output folder")
+    p.add_argument("--no-plots", action="store_true", help="skip the PNGs")
     p.add_argument(
         "--resume",
         action="store_true",
         help="keep the episodes already in OUT/results.jsonl and run only the missing ones",
     )
-    return p.parse_args(argv)
+    return p
+
+
+def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
+    return _parser().parse_args(argv)
 
 
 RESULTS_NAME = "results.jsonl"
@@ -374,10 +421,14 @@ def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
     from tqdm import tqdm
 
-    from tactile_envs.results import ResultsFile, handle_sigterm, run_jobs
+    from tactile_envs.results import ResultsFile, handle_sigterm, import_ray, run_jobs
 
     out = Path(args.out)
     try:
+        if args.backend == "ray":
+            import_ray()  # the one-line error naming the extra, before any episode
+        elif args.address is not None:
+            raise InputError("--address needs --backend ray")
         validate_inputs(args)
         out.mkdir(parents=True, exist_ok=True)
         results_file = ResultsFile(
@@ -387,7 +438,7 @@ def main(argv: list[str] | None = None) -> int:
             config=run_config(args),
             resume=args.resume,
         )
-    except (InputError, ValueError, OSError) as exc:
+    except (InputError, ValueError, OSError, ImportError) as exc:
         print(f"evaluate.py: error: {_first_line(exc)}", file=sys.stderr)
         return 2
     jobs = [
@@ -425,7 +476,13 @@ def main(argv: list[str] | None = None) -> int:
         bar = tqdm(total=len(jobs), initial=len(jobs) - len(todo), desc="episodes")
         try:
             run_jobs(
-                run_one, todo, workers=args.workers, on_outcome=on_outcome, progress=bar.update
+                run_one,
+                todo,
+                workers=args.workers,
+                on_outcome=on_outcome,
+                progress=bar.update,
+                backend=args.backend,
+                address=args.address,
             )
         except KeyboardInterrupt:
             interrupted = True
@@ -475,4 +532,7 @@ def print_table(args: argparse.Namespace, summary: dict[str, Any], out: Path) ->
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    # The installed module's main: worker processes and Ray tasks then import the same functions.
+    from tactile_scripts import evaluate as _installed
+
+    sys.exit(_installed.main())

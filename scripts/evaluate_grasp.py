@@ -9,7 +9,7 @@ Planners (all fitted on the same grasp training set, all asked the same queries)
 * ``kmeans``: a flat k-means codebook with as many clusters as the SOM has leaves;
 * ``nearest``: the nearest training grasp (no clustering);
 * ``random``: a uniformly random representative grasp of the SOM codebook of the right task;
-* ``learned:PATH``: a stable-baselines3 model trained on ``TaskGrasp-v0`` by ``scripts/train.py``
+* ``learned:PATH``: a stable-baselines3 model trained on ``TaskGrasp-v0`` (``scripts/train.py``)
   (:class:`policies.learned.LearnedGraspPlanner`): it sees the env's observation of the trial and
   picks one grasp of the codebook it was trained with;
 * ``oracle`` (not run by default): the codebook in hindsight, the upper bound of any planner that
@@ -36,6 +36,11 @@ SIGKILL). A trial that fails is recorded with its error and the others go on (ex
     python scripts/evaluate_grasp.py --trials 10 --workers 2 --curve-trials 24 \\
         --figure docs/grasps_novel.png
     python scripts/evaluate_grasp.py --trials 10 --out outputs/grasp --resume
+    python scripts/evaluate_grasp.py --trials 40 --backend ray --address HEAD:6379 --out outputs/g
+
+``--backend ray`` runs one Ray task (one CPU) per trial on a local Ray runtime or a cluster
+(``--address``); each Ray worker holds one env, the trials stream back as they finish, and the
+results are those of the local backend. Every node needs the project installed.
 """
 
 from __future__ import annotations
@@ -183,10 +188,15 @@ def run_oracle(
     workers: int,
     env_kwargs: dict[str, Any],
     on_outcome: Any = None,
+    *,
+    backend: str = "local",
+    address: str | None = None,
 ) -> list[dict[str, Any] | None]:
     """:class:`CodebookOracle` on each trial (the best grasp's result and the attempts used)."""
     jobs = [(tr, oracle.ranked_records(tr)) for tr in trials]
-    return _map_in_workers(_run_oracle_trial, jobs, workers, env_kwargs, on_outcome)
+    return _map_in_workers(
+        _run_oracle_trial, jobs, workers, env_kwargs, on_outcome, backend=backend, address=address
+    )
 
 
 def run_trials(
@@ -194,9 +204,14 @@ def run_trials(
     workers: int,
     env_kwargs: dict[str, Any],
     on_outcome: Any = None,
+    *,
+    backend: str = "local",
+    address: str | None = None,
 ) -> list[dict[str, Any] | None]:
     """Execute (trial, record) jobs in ``TaskGrasp-v0`` (raw actions), in order."""
-    return _map_in_workers(_run_trial, jobs, workers, env_kwargs, on_outcome)
+    return _map_in_workers(
+        _run_trial, jobs, workers, env_kwargs, on_outcome, backend=backend, address=address
+    )
 
 
 def _map_in_workers(
@@ -205,18 +220,22 @@ def _map_in_workers(
     workers: int,
     env_kwargs: dict[str, Any],
     on_outcome: Any = None,
+    *,
+    backend: str = "local",
+    address: str | None = None,
 ) -> list[dict[str, Any] | None]:
-    """``fn`` over ``jobs``, in this process or a pool of env-holding workers; results in order.
+    """``fn`` over ``jobs``, in this process, a pool of env-holding workers or Ray tasks.
 
-    A job that raises gives ``None`` (and its error to ``on_outcome``, called as each job ends);
-    with ``on_outcome=None`` the first error is raised once all jobs are done. Workers die with
-    this process (:func:`tactile_envs.results.run_jobs`).
+    Results in job order. A job that raises gives ``None`` (and its error to ``on_outcome``,
+    called as each job ends); with ``on_outcome=None`` the first error is raised once all jobs
+    are done. Workers die with this process; with ``backend="ray"`` each job is one Ray task
+    whose worker holds one env (:func:`tactile_envs.results.run_jobs`).
     """
     from tactile_envs.results import run_jobs
 
     outcomes = run_jobs(
         fn, jobs, workers=workers, on_outcome=on_outcome, initializer=_init_worker,
-        initargs=(env_kwargs,),
+        initargs=(env_kwargs,), backend=backend, address=address,
     )  # fmt: skip
     if on_outcome is None:
         failed = [o for o in outcomes if not o.ok]
@@ -240,8 +259,14 @@ def evaluate(
     workers: int = 1,
     env_kwargs: dict[str, Any] | None = None,
     results_file: Any = None,
+    *,
+    backend: str = "local",
+    address: str | None = None,
 ) -> dict[str, list[dict[str, Any] | None]]:
     """Run every planner on the same trials; results per planner, in trial order.
+
+    ``backend="ray"`` runs one Ray task per trial (``address``: the cluster; see
+    :func:`tactile_envs.results.run_jobs`); the results are the same as with the local backend.
 
     Without ``results_file`` a failing trial raises (after the others finish). With a
     :class:`tactile_envs.results.ResultsFile` (keys :data:`TRIAL_KEY_FIELDS`) each trial is
@@ -279,7 +304,9 @@ def evaluate(
                 jobs.append(((name, i, tr), np.asarray(planner.plan_trial(tr), dtype=float)))
     out: dict[str, list[dict[str, Any] | None]] = {n: [None] * len(trials) for n in planners}
     for batch, fn in ((jobs, _run_keyed_trial), (oracle_jobs, _run_keyed_oracle_trial)):
-        res = _map_in_workers(fn, batch, workers, env_kwargs, on_outcome)
+        res = _map_in_workers(
+            fn, batch, workers, env_kwargs, on_outcome, backend=backend, address=address
+        )
         for ((name, i, _), _), r in zip(batch, res):
             out[name][i] = r
     if results_file is not None:
@@ -342,6 +369,9 @@ def learning_curve(
     seed: int,
     workers: int,
     env_kwargs: dict[str, Any],
+    *,
+    backend: str = "local",
+    address: str | None = None,
 ) -> dict[str, np.ndarray]:
     """Success of the SOM planner over a sequence of novel trials, updated vs frozen (4.6.2).
 
@@ -357,7 +387,7 @@ def learning_curve(
         seq[k] = {**tr, "yaw": float(rng.uniform(-math.pi, math.pi))}
     frozen = CodebookPlanner(codebook, "som")
     jobs = [(tr, frozen.plan_trial(tr)) for tr in seq]
-    frozen_res = run_trials(jobs, workers, env_kwargs)
+    frozen_res = run_trials(jobs, workers, env_kwargs, backend=backend, address=address)
     updated = MultiStepSOM.from_codebook(codebook)
     live = CodebookPlanner(updated, "som_updated")  # selects from the current codebook_
     demo = ScriptedDemonstrator(seed=seed, max_attempts=30)
@@ -444,21 +474,80 @@ def _planner_name(value: str) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
+    p = _parser()
+    a = p.parse_args(argv)
+    if a.trials < 1 or a.workers < 1 or a.curve_trials < 0:
+        p.error("--trials and --workers must be >= 1, --curve-trials >= 0")
+    if a.resume and a.out is None:
+        p.error("--resume needs --out (the folder of the run to continue)")
+    if a.backend == "ray":
+        from tactile_envs.results import import_ray
+
+        try:
+            import_ray()
+        except ImportError as exc:
+            p.error(str(exc))
+    elif a.address is not None:
+        p.error("--address needs --backend ray")
+    for flag, path in (("--dataset", a.dataset), ("--codebook", a.codebook)):
+        if not path.is_file():
+            p.error(f"argument {flag}: no file at {str(path)!r}")
+    return _run(a)
+
+
+def _parser() -> argparse.ArgumentParser:
+    from tactile_scripts.cli import HelpFormatter
+
+    p = argparse.ArgumentParser(
+        prog="evaluate_grasp.py", description=__doc__, formatter_class=HelpFormatter
+    )
     p.add_argument("--trials", type=int, default=10, help="trials per novel mug and task")
-    p.add_argument("--workers", type=int, default=max(1, os.cpu_count() or 1))
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--dataset", type=Path, default=assets_dir() / "grasps" / "dataset.npz")
-    p.add_argument("--codebook", type=Path, default=assets_dir() / "grasps" / "codebook.npz")
+    p.add_argument(
+        "--workers",
+        type=int,
+        default=max(1, os.cpu_count() or 1),
+        help="parallel trials (with --backend ray and no --address: the local runtime's CPUs)",
+    )
+    p.add_argument(
+        "--backend",
+        choices=("local", "ray"),
+        default="local",
+        help="local: --workers processes on this machine; ray: one Ray task (1 CPU) per trial "
+        "on a Ray runtime (the 'ray' extra)",
+    )
+    p.add_argument(
+        "--address",
+        default=None,
+        help="with --backend ray: the Ray cluster to use (HOST:PORT of `ray start --head`, or "
+        "auto); unset: a local Ray runtime with --workers CPUs",
+    )
+    p.add_argument("--seed", type=int, default=0, help="seed of the trials' yaws and the planners")
+    p.add_argument(
+        "--dataset",
+        type=Path,
+        default=assets_dir() / "grasps" / "dataset.npz",
+        help="grasp training set (scripts/collect_grasps.py)",
+    )
+    p.add_argument(
+        "--codebook",
+        type=Path,
+        default=assets_dir() / "grasps" / "codebook.npz",
+        help="the SOM codebook (scripts/collect_grasps.py)",
+    )
     p.add_argument(
         "--planners",
         nargs="*",
         default=list(PLANNERS),
         type=_planner_name,
         help=f"any of {', '.join(PLANNERS + EXTRA_PLANNERS)}, learned:PATH (a TaskGrasp-v0 "
-        "model); default: " + " ".join(PLANNERS),
+        "model)",
     )
-    p.add_argument("--disturbance-scale", type=float, default=2.0)
+    p.add_argument(
+        "--disturbance-scale",
+        type=float,
+        default=2.0,
+        help="disturbance forces of the hold test, in mug weights",
+    )
     p.add_argument("--curve-trials", type=int, default=0, help="0: no learning curve")
     p.add_argument("--figure", type=Path, default=None, help="PNG of the SOM's novel-mug grasps")
     p.add_argument(
@@ -467,11 +556,10 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument(
         "--resume", action="store_true", help="run only the trials missing from OUT/results.jsonl"
     )
-    a = p.parse_args(argv)
-    if a.trials < 1 or a.workers < 1 or a.curve_trials < 0:
-        p.error("--trials and --workers must be >= 1, --curve-trials >= 0")
-    if a.resume and a.out is None:
-        p.error("--resume needs --out (the folder of the run to continue)")
+    return p
+
+
+def _run(a: argparse.Namespace) -> int:
     env_kwargs = {"mugs": "novel", "disturbance_scale": a.disturbance_scale}
     TaskGraspEnv(action_type="raw", **env_kwargs)  # bad settings fail here, before any trial
     dataset = load_grasp_dataset(a.dataset)
@@ -501,7 +589,15 @@ def main(argv: list[str] | None = None) -> int:
     interrupted = False
     with handle_sigterm():
         try:
-            results = evaluate(planners, trials, a.workers, env_kwargs, results_file)
+            results = evaluate(
+                planners,
+                trials,
+                a.workers,
+                env_kwargs,
+                results_file,
+                backend=a.backend,
+                address=a.address,
+            )
         except KeyboardInterrupt:
             if results_file is None:
                 raise
@@ -536,7 +632,15 @@ def main(argv: list[str] | None = None) -> int:
             att = np.array([r["attempts"] for r in done])
             print(f"{name}: {att.sum()} grasps executed, {att.mean():.1f} per trial")
     if a.curve_trials:
-        curve = learning_curve(codebook, a.curve_trials, a.seed, a.workers, env_kwargs)
+        curve = learning_curve(
+            codebook,
+            a.curve_trials,
+            a.seed,
+            a.workers,
+            env_kwargs,
+            backend=a.backend,
+            address=a.address,
+        )
         for key, succ in curve.items():
             half = len(succ) // 2
             k1, k2 = int(succ[:half].sum()), int(succ[half:].sum())
@@ -587,4 +691,8 @@ def _summary_json(
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    # The installed module's main: worker processes and Ray tasks then import the same functions
+    # (and the env each worker holds lives in one module).
+    from tactile_scripts import evaluate_grasp as _installed
+
+    raise SystemExit(_installed.main())

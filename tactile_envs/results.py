@@ -5,7 +5,9 @@ one JSON line to a :class:`ResultsFile` as soon as it finishes (flushed and fsyn
 any moment loses at most the jobs in flight; ``--resume`` reads the file back and skips the jobs
 already recorded. Summaries and figures are rebuilt from the file, so they always agree with it.
 
-:func:`run_jobs` runs the jobs serially or in a pool of worker processes:
+:func:`run_jobs` runs the jobs serially, in a pool of worker processes, or as Ray tasks
+(``backend="ray"``: one task per job with one CPU, on a local Ray runtime or a cluster; the
+results stream back with ``ray.wait`` and are handled as they arrive, like the pool's):
 
 * an exception in a job is caught and reported as that job's error; the other jobs go on;
 * SIGTERM is turned into ``KeyboardInterrupt`` in the parent, so a scheduler's ``timeout`` is
@@ -43,12 +45,19 @@ from pathlib import Path
 from typing import Any
 
 __all__ = [
+    "BACKENDS",
+    "MISSING_RAY",
     "RESULTS_SCHEMA_VERSION",
     "JobOutcome",
     "ResultsFile",
     "handle_sigterm",
+    "import_ray",
     "run_jobs",
 ]
+
+#: Where :func:`run_jobs` runs the jobs: this machine's processes, or Ray tasks.
+BACKENDS: tuple[str, ...] = ("local", "ray")
+MISSING_RAY = "--backend ray needs the 'ray' extra: pip install 'tactile-envs[ray]'"
 
 RESULTS_SCHEMA_VERSION = 1
 
@@ -333,8 +342,14 @@ def run_jobs(
     initializer: Callable[..., None] | None = None,
     initargs: tuple = (),
     start_method: str = "spawn",
+    backend: str = "local",
+    address: str | None = None,
 ) -> list[JobOutcome]:
     """Run ``fn(job)`` for every job; call ``on_outcome`` in the parent as each one finishes.
+
+    ``backend="ray"`` runs each job as one Ray task (:func:`_run_ray`; ``address`` names the
+    cluster, else a Ray runtime already started in this process is used, else a local one with
+    ``workers`` CPUs is started); ``workers`` is then only the local runtime's size.
 
     ``fn`` must be picklable (a module-level function) when ``workers > 1``. An exception in a job
     becomes that job's :class:`JobOutcome` error; a worker that dies (e.g. killed for memory) is an
@@ -354,8 +369,13 @@ def run_jobs(
         if progress is not None:
             progress(1)
 
+    if backend not in BACKENDS:
+        raise ValueError(f"backend must be one of {BACKENDS}, got {backend!r}")
     if not jobs:
         return []
+    if backend == "ray":
+        _run_ray(fn, jobs, record, workers, address, initializer, tuple(initargs))
+        return [o for o in outcomes if o is not None]
     if workers <= 1 or len(jobs) <= 1:
         if initializer is not None:
             initializer(*initargs)
@@ -388,6 +408,96 @@ def run_jobs(
         raise
     pool.shutdown(wait=True)
     return [o for o in outcomes if o is not None]
+
+
+# ---------------------------------------------------------------------- Ray
+def import_ray() -> Any:
+    """The ``ray`` module; ``ImportError`` with the one-line :data:`MISSING_RAY` if it is absent."""
+    try:
+        import ray
+    except ImportError:
+        raise ImportError(MISSING_RAY) from None
+    return ray
+
+
+#: Initializers already run in this (Ray worker) process, by (function, arguments).
+_INITIALISED: set[tuple[str, bytes]] = set()
+
+
+def _ray_call(
+    fn: Callable[[Any], Any],
+    job: Any,
+    initializer: Callable[..., None] | None,
+    initargs: tuple,
+) -> tuple[Any, str | None, str | None, float]:
+    """One job in a Ray worker: the initializer once per worker process, one BLAS thread."""
+    from threadpoolctl import threadpool_limits
+
+    if initializer is not None:
+        import pickle
+
+        key = (f"{initializer.__module__}.{initializer.__qualname__}", pickle.dumps(initargs))
+        if key not in _INITIALISED:
+            initializer(*initargs)
+            _INITIALISED.add(key)
+    with threadpool_limits(1):  # the task has one CPU: BLAS (numpy, scipy) gets one thread
+        return _call(fn, job)
+
+
+def _run_ray(
+    fn: Callable[[Any], Any],
+    jobs: list[Any],
+    record: Callable[[JobOutcome], None],
+    workers: int,
+    address: str | None,
+    initializer: Callable[..., None] | None,
+    initargs: tuple,
+) -> None:
+    """Every job as a Ray task (``num_cpus=1``, no retries); outcomes as they arrive.
+
+    Uses the Ray runtime this process has already started, else connects to ``address`` (a
+    cluster head, ``"auto"``), else starts a local runtime with ``workers`` CPUs (and shuts down
+    what it started). A task that raises reports its error like a local job; a task whose worker
+    dies (e.g. a node lost) is that job's error. ``KeyboardInterrupt`` cancels the tasks.
+    """
+    ray = import_ray()
+    started = False
+    if not ray.is_initialized():
+        env = {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+        for name in ("MUJOCO_GL", "PYOPENGL_PLATFORM"):
+            if name in os.environ:
+                env[name] = os.environ[name]
+        kwargs: dict[str, Any] = {
+            "include_dashboard": False,
+            "runtime_env": {"env_vars": env},
+        }
+        if address is None:
+            kwargs["num_cpus"] = max(1, int(workers))
+        ray.init(address=address, **kwargs)
+        started = True
+    task = ray.remote(num_cpus=1, max_retries=0)(_ray_call)
+    try:
+        refs = {task.remote(fn, job, initializer, initargs): i for i, job in enumerate(jobs)}
+        pending = list(refs)
+        try:
+            while pending:
+                done, pending = ray.wait(pending, num_returns=1)
+                for ref in done:
+                    i = refs[ref]
+                    try:
+                        value, err, tb, sec = ray.get(ref)
+                    except ray.exceptions.RayError as exc:
+                        first = str(exc).strip().splitlines()[0] if str(exc).strip() else ""
+                        value, err, tb, sec = None, f"ray task failed ({first})", None, 0.0
+                    record(JobOutcome(i, jobs[i], value, err, tb, sec))
+        except BaseException:
+            for ref in pending:
+                with contextlib.suppress(Exception):
+                    ray.cancel(ref, force=True)
+            raise
+    finally:
+        if started:
+            ray.shutdown()
 
 
 def _stop_pool(pool: ProcessPoolExecutor) -> None:
