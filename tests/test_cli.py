@@ -20,6 +20,12 @@ SCRIPTS = sorted(
 )
 
 
+@pytest.fixture(autouse=True)
+def _in_tmp_path(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Run in the test's tmp dir: a default output folder never lands in the working tree."""
+    monkeypatch.chdir(tmp_path)
+
+
 class _Parsed(Exception):
     def __init__(self, parser: argparse.ArgumentParser) -> None:
         self.parser = parser

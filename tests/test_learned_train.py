@@ -36,6 +36,12 @@ ENTRIES = [
 ]
 
 
+@pytest.fixture(autouse=True)
+def _in_tmp_path(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Run in the test's tmp dir: a default output folder never lands in the working tree."""
+    monkeypatch.chdir(tmp_path)
+
+
 def _tiny(*params: str) -> list[str]:
     """rl_zoo3.train arguments of a run of 32 steps on a small exploration env."""
     return [

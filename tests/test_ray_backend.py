@@ -18,6 +18,12 @@ from tactile_envs.results import MISSING_RAY, ResultsFile, run_jobs
 from tactile_scripts import evaluate, evaluate_grasp
 
 
+@pytest.fixture(autouse=True)
+def _in_tmp_path(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Run in the test's tmp dir: a default output folder never lands in the working tree."""
+    monkeypatch.chdir(tmp_path)
+
+
 @pytest.fixture(scope="module")
 def ray_runtime():
     """A local Ray runtime with 2 CPUs, shared by the tests of this module."""
