@@ -29,6 +29,8 @@ import sys
 import time
 from pathlib import Path
 
+from tactile_scripts.cli import HelpFormatter
+
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 _MEMORY_CHILD = r"""
@@ -126,9 +128,7 @@ def compare(other: Path, args: tuple, repeats: int) -> tuple[float, float]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(
-        description=__doc__.split("\n\n")[0], formatter_class=argparse.ArgumentDefaultsHelpFormatter
-    )
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0], formatter_class=HelpFormatter)
     p.add_argument("--steps", type=int, default=100, help="env steps timed per ray setting")
     p.add_argument(
         "--physics-steps", type=int, default=5, help="env steps timed per physics setting"

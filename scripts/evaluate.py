@@ -36,6 +36,8 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from tactile_scripts.cli import HelpFormatter
+
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 import numpy as np
@@ -47,7 +49,7 @@ def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="evaluate.py",
         description=__doc__.split("\n\n")[0],
-        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+        formatter_class=HelpFormatter,
     )
     p.add_argument(
         "--objects", nargs="+", default=["duck"], help="built-in object names or mesh file paths"

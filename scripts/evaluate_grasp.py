@@ -539,8 +539,7 @@ def _parser() -> argparse.ArgumentParser:
         nargs="*",
         default=list(PLANNERS),
         type=_planner_name,
-        help=f"any of {', '.join(PLANNERS + EXTRA_PLANNERS)}, learned:PATH (a TaskGrasp-v0 "
-        "model)",
+        help=f"any of {', '.join(PLANNERS + EXTRA_PLANNERS)}, learned:PATH (a TaskGrasp-v0 model)",
     )
     p.add_argument(
         "--disturbance-scale",

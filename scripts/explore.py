@@ -22,6 +22,8 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from tactile_scripts.cli import HelpFormatter
+
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 import numpy as np
@@ -57,7 +59,7 @@ def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="tactile-explore",
         description=__doc__.split("\n\n")[0],
-        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+        formatter_class=HelpFormatter,
     )
     p.add_argument(
         "--object",
@@ -68,8 +70,8 @@ def _parser() -> argparse.ArgumentParser:
         "--policy",
         action="append",
         default=None,
-        help=f"policy to run, repeatable: {', '.join(POLICIES)} or learned:PATH.zip "
-        f"(default: {' '.join(DEFAULT_POLICIES)})",
+        help=f"policy to run, repeatable: {', '.join(POLICIES)} or learned:PATH.zip; "
+        f"unset: {' '.join(DEFAULT_POLICIES)}",
     )
     p.add_argument(
         "--up-axis",

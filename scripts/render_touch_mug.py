@@ -9,6 +9,8 @@ import argparse
 import os
 from pathlib import Path
 
+from tactile_scripts.cli import HelpFormatter
+
 os.environ.setdefault("MUJOCO_GL", "osmesa")
 
 import matplotlib.pyplot as plt
@@ -21,9 +23,7 @@ from tactile_envs.sim import TouchExecutor, build_scene
 
 
 def main(argv: list[str] | None = None) -> None:
-    ap = argparse.ArgumentParser(
-        description=__doc__.splitlines()[0], formatter_class=argparse.ArgumentDefaultsHelpFormatter
-    )
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0], formatter_class=HelpFormatter)
     ap.add_argument(
         "--out",
         default=str(Path(__file__).resolve().parent.parent / "docs/images/touch_mug.png"),

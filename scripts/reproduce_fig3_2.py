@@ -37,6 +37,7 @@ from tactile_envs.gpis import (
     hausdorff,
     mi_denominators,
 )
+from tactile_scripts.cli import HelpFormatter
 
 HALF = 1.1
 
@@ -130,9 +131,7 @@ def on_boundary(points: np.ndarray, spacing: float) -> np.ndarray:
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(
-        description=__doc__.split("\n\n")[0], formatter_class=argparse.ArgumentDefaultsHelpFormatter
-    )
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0], formatter_class=HelpFormatter)
     p.add_argument("--runs", type=int, default=20, help="random initial sets (seeds 0..runs-1)")
     p.add_argument("--candidates", type=int, default=11, help="candidate grid points per axis")
     p.add_argument("--mi-noise", type=float, default=1e-6, help="noise in the MI variances")

@@ -27,6 +27,7 @@ import numpy as np
 from policies.som import AutoGrowingSOM, DensityGrowingSOM
 from policies.som.synthetic import concentric_circles, flower
 from tactile_envs.io import atomic_savefig
+from tactile_scripts.cli import HelpFormatter
 
 DATASETS = {
     "circles": {
@@ -54,9 +55,7 @@ def _table(head: tuple[str, ...], rows: list[tuple]) -> str:
 
 
 def main(argv: list[str] | None = None) -> None:
-    ap = argparse.ArgumentParser(
-        description=__doc__.splitlines()[0], formatter_class=argparse.ArgumentDefaultsHelpFormatter
-    )
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0], formatter_class=HelpFormatter)
     ap.add_argument(
         "--out", type=Path, default=Path("som_growing_out"), help="output folder (tables, PNGs)"
     )

@@ -25,6 +25,7 @@ from policies.som import (
 )
 from policies.som.synthetic import outlier_dataset_1, outlier_dataset_2, outlier_dataset_3
 from tactile_envs.io import atomic_savefig
+from tactile_scripts.cli import HelpFormatter
 
 # (figure, dataset, K, number of outlier regions, first outlier region label)
 CASES = (
@@ -70,9 +71,7 @@ def two_batch_iterations(X: np.ndarray, W: np.ndarray, sigma_h0: float = 0.05) -
 
 
 def main(argv: list[str] | None = None) -> None:
-    ap = argparse.ArgumentParser(
-        description=__doc__.splitlines()[0], formatter_class=argparse.ArgumentDefaultsHelpFormatter
-    )
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0], formatter_class=HelpFormatter)
     ap.add_argument(
         "--out", type=Path, default=Path("som_init_out"), help="output folder (tables, PNGs)"
     )

@@ -28,6 +28,7 @@ import time
 import numpy as np
 
 from tactile_envs.gpis import SquaredExponentialKernel, mi_denominators
+from tactile_scripts.cli import HelpFormatter
 
 #: Table 3.3 (seconds, mean of 100 runs): (select, out of) -> (conventional, sequential)
 THESIS = {
@@ -122,7 +123,7 @@ def run(n_ref: int, n_select: int, runs: int, method: str, seed: int = 0) -> tup
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(
-        description=__doc__.split("\n\n")[0], formatter_class=argparse.ArgumentDefaultsHelpFormatter
+        description=__doc__.split("\n\n")[0], formatter_class=HelpFormatter
     )
     ap.add_argument("--runs", type=int, default=100, help="Monte Carlo runs (sequential)")
     ap.add_argument(

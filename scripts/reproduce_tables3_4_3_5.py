@@ -27,6 +27,8 @@ import sys
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
+from tactile_scripts.cli import HelpFormatter
+
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 import numpy as np
@@ -118,7 +120,7 @@ def run_one(job: tuple) -> tuple:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(
-        description=__doc__.split("\n\n")[0], formatter_class=argparse.ArgumentDefaultsHelpFormatter
+        description=__doc__.split("\n\n")[0], formatter_class=HelpFormatter
     )
     ap.add_argument(
         "--objects",

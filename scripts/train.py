@@ -34,6 +34,8 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from tactile_scripts.cli import HelpFormatter
+
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 from tactile_scripts.training.evaluation import evaluate_against_random
@@ -185,7 +187,7 @@ def _parser() -> argparse.ArgumentParser:
         prog="train.py",
         description=__doc__.split("\n\n")[0],
         epilog="Other arguments go to rl_zoo3.train (python -m rl_zoo3.train --help).",
-        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+        formatter_class=HelpFormatter,
         allow_abbrev=False,  # an abbreviation must not swallow an rl-zoo3 argument
     )
     p.add_argument("--env", required=True, help="env id: TactileExploration-v0 or TaskGrasp-v0")

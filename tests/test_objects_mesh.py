@@ -79,13 +79,14 @@ def test_up_axis_turns_y_up_files(box_files: dict[str, Path]) -> None:
 
 
 def test_a_mesh_that_looks_y_up_warns_unless_the_up_axis_is_given(tmp_path: Path) -> None:
-    """The rule: y is the largest extent (within 5%) and z the smallest, below 85% of y."""
+    """The rule: y is the largest extent (within 5%) and z the smallest, 30-85% of y."""
     import warnings
 
     from tactile_envs.objects.mesh_io import UpAxisWarning, looks_y_up
 
     assert looks_y_up([0.156, 0.154, 0.121])  # the Stanford bunny's file extents (y-up)
     assert not looks_y_up([2.0, 1.0, 0.5])  # a flat slab lying on the table
+    assert not looks_y_up([1.0, 1.0, 0.1])  # a thin square plate lying on the table
     assert not looks_y_up([6.4, 3.15, 4.0])  # the Utah teapot (y-up, but flatter than deep)
     upright = trimesh.creation.box(extents=(1.0, 1.5, 0.8))  # 1.5 tall along y
     path = tmp_path / "upright.stl"

@@ -400,12 +400,13 @@ class UpAxisWarning(UserWarning):
 
 
 def looks_y_up(extent: np.ndarray) -> bool:
-    """The rule for a y-up file: y is (within 5%) its largest extent and z its smallest, below
-    85% of y. An upright object stored y-up (the Stanford bunny: x 0.156, y 0.154, z 0.121)
-    has its height along y; a flat object stored z-up (a 2 x 1 x 0.5 slab) does not match.
+    """The rule for a y-up file: y is (within 5%) its largest extent and z its smallest, between
+    30% and 85% of y. An upright object stored y-up (the Stanford bunny: x 0.156, y 0.154,
+    z 0.121; the armadillo) has its height along y; a slab lying flat (2 x 1 x 0.5) or a thin
+    plate (1 x 1 x 0.1), stored z-up, does not match.
     """
     x, y, z = (float(v) for v in np.asarray(extent, dtype=np.float64).reshape(3))
-    return y >= 0.95 * max(x, z) and z <= min(x, y) and z < 0.85 * y
+    return y >= 0.95 * max(x, z) and z <= min(x, y) and 0.3 * y <= z < 0.85 * y
 
 
 def load_mesh_object(
