@@ -9,6 +9,8 @@ import argparse
 import os
 from pathlib import Path
 
+from tactile_scripts.cli import HelpFormatter
+
 os.environ.setdefault("MUJOCO_GL", "osmesa")
 
 import matplotlib.pyplot as plt
@@ -21,12 +23,14 @@ from tactile_envs.sim import TouchExecutor, build_scene
 
 
 def main(argv: list[str] | None = None) -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0], formatter_class=HelpFormatter)
     ap.add_argument(
-        "--out", default=str(Path(__file__).resolve().parent.parent / "docs/images/touch_mug.png")
+        "--out",
+        default=str(Path(__file__).resolve().parent.parent / "docs/images/touch_mug.png"),
+        help="PNG to write",
     )
-    ap.add_argument("--width", type=int, default=1200)
-    ap.add_argument("--height", type=int, default=900)
+    ap.add_argument("--width", type=int, default=1200, help="image width (pixels)")
+    ap.add_argument("--height", type=int, default=900, help="image height (pixels)")
     args = ap.parse_args(argv)
     obj = make_object("mug_thermos")
     scene = build_scene(obj)
