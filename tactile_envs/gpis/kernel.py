@@ -17,6 +17,8 @@ import scipy.optimize
 from ..validation import points_array, positive_float, positive_int, values_array
 
 __all__ = [
+    "GRADIENT_KINDS",
+    "VALUE",
     "SquaredExponentialKernel",
     "fit_hyperparameters",
     "log_marginal_likelihood",
@@ -24,6 +26,11 @@ __all__ = [
 ]
 
 _LOG_2PI = float(np.log(2.0 * np.pi))
+
+VALUE = 0
+"""Observation kind of a function value ``f(x)``."""
+GRADIENT_KINDS = (1, 2, 3)
+"""Observation kinds of the gradient components ``df/dx``, ``df/dy``, ``df/dz``."""
 
 
 def squared_distances(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -106,6 +113,49 @@ class SquaredExponentialKernel:
     def cross(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
         """``K(a, b)`` for already-validated float64 (n, d), (m, d) arrays (no input checks)."""
         return self.signal_var * np.exp(-self._inv_two_l2 * squared_distances(a, b))
+
+    def joint_cross(
+        self,
+        a: np.ndarray,
+        kinds_a: np.ndarray,
+        b: np.ndarray,
+        kinds_b: np.ndarray,
+    ) -> np.ndarray:
+        """Joint covariance of value and gradient observations (no input checks, float64 arrays).
+
+        Row ``i`` observes ``f(a_i)`` (kind 0, :data:`VALUE`) or ``df/dx_c (a_i)`` (kind
+        ``c + 1``, :data:`GRADIENT_KINDS`); column ``j`` likewise at ``b_j``. With
+        ``r = a_i - b_j`` and ``k = k(a_i, b_j)`` the SE kernel's closed forms are
+
+        * ``cov(f(a), f(b)) = k``;
+        * ``cov(f(a), df(b)/db_d) = k r_d / sigma_l^2``, ``cov(df(a)/da_c, f(b)) = -k r_c /
+          sigma_l^2``;
+        * ``cov(df(a)/da_c, df(b)/db_d) = k (delta_cd / sigma_l^2 - r_c r_d / sigma_l^4)``.
+
+        So a gradient component has prior variance ``sigma_0^2 / sigma_l^2``.
+        """
+        k = self.cross(a, b)
+        ka = np.asarray(kinds_a)
+        kb = np.asarray(kinds_b)
+        ga = ka > 0
+        gb = kb > 0
+        if not (ga.any() or gb.any()):
+            return k
+        inv_l2 = 1.0 / self.sigma_l**2
+        ca = np.where(ga, ka - 1, 0)
+        cb = np.where(gb, kb - 1, 0)
+        # r_c (n, m) for row i's axis and r_d for column j's axis.
+        rc = a[np.arange(len(a)), ca][:, None] - b.T[ca, :]
+        rd = a[:, cb] - b[np.arange(len(b)), cb][None, :]
+        fac = np.ones_like(k)
+        both = ga[:, None] & gb[None, :]
+        only_a = ga[:, None] & ~gb[None, :]
+        only_b = ~ga[:, None] & gb[None, :]
+        same = (ca[:, None] == cb[None, :]).astype(np.float64)
+        fac = np.where(both, inv_l2 * same - inv_l2 * inv_l2 * rc * rd, fac)
+        fac = np.where(only_a, -inv_l2 * rc, fac)
+        fac = np.where(only_b, inv_l2 * rd, fac)
+        return k * fac
 
     def gram(self, x: np.ndarray, noise_var: float | np.ndarray | None = None) -> np.ndarray:
         """Covariance of noisy observations, ``K(x, x) + diag(noise_var)`` (Eq. 3.4 with delta)."""

@@ -21,6 +21,17 @@ Appending k observations ``P`` (Eq. 3.26, 3.29 in their efficient form; :mod:`.s
 3. ``U = L22^-1 C`` (k x G) are the new rows of ``L^-1 K(X, grid)``; then
    ``mean += U^T w_new`` (Eq. 3.26) and ``variance -= sum(U^2)`` (Eq. 3.29).
 
+Gradient observations (a touch that also senses the contact normal, :meth:`add_surface_normals`)
+are rows of the same system: row kind 0 observes ``f(x)``, kind ``c + 1`` observes
+``df/dx_c (x)``, with the joint SE covariances of
+:meth:`~tactile_envs.gpis.kernel.SquaredExponentialKernel.joint_cross`. A derivative row's kernel
+row on the grid is separable too, ``d/dx'_c k(grid, x') = k(grid, x') (grid_c - x'_c) /
+sigma_l^2``: its factor along axis ``c`` is multiplied by ``(axis_c - x_c) / sigma_l^2`` and stored
+like any other row, so steps 1-3 are unchanged and a touch with a normal is one block of 4 rows
+(value 0 and the 3 normal components). The prior mean enters a gradient row through its gradient
+(``y - dm/dx_c``), just as a value row subtracts ``m(x)``. Posteriors that never see a gradient
+row take exactly the point-only code path.
+
 A touch therefore costs O(n^2 + nG) instead of the O(n^3 + n^2 G) of a refit. Adds are queued and
 applied together at the next query, so a touch plus its free-space points is one update.
 :meth:`GPISPosterior.copy` copies O(n^2 + n R^2 + G) numbers: cheap enough for look-ahead.
@@ -35,7 +46,7 @@ import numpy as np
 import scipy.linalg
 
 from ..validation import point_array, points_array, positive_float, positive_int, values_array
-from .kernel import SquaredExponentialKernel
+from .kernel import GRADIENT_KINDS, VALUE, SquaredExponentialKernel
 from .prior import ConstantMean, PriorMean, SphereMean, fit_sphere
 from .region import Region, RegularGrid
 
@@ -112,6 +123,12 @@ class GPISPosterior:
     grid_dtype:
         ``np.float64`` (default) or ``np.float32``: precision of the stored per-axis kernel
         factors and of the grid GEMM (the grid mean/variance accumulate in float64 either way).
+    gradient_scale:
+        Length of the gradient that :meth:`add_surface_normals` observes for a unit outward
+        normal, ``grad f = gradient_scale * n``. The default 1 is the slope of a signed distance:
+        it matches the sphere prior (``|grad m| = 1``, whose gradient is subtracted like its
+        value), and with the zero mean and the +-1 labels (no natural unit for ``|grad f|``) it
+        is the slope from the surface (0) to anchors about one normalised unit away (+-1).
 
     Adds are queued and applied in one batched update at the next query (``mean_grid``,
     ``predict``, ``copy``, ...), so ``add_surface_point`` followed by ``add_exterior_points`` for
@@ -142,6 +159,7 @@ class GPISPosterior:
         sphere_radius_scale: float = 0.8,
         sphere_refit_tol: float = 0.01,
         region: Region | None = None,
+        gradient_scale: float = 1.0,
     ) -> None:
         if kernel is None:
             kernel = SquaredExponentialKernel()
@@ -166,6 +184,7 @@ class GPISPosterior:
         self.sphere_refit_tol = positive_float(
             sphere_refit_tol, "sphere_refit_tol", allow_zero=True
         )
+        self.gradient_scale = positive_float(gradient_scale, "gradient_scale")
         self._auto_sphere = False
         if isinstance(prior_mean, str):
             if prior_mean != "sphere":
@@ -190,6 +209,7 @@ class GPISPosterior:
         self._jitter = np.zeros(cap)
         self._chol = np.zeros((cap, cap))
         self._w = np.empty(cap)
+        self._kind = np.zeros(cap, dtype=np.int8)
         self._alpha: np.ndarray | None = None
         if grid is not None:
             rx, ry, rz = grid.shape
@@ -245,9 +265,22 @@ class GPISPosterior:
 
     @property
     def observations(self) -> tuple[np.ndarray, np.ndarray]:
-        """Copies of the observed points (n, 3) and values (n,)."""
+        """Copies of the observed points (n, 3) and values (n,), one per row (see
+        :attr:`observation_kinds`: a gradient row's value is a gradient component)."""
         self._flush()
         return self._x[: self._n].copy(), self._y[: self._n].copy()
+
+    @property
+    def observation_kinds(self) -> np.ndarray:
+        """Kind of each observation row (n,): 0 a value ``f(x)``, 1/2/3 ``df/dx``/``dy``/``dz``."""
+        self._flush()
+        return self._kind[: self._n].copy()
+
+    @property
+    def n_gradient_observations(self) -> int:
+        """Number of gradient rows (3 per touch with a normal)."""
+        self._flush()
+        return int(np.count_nonzero(self._kind[: self._n]))
 
     @property
     def noise_variances(self) -> np.ndarray:
@@ -265,19 +298,22 @@ class GPISPosterior:
     def surface_points(self) -> np.ndarray:
         """Observed points with value 0 (touches)."""
         self._flush()
-        return self._x[: self._n][self._y[: self._n] == 0.0].copy()
+        value = self._kind[: self._n] == VALUE
+        return self._x[: self._n][value & (self._y[: self._n] == 0.0)].copy()
 
     @property
     def interior_points(self) -> np.ndarray:
         """Observed points with value < 0 (interior anchors)."""
         self._flush()
-        return self._x[: self._n][self._y[: self._n] < 0.0].copy()
+        value = self._kind[: self._n] == VALUE
+        return self._x[: self._n][value & (self._y[: self._n] < 0.0)].copy()
 
     @property
     def exterior_points(self) -> np.ndarray:
         """Observed points with value > 0 (exterior anchors, free space)."""
         self._flush()
-        return self._x[: self._n][self._y[: self._n] > 0.0].copy()
+        value = self._kind[: self._n] == VALUE
+        return self._x[: self._n][value & (self._y[: self._n] > 0.0)].copy()
 
     @property
     def cholesky_factor(self) -> np.ndarray:
@@ -340,8 +376,85 @@ class GPISPosterior:
             if np.any(noise <= 0):
                 bad = noise[noise <= 0][0]
                 raise ValueError(f"noise_var must be > 0, got {bad!r}")
-        self._pending.append((pts, vals, noise))
+        self._pending.append((pts, vals, noise, np.zeros(k, dtype=np.int8)))
         self._n_pending += k
+
+    def add_gradient_observations(
+        self,
+        points: np.ndarray,
+        gradients: np.ndarray,
+        *,
+        noise_var: float | np.ndarray | None = None,
+    ) -> None:
+        """Condition on ``grad f(x_i) = g_i + eps`` (3 rows per point, one noise variance each).
+
+        ``noise_var``: variance of each gradient component's noise, a number or one per point
+        (default the kernel's ``noise_var``).
+        """
+        pts = points_array(points, "points")
+        k = pts.shape[0]
+        grads = points_array(gradients, "gradients")
+        if grads.shape[0] != k:
+            raise ValueError(f"gradients must have shape ({k}, 3), got {grads.shape}")
+        if k == 0:
+            return
+        nv = self.kernel.noise_var if noise_var is None else noise_var
+        noise = values_array(nv, k, "noise_var") if np.ndim(nv) else np.full(k, float(nv))
+        if np.any(~(noise > 0)):
+            bad = noise[~(noise > 0)][0]
+            raise ValueError(f"noise_var must be > 0, got {bad!r}")
+        self._pending.append(
+            (
+                np.repeat(pts, 3, axis=0),
+                grads.reshape(-1),
+                np.repeat(noise, 3),
+                np.tile(np.array(GRADIENT_KINDS, dtype=np.int8), k),
+            )
+        )
+        self._n_pending += 3 * k
+
+    def add_surface_normals(
+        self,
+        points: np.ndarray,
+        normals: np.ndarray,
+        *,
+        noise_var: float | None = None,
+        normal_noise_var: float | np.ndarray | None = None,
+    ) -> None:
+        """Touches that also sense the surface: ``f(x_i) = 0`` and ``grad f(x_i) = s n_i``.
+
+        ``normals`` are outward normals (normalised here; a non-finite or zero-length one raises
+        ``ValueError``), ``s`` is :attr:`gradient_scale`. Each touch is one block of 4 rows (the
+        value and the 3 components), applied in the same batched update as any other add.
+        ``normal_noise_var``: noise variance of each gradient component (default the kernel's
+        ``noise_var``).
+        """
+        pts = points_array(points, "points")
+        nrm = np.asarray(normals, dtype=np.float64)
+        if nrm.shape != pts.shape:
+            raise ValueError(
+                f"normals must have shape ({pts.shape[0]}, 3), got {np.shape(normals)}"
+            )
+        length = np.linalg.norm(nrm, axis=1)
+        bad = ~np.isfinite(length) | ~(length > 1e-12)
+        if np.any(bad):
+            i = int(np.argmax(bad))
+            raise ValueError(f"normals must be finite and non-zero; row {i} is {nrm[i].tolist()!r}")
+        unit = nrm / length[:, None]
+        k = len(pts)
+        if k == 0:
+            return
+        nv = self.kernel.noise_var if noise_var is None else positive_float(noise_var, "noise_var")
+        gv = self.kernel.noise_var if normal_noise_var is None else normal_noise_var
+        gnoise = values_array(gv, k, "normal_noise_var") if np.ndim(gv) else np.full(k, float(gv))
+        if np.any(~(gnoise > 0)):
+            raise ValueError(f"normal_noise_var must be > 0, got {gnoise[~(gnoise > 0)][0]!r}")
+        # Interleaved blocks [f, df/dx, df/dy, df/dz] per touch.
+        vals = np.column_stack([np.zeros(k), self.gradient_scale * unit]).reshape(-1)
+        noise = np.column_stack([np.full(k, nv), np.repeat(gnoise[:, None], 3, axis=1)])
+        kinds = np.tile(np.array((VALUE, *GRADIENT_KINDS), dtype=np.int8), k)
+        self._pending.append((np.repeat(pts, 4, axis=0), vals, noise.reshape(-1), kinds))
+        self._n_pending += 4 * k
 
     def _flush(self) -> None:
         """Apply the queued observations as one batched update (one grid GEMM per 32 of them).
@@ -355,13 +468,15 @@ class GPISPosterior:
         pts = np.concatenate([p[0] for p in self._pending])
         vals = np.concatenate([p[1] for p in self._pending])
         noise = np.concatenate([p[2] for p in self._pending])
+        kinds = np.concatenate([p[3] for p in self._pending])
         self._pending = []
         self._n_pending = 0
         new_prior = None
-        if self._auto_sphere and np.any(vals == 0.0):
+        is_surf = (vals == 0.0) & (kinds == VALUE)
+        if self._auto_sphere and np.any(is_surf):
             n = self._n
-            old_surf = self._x[:n][self._y[:n] == 0.0]
-            surf = np.concatenate([old_surf, pts[vals == 0.0]])
+            old_surf = self._x[:n][(self._y[:n] == 0.0) & (self._kind[:n] == VALUE)]
+            surf = np.concatenate([old_surf, pts[is_surf]])
             if len(surf) >= 4:
                 fitted = fit_sphere(surf, radius_scale=self.sphere_radius_scale)
                 old = self._prior
@@ -374,7 +489,9 @@ class GPISPosterior:
         # Chunks bound the (k, G) temporaries of a large batch (e.g. many queued anchors).
         for lo in range(0, len(pts), _MAX_BATCH):
             sl = slice(lo, lo + _MAX_BATCH)
-            self._append(pts[sl], vals[sl], noise[sl], new_prior if lo == 0 else None)
+            self._append(
+                pts[sl], vals[sl], noise[sl], new_prior if lo == 0 else None, kinds=kinds[sl]
+            )
 
     def set_prior_mean(self, prior_mean: PriorMean | float) -> None:
         """Replace ``m(x)``: recomputes ``w`` (O(n^2)) and the grid mean (O(nG))."""
@@ -387,7 +504,7 @@ class GPISPosterior:
         n = self._n
         self._alpha = None
         if n:
-            r = self._y[:n] - prior_mean(self._x[:n])
+            r = self._y[:n] - self._prior_values(prior_mean, self._x[:n], self._kind[:n])
             self._w[:n] = scipy.linalg.solve_triangular(
                 self._chol[:n, :n], r, lower=True, check_finite=False
             )
@@ -413,7 +530,9 @@ class GPISPosterior:
             arr = np.zeros(new_cap)
             arr[:n] = getattr(self, name)[:n]
             grow[name] = arr
-        self._x, self._chol = x, chol
+        kind = np.zeros(new_cap, dtype=np.int8)
+        kind[:n] = self._kind[:n]
+        self._x, self._chol, self._kind = x, chol, kind
         for name, arr in grow.items():
             setattr(self, name, arr)
         if self._exy is not None:
@@ -423,13 +542,25 @@ class GPISPosterior:
             ez[:n] = self._ez[:n]
             self._exy, self._ez = exy, ez
 
-    def _axis_factors(self, pts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Per-axis factors of ``k(p, grid)``: ``E_xy`` (k, Rx Ry), ``sigma_0^2 E_z`` (k, Rz)."""
+    def _axis_factors(
+        self, pts: np.ndarray, kinds: np.ndarray | None = None
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Per-axis factors of ``k(p, grid)``: ``E_xy`` (k, Rx Ry), ``sigma_0^2 E_z`` (k, Rz).
+
+        A gradient row of kind ``c + 1`` has its axis-``c`` factor multiplied by
+        ``(axis_c - p_c) / sigma_l^2`` (the row ``d/dp_c k(grid, p)``).
+        """
         ax, ay, az = self.grid.axes
         inv = self.kernel._inv_two_l2
         ex = np.exp(-inv * (pts[:, 0:1] - ax[None, :]) ** 2)
         ey = np.exp(-inv * (pts[:, 1:2] - ay[None, :]) ** 2)
         ez = self.kernel.signal_var * np.exp(-inv * (pts[:, 2:3] - az[None, :]) ** 2)
+        if kinds is not None and np.any(kinds):
+            inv_l2 = 2.0 * inv
+            for c, (axis, fac) in enumerate(((ax, ex), (ay, ey), (az, ez))):
+                rows = kinds == c + 1
+                if np.any(rows):
+                    fac[rows] *= inv_l2 * (axis[None, :] - pts[rows, c : c + 1])
         exy = (ex[:, :, None] * ey[:, None, :]).reshape(len(pts), -1)
         return exy, ez
 
@@ -453,9 +584,12 @@ class GPISPosterior:
         vals: np.ndarray,
         noise: np.ndarray,
         new_prior: PriorMean | None = None,
+        *,
+        kinds: np.ndarray | None = None,
     ) -> None:
         n = self._n
         k = pts.shape[0]
+        kinds = np.zeros(k, dtype=np.int8) if kinds is None else np.asarray(kinds, np.int8)
         self._ensure_capacity(n + k)
         kern = self.kernel
         # Nothing observable changes until the final commit, so a failure leaves a valid state.
@@ -464,16 +598,16 @@ class GPISPosterior:
         if new_prior is not None and n:
             w_old = scipy.linalg.solve_triangular(
                 self._chol[:n, :n],
-                self._y[:n] - new_prior(self._x[:n]),
+                self._y[:n] - self._prior_values(new_prior, self._x[:n], self._kind[:n]),
                 lower=True,
                 check_finite=False,
             )
-        k22 = kern.cross(pts, pts)
+        k22 = self._cov(pts, kinds, pts, kinds)
         k22[np.diag_indices(k)] += noise
         if n:
             l11 = self._chol[:n, :n]
             # K(X, P) as an F-ordered (n, k) array: solve_triangular is much faster that way.
-            k12 = kern.cross(pts, self._x[:n]).T
+            k12 = self._cov(pts, kinds, self._x[:n], self._kind[:n]).T
             a = scipy.linalg.solve_triangular(l11, k12, lower=True, check_finite=False)
             s = k22 - a.T @ a
         else:
@@ -481,12 +615,12 @@ class GPISPosterior:
             s = k22
         s = 0.5 * (s + s.T)
         l22, jit = robust_cholesky(s, scale=kern.signal_var)
-        r = vals - prior(pts)
+        r = vals - self._prior_values(prior, pts, kinds)
         w_new = scipy.linalg.solve_triangular(l22, r - a.T @ w_old, lower=True, check_finite=False)
 
         self._x[n : n + k] = pts
         if self.grid is not None:
-            exy, ez = self._axis_factors(pts)
+            exy, ez = self._axis_factors(pts, kinds)
             self._exy[n : n + k] = exy
             self._ez[n : n + k] = ez
             if n:
@@ -526,6 +660,7 @@ class GPISPosterior:
         self._w[:n] = w_old
 
         self._y[n : n + k] = vals
+        self._kind[n : n + k] = kinds
         self._noise[n : n + k] = noise
         self._jitter[n : n + k] = jit
         self._chol[n : n + k, :n] = a.T
@@ -533,6 +668,25 @@ class GPISPosterior:
         self._w[n : n + k] = w_new
         self._n = n + k
         self._alpha = None
+
+    def _cov(
+        self, a: np.ndarray, kinds_a: np.ndarray, b: np.ndarray, kinds_b: np.ndarray
+    ) -> np.ndarray:
+        """Covariance of rows (``a``, ``kinds_a``) with rows (``b``, ``kinds_b``)."""
+        if not (np.any(kinds_a) or np.any(kinds_b)):
+            return self.kernel.cross(a, b)  # the point-only path
+        return self.kernel.joint_cross(a, kinds_a, b, kinds_b)
+
+    @staticmethod
+    def _prior_values(prior: PriorMean, pts: np.ndarray, kinds: np.ndarray) -> np.ndarray:
+        """The prior mean of each row: ``m(x)`` for a value row, ``dm/dx_c`` for a gradient row."""
+        out = np.asarray(prior(pts), dtype=np.float64)
+        grad_rows = np.flatnonzero(kinds)
+        if len(grad_rows):
+            out = out.copy()
+            g = prior.gradient(pts[grad_rows])
+            out[grad_rows] = g[np.arange(len(grad_rows)), kinds[grad_rows] - 1]
+        return out
 
     def _alpha_vec(self) -> np.ndarray:
         """``Sigma_XX^-1 (Y - m(X)) = L^-T w`` (cached until the next update)."""
@@ -585,7 +739,8 @@ class GPISPosterior:
             l11 = self._chol[:n, :n]
             for lo in range(0, p, chunk_size):
                 sl = slice(lo, min(lo + chunk_size, p))
-                kpx = self.kernel.cross(pts[sl], self._x[:n])
+                kinds = self._kind[:n]
+                kpx = self._cov(pts[sl], np.zeros(len(pts[sl]), np.int8), self._x[:n], kinds)
                 mean[sl] += kpx @ alpha
                 if return_var:
                     b = scipy.linalg.solve_triangular(l11, kpx.T, lower=True, check_finite=False)
@@ -611,11 +766,38 @@ class GPISPosterior:
             for lo in range(0, len(pts), chunk_size):
                 sl = slice(lo, min(lo + chunk_size, len(pts)))
                 ka = self.kernel.cross(pts[sl], xs) * alpha[None, :]
-                grad[sl] -= inv_l2 * (pts[sl] * ka.sum(axis=1)[:, None] - ka @ xs)
+                kinds = self._kind[:n]
+                if not np.any(kinds):
+                    grad[sl] -= inv_l2 * (pts[sl] * ka.sum(axis=1)[:, None] - ka @ xs)
+                    continue
+                grad[sl] += self._gradient_rows_term(pts[sl], ka, xs, kinds, inv_l2)
         return grad
 
+    @staticmethod
+    def _gradient_rows_term(
+        p: np.ndarray, ka: np.ndarray, xs: np.ndarray, kinds: np.ndarray, inv_l2: float
+    ) -> np.ndarray:
+        """``sum_j alpha_j d/dp cov(f(p), y_j)`` for mixed rows; ``ka = k(p, x_j) alpha_j``.
+
+        Value row: ``-k r / l^2``; gradient row of axis ``d``: ``k (e_d / l^2 - r r_d / l^4)``,
+        ``r = p - x_j``.
+        """
+        value = kinds == VALUE
+        kv = ka[:, value]
+        out = -inv_l2 * (p * kv.sum(axis=1)[:, None] - kv @ xs[value])
+        gidx = np.flatnonzero(~value)
+        axes = kinds[gidx].astype(np.intp) - 1
+        kg = ka[:, gidx]  # (p, g)
+        xg = xs[gidx]
+        rd = p[:, axes] - xg[np.arange(len(gidx)), axes][None, :]  # (p, g)
+        for c in range(3):
+            out[:, c] += inv_l2 * kg[:, axes == c].sum(axis=1)
+        s = kg * rd
+        out -= inv_l2 * inv_l2 * (p * s.sum(axis=1)[:, None] - s @ xg)
+        return out
+
     # ------------------------------------------------------------------ copies
-    _PER_OBS = ("_x", "_y", "_noise", "_jitter", "_w", "_exy", "_ez")
+    _PER_OBS = ("_x", "_y", "_noise", "_jitter", "_w", "_kind", "_exy", "_ez")
 
     def _trimmed_state(self, spare: int) -> dict:
         """Copies of the state arrays with capacity ``n + spare``."""
@@ -665,6 +847,9 @@ class GPISPosterior:
 
     def __setstate__(self, state: dict) -> None:
         self.__dict__.update(state)
+        if "_kind" not in state:  # pickled before gradient observations existed
+            self._kind = np.zeros(len(self._y), dtype=np.int8)
+            self.gradient_scale = 1.0
         self.__dict__.update(self._trimmed_state(16))
         self._grid_points = self.grid.points if self.grid is not None else None
 
