@@ -10,7 +10,11 @@ update plus grid mean/variance read-out of :class:`GPISPosterior` beside a sciki
 (``ConstantKernel * RBF``, noise via ``alpha``, ``optimizer=None``), their ratio and the max
 differences of mean and std; the whole 300-touch sequence on 41^3; the MI denominators of Eq. 3.14
 for m in {1000, 4000} candidates beside a naive per-candidate solve (timed on a subset and
-extrapolated); and one env-like step at R = 32. Times are the best of a few repeats (the machine is
+extrapolated); one env-like step at R = 32; and touches with contact normals (each a block of 4
+rows: f = 0 and the 3 gradient components) at n in {10, 50, 100, 300} touches on 41^3, the
+per-touch update + grid read-out beside a direct batch solve of the same joint system (dense
+Cholesky, grid in chunks), with the max differences of mean and variance, and the whole 300-touch
+episode with normals. Times are the best of a few repeats (the machine is
 shared and noisy). Finishes in well under a minute on a 2-core machine.
 """
 
@@ -131,6 +135,94 @@ def bench_sequence(rng: np.random.Generator) -> dict:
             post.variance_grid()
         out[label] = time.perf_counter() - t0
     return out
+
+
+def _batch_joint(post: gp.GPISPosterior, chunk: int = 4096) -> tuple[np.ndarray, np.ndarray]:
+    """Grid mean/variance of ``post``'s joint value/gradient system by one dense solve."""
+    import scipy.linalg
+
+    x, y = post.observations
+    kinds = post.observation_kinds
+    prior = post.prior_mean
+    k = KERNEL.joint_cross(x, kinds, x, kinds)
+    k[np.diag_indices_from(k)] += post.noise_variances + post.jitter
+    m = prior(x).copy()
+    g = kinds > 0
+    m[g] = prior.gradient(x[g])[np.arange(int(g.sum())), kinds[g] - 1]
+    chol = scipy.linalg.cholesky(k, lower=True)
+    alpha = scipy.linalg.cho_solve((chol, True), y - m)
+    q = post.grid.points
+    mean = prior(q).astype(np.float64)
+    var = np.full(len(q), KERNEL.signal_var)
+    zeros = np.zeros(chunk, dtype=np.int8)
+    for lo in range(0, len(q), chunk):
+        sl = slice(lo, min(lo + chunk, len(q)))
+        kq = KERNEL.joint_cross(q[sl], zeros[: sl.stop - lo], x, kinds)
+        mean[sl] += kq @ alpha
+        b = scipy.linalg.solve_triangular(chol, kq.T, lower=True)
+        var[sl] -= np.einsum("ij,ij->j", b, b)
+    return mean, np.maximum(var, 0.0)
+
+
+def bench_normals(rng: np.random.Generator, repeats: int = 5) -> dict:
+    """Touches with normals on 41^3: per-touch update vs a batch solve; the 300-touch episode."""
+    grid = gp.RegularGrid([-1, -1, -1], [1, 1, 1], 41)
+    prior = gp.SphereMean([0.0, 0.0, 0.0], 0.5)
+    rows = []
+    for n in (10, 50, 100, 300):
+        touches = sphere_touches(rng, n)
+        normals = touches / np.linalg.norm(touches, axis=1)[:, None]
+        normals += 0.1 * rng.normal(size=normals.shape)  # not exactly the prior's gradient
+        out = {}
+        for dtype in (np.float64, np.float32):
+            post = gp.GPISPosterior(KERNEL, grid, prior_mean=prior, anchors=None, grid_dtype=dtype)
+            post.add_surface_normals(touches[: n - repeats], normals[: n - repeats])
+            post.mean_grid()
+            times = []
+            for i in range(n - repeats, n):
+                t0 = time.perf_counter()
+                post.add_surface_normals(touches[i : i + 1], normals[i : i + 1])
+                mean = post.mean_grid().reshape(-1)
+                var = post.variance_grid().reshape(-1)
+                times.append(time.perf_counter() - t0)
+            out[dtype] = (float(np.min(times)), mean, var, post)
+        t0 = time.perf_counter()
+        b_mean, b_var = _batch_joint(out[np.float64][3])
+        t_batch = time.perf_counter() - t0
+        ours, mean, var, post = out[np.float64]
+        rows.append(
+            {
+                "n_touches": n,
+                "n_observations": post.n_observations,
+                "ours_ms": 1e3 * ours,
+                "ours_f32_ms": 1e3 * out[np.float32][0],
+                "batch_ms": 1e3 * t_batch,
+                "ratio": t_batch / ours,
+                "max_dmean": float(np.abs(mean - b_mean).max()),
+                "max_dvar": float(np.abs(var - b_var).max()),
+                "max_dmean_f32": float(np.abs(out[np.float32][1] - b_mean).max()),
+            }
+        )
+        print(
+            f"  normals n={n:3d} ({post.n_observations} obs): ours {1e3 * ours:6.2f} ms "
+            f"(f32 {1e3 * out[np.float32][0]:6.2f})  batch {1e3 * t_batch:8.1f} ms",
+            flush=True,
+        )
+    touches = sphere_touches(rng, 300)
+    normals = touches / np.linalg.norm(touches, axis=1)[:, None]
+    episode = {}
+    for label, kwargs in (
+        ("default (W&F anchors, sphere prior refit), float64", {}),
+        ("default (W&F anchors, sphere prior refit), float32", {"grid_dtype": np.float32}),
+    ):
+        t0 = time.perf_counter()
+        post = gp.GPISPosterior(KERNEL, grid, **kwargs)
+        for i in range(300):
+            post.add_surface_normals(touches[i : i + 1], normals[i : i + 1])
+            post.mean_grid()
+            post.variance_grid()
+        episode[label] = time.perf_counter() - t0
+    return {"update": rows, "episode_s": episode}
 
 
 def naive_denominator(c: np.ndarray, i: int) -> float:
@@ -284,6 +376,29 @@ def main(argv: list[str] | None = None) -> int:
         f"last 10 (n = {env['final_n_observations']}), {env['steps_per_s']:.0f} steps/s"
     )
 
+    normals = bench_normals(rng)
+    print()
+    print(
+        "Touches with contact normals (4 rows each), 41^3, fixed sphere prior: per-touch update + "
+        "grid mean/variance vs a direct batch solve of the same joint system:"
+    )
+    print(
+        "| touches | observations | ours (ms) | ours f32 (ms) | batch (ms) | ratio "
+        "| max|d mean| | max|d var| | max|d mean| f32 |"
+    )
+    print("|---|---|---|---|---|---|---|---|---|")
+    for r in normals["update"]:
+        print(
+            f"| {r['n_touches']} | {r['n_observations']} | {r['ours_ms']:.2f} | "
+            f"{r['ours_f32_ms']:.2f} | {r['batch_ms']:.0f} | {r['ratio']:.0f}x | "
+            f"{r['max_dmean']:.1e} | {r['max_dvar']:.1e} | {r['max_dmean_f32']:.1e} |"
+        )
+    print("Whole 300-touch episode with normals on 41^3 (grid read after each touch):")
+    print("| configuration | time (s) |")
+    print("|---|---|")
+    for label, t in normals["episode_s"].items():
+        print(f"| {label} | {t:.2f} |")
+
     total = time.perf_counter() - t_start
     print(f"\nTotal benchmark time: {total:.0f} s")
     results = {
@@ -291,6 +406,7 @@ def main(argv: list[str] | None = None) -> int:
         "sequence_s": seq,
         "mi": mi,
         "env_step": env,
+        "normals": normals,
         "total_s": total,
         "blas": blas,
         "load_average": load,
@@ -306,6 +422,9 @@ def main(argv: list[str] | None = None) -> int:
         <= 1e-6,
         "sequence300_41_zero_mean<2s": seq["zero mean, W&F anchors, float64"] < 2.0,
         "mi_m1000<150ms": mi[0]["ours_ms"] < 150,
+        "normals_n100_41<10ms": normals["update"][2]["ours_ms"] < 10.0,
+        "normals_n100_41_dmean<=1e-8": normals["update"][2]["max_dmean"] <= 1e-8,
+        "normals_episode300_41<6s": min(normals["episode_s"].values()) < 6.0,
     }
     results["targets"] = targets
     print("Targets: " + ", ".join(f"{k}: {'met' if v else 'MISSED'}" for k, v in targets.items()))
