@@ -227,24 +227,43 @@ class ShapeEstimator:
             grid_dtype=np.dtype(self.config.grid_dtype),
         )
         self._touches: list[np.ndarray] = []
+        self._normals: list[np.ndarray] = []
         self._cache = _Cache()
 
     # ------------------------------------------------------------------ updates
-    def add_touch(self, point: np.ndarray, *, free_space: np.ndarray | None = None) -> None:
+    def add_touch(
+        self,
+        point: np.ndarray,
+        *,
+        free_space: np.ndarray | None = None,
+        normal: np.ndarray | None = None,
+        normal_noise_var: float | None = None,
+    ) -> None:
         """Condition on a surface contact ``point`` (y = 0) and optional free-space points (y = +1).
 
         ``free_space`` (world, (3,) or (k, 3)) are points the fingertip passed through before the
         contact; they are used only when ``config.free_space`` is set and they lie in the region.
+        ``normal`` (outward, any length): also observe ``grad f = n`` there (a gradient
+        observation, :meth:`GPISPosterior.add_surface_normals`) with per-component noise variance
+        ``normal_noise_var`` (default the kernel's ``noise_var``).
         """
         p = self._world_point(point, "point")
-        self.posterior.add_surface_point(self.region.to_normalised(p))
+        u = self.region.to_normalised(p)
+        if normal is None:
+            self.posterior.add_surface_point(u)
+            self._normals.append(np.zeros(3))
+        else:
+            self.posterior.add_surface_normals(
+                u[None, :], np.reshape(normal, (1, -1)), normal_noise_var=normal_noise_var
+            )
+            self._normals.append(np.asarray(normal, dtype=np.float64).reshape(3).copy())
         self._touches.append(p)
         if free_space is not None:
             self.add_free_space(free_space)
         self._cache = _Cache()
 
-    def add_free_space(self, points: np.ndarray) -> None:
-        """Exterior evidence: points known to be outside the object (y = +1), e.g. a missed line."""
+    def add_free_space(self, points: np.ndarray, values: np.ndarray | None = None) -> None:
+        """Exterior evidence: points known to be outside the object (y = +1 or ``values`` > 0)."""
         if not self.config.free_space:
             return
         pts = np.atleast_2d(np.asarray(points, dtype=np.float64))
@@ -253,7 +272,13 @@ class ShapeEstimator:
                 f"free-space points must be finite (k, 3) world points, got {points!r}"
             )
         inside = self.region.contains(pts)
-        if np.any(inside):
+        if np.any(inside) and values is not None:
+            vals = np.broadcast_to(np.asarray(values, dtype=np.float64), (len(pts),))[inside]
+            if not np.all(vals > 0):
+                raise ValueError(f"free-space values must be > 0, got {values!r}")
+            self.posterior.add_observations(self.region.to_normalised(pts[inside]), vals)
+            self._cache = _Cache()
+        elif np.any(inside):
             self.posterior.add_exterior_points(self.region.to_normalised(pts[inside]))
             self._cache = _Cache()
 
@@ -262,6 +287,14 @@ class ShapeEstimator:
     def touches(self) -> np.ndarray:
         """World positions of the surface contacts so far, shape (n, 3)."""
         return np.array(self._touches).reshape(-1, 3)
+
+    @property
+    def touch_normals(self) -> np.ndarray:
+        """The normal observed with each touch (n, 3); zeros for a touch without one."""
+        normals = getattr(self, "_normals", [])  # absent in estimators pickled before normals
+        if len(normals) != len(self._touches):
+            return np.zeros((len(self._touches), 3))
+        return np.array(normals).reshape(-1, 3)
 
     @property
     def n_touches(self) -> int:
@@ -400,6 +433,7 @@ class ShapeEstimator:
         new.kernel = self.kernel
         new.posterior = self.posterior.copy()
         new._touches = list(self._touches)
+        new._normals = list(getattr(self, "_normals", []))
         new._cache = _Cache()
         return new
 

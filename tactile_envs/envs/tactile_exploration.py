@@ -79,7 +79,10 @@ class TactileExplorationEnv(gym.Env):
     the same and excludes its target from later candidate sets; a *miss* (``info["miss"]``, the
     line meets nothing) adds the line as free-space (exterior) evidence; an *unreachable* target
     (physics touches: no IK solution) adds nothing and is excluded. So no policy can stall by
-    choosing the same dead end again, and ``obs["last_touch"]`` tells it what happened.
+    choosing the same dead end again, and ``obs["last_touch"]`` tells it what happened. With
+    ``contact_normals`` the contact's normal (ray: the true surface normal at the hit; physics: the
+    MuJoCo contact frame; flipped if it points into the object) is also a gradient observation,
+    in ``info["contact_normal"]`` (zeros without one).
 
     ## Observation Space
     A ``Dict`` of ``Box``/``MultiBinary`` (accepted by SB3's ``MultiInputPolicy``); positions are in
@@ -91,6 +94,7 @@ class TactileExplorationEnv(gym.Env):
     | variance | (R, R, R) | posterior variance (Eq. 3.8) on the grid |
     | touches | (N, 3) | contact points so far, zero-padded; N = initial + budget |
     | touch_count | (1,) | number of valid rows in ``touches`` |
+    | touch_normals | (N, 3) | measured unit normal of each touch row (0: none, or normals off) |
     | candidates | (K, 9) | per candidate (see :data:`CANDIDATE_FEATURES`) |
     | candidate_mask | (K,) | 1 for a distinct candidate, 0 for padding |
     | last_touch | (4,) | one-hot outcome of the last touch: contact, repeat, miss, unreachable |
@@ -139,6 +143,9 @@ class TactileExplorationEnv(gym.Env):
     | sigma_0, sigma_l, noise_var | 1, 0.25, 0.05 | SE kernel (Eq. 3.4), normalised units |
     | prior_mean | "sphere" | GPIS prior mean (0.0 = thesis zero mean) |
     | contact_noise | 0.0 | std (m) of Gaussian noise on contact positions |
+    | contact_normals | False | contact normals as GPIS gradient observations |
+    | normal_noise_deg | 0.0 | angular noise (deg, [0, 90)) of the measured normal |
+    | approach_evidence | "miss" | "miss" or "segment": free space along every approach too |
     | reward_metric | "chamfer_norm" | metric whose decrease is rewarded |
     | travel_cost | 0.0 | reward per metre of fingertip travel (subtracted) |
     | success_threshold | 0.05 | normalised Hausdorff for ``is_success`` |
@@ -158,7 +165,8 @@ class TactileExplorationEnv(gym.Env):
 
     ## Version History
     * v0: initial release. Later in v0: ``obs["last_touch"]``, repeated and unreachable targets
-      leave the candidate sets, ``info["repeat"]``; ``step`` after termination raises.
+      leave the candidate sets, ``info["repeat"]``; ``step`` after termination raises;
+      ``contact_normals``, ``normal_noise_deg``, ``approach_evidence``, ``obs["touch_normals"]``.
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 4}
@@ -180,6 +188,9 @@ class TactileExplorationEnv(gym.Env):
         noise_var: float = 0.05,
         prior_mean: float | Literal["sphere"] = "sphere",
         contact_noise: float = 0.0,
+        contact_normals: bool = False,
+        normal_noise_deg: float = 0.0,
+        approach_evidence: Literal["miss", "segment"] = "miss",
         reward_metric: str = "chamfer_norm",
         travel_cost: float = 0.0,
         success_threshold: float = 0.05,
@@ -224,7 +235,15 @@ class TactileExplorationEnv(gym.Env):
         self.success_threshold = positive_float(
             success_threshold, "success_threshold", allow_zero=True
         )
-        self.settings = TaskSettings(K, region_margin, repeat_radius, exclusion_radius)
+        self.settings = TaskSettings(
+            K,
+            region_margin,
+            repeat_radius,
+            exclusion_radius,
+            contact_normals=contact_normals,
+            normal_noise_deg=normal_noise_deg,
+            approach_evidence=approach_evidence,
+        )
         self.render_mode = render_mode
         self.render_size = (int(render_size[0]), int(render_size[1]))
         self.render_camera = render_camera
@@ -244,6 +263,7 @@ class TactileExplorationEnv(gym.Env):
                 "variance": spaces.Box(0.0, s0, (r, r, r), np.float32),
                 "touches": spaces.Box(-2.0, 2.0, (n, 3), np.float32),
                 "touch_count": spaces.Box(0.0, float(n), (1,), np.float32),
+                "touch_normals": spaces.Box(-1.0, 1.0, (n, 3), np.float32),
                 "candidates": spaces.Box(
                     np.tile(feat_lo, (k, 1)), np.tile(feat_hi, (k, 1)), (k, nf), np.float32
                 ),
@@ -288,7 +308,9 @@ class TactileExplorationEnv(gym.Env):
         pose = yaw_pose(placement.yaw, default_object_position() + np.r_[placement.offset, 0.0])
         self._scenes.get(placement.key, obj)[0].set_object_pose(pose)
         self._task = ExplorationTask(obj, pose, self.config, self.settings)
-        contacts = self._task.make_initial_touches(self.initial_touches, self._execute)
+        contacts = self._task.make_initial_touches(
+            self.initial_touches, self._execute, self.np_random
+        )
         info = self._info()
         info["initial_contacts"] = contacts
         return self._obs(), info
@@ -317,7 +339,7 @@ class TactileExplorationEnv(gym.Env):
             line = task.line_for_point(point_action(action))
         before = task.metrics[self.reward_metric]
         result = self._execute(line)
-        outcome = task.apply(line, result)
+        outcome = task.apply(line, result, rng=self.np_random)
         reward_error = float(before - task.metrics[self.reward_metric])
         reward_travel = -self.travel_cost * float(result.travel)
         terminated = task.touches_taken >= self.touch_budget
@@ -325,6 +347,7 @@ class TactileExplorationEnv(gym.Env):
         contact = result.point if result.status == "contact" else np.full(3, np.nan)
         info.update(
             contact_point=np.asarray(contact, dtype=np.float64),
+            contact_normal=np.zeros(3) if task.last_normal is None else task.last_normal.copy(),
             miss=outcome == "miss",
             unreachable=outcome == "unreachable",
             repeat=outcome == "repeat",
@@ -400,40 +423,11 @@ class TactileExplorationEnv(gym.Env):
         )
 
     def _obs(self) -> dict[str, np.ndarray]:
-        task = self._task
-        est = task.estimator
-        cand = task.candidates
-        touches = np.zeros((self.max_touches, 3), dtype=np.float32)
-        t = est.touches[-self.max_touches :]
-        touches[: len(t)] = task.region.to_normalised(t) if len(t) else touches[:0]
-        last = np.zeros(len(TOUCH_OUTCOMES), dtype=np.int8)
-        if task.last_outcome is not None:
-            last[TOUCH_OUTCOMES.index(task.last_outcome)] = 1
-        return {
-            "mean": np.clip(task.mean_grid(), -10.0, 10.0).astype(np.float32),
-            "variance": np.clip(est.variance_grid(), 0.0, self.config.sigma_0**2).astype(
-                np.float32
-            ),
-            "touches": np.clip(touches, -2.0, 2.0),
-            "touch_count": np.array([len(t)], dtype=np.float32),
-            "candidates": cand.table.copy(),
-            "candidate_mask": cand.mask.copy(),
-            "last_touch": last,
-        }
+        return self._task.observation(self.max_touches, self.config.sigma_0**2)
 
     def _info(self) -> dict[str, Any]:
-        task = self._task
-        est = task.estimator
-        metrics = task.metrics
-        info: dict[str, Any] = {k: float(v) for k, v in metrics.items()}
-        info.update(
-            object=task.obj.name,
-            n_touches=int(est.n_touches),
-            touches_taken=int(task.touches_taken),
-            nu=float(est.mean_variance()),
-            alpha=float(est.alpha()),
-            is_success=bool(metrics["hausdorff_norm"] < self.success_threshold),
-        )
+        info = self._task.summary()
+        info["is_success"] = bool(info["hausdorff_norm"] < self.success_threshold)
         return info
 
     # ------------------------------------------------------------------ pickling

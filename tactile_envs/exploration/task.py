@@ -19,6 +19,21 @@ miss            the whole line is free space: its target and midpoint get ``f > 
 unreachable     no evidence (the arm could not get there); the target is excluded
 ==============  ==========================================================================
 
+Two settings (:class:`TaskSettings`) make a contact say more, separately or together:
+
+* ``contact_normals=True``: the touch's measured normal (``result.normal``: the true surface
+  normal at a ray hit, the contact frame in physics mode) becomes a gradient observation,
+  ``grad f(contact) = n`` (the unit outward normal in normalised coordinates, the slope of a
+  signed distance, like the sphere prior's), optionally tilted by ``normal_noise_deg`` of angular
+  noise drawn from the ``rng`` passed to :meth:`ExplorationTask.apply`. A missing, non-finite or
+  zero-length normal raises ``ValueError``; one pointing into the object (``dot(n, direction) >
+  0``) is flipped (:func:`~tactile_envs.exploration.evidence.measured_normal`).
+* ``approach_evidence="segment"``: points along the free part of the approach, every
+  ``segment_spacing`` (default ``sigma_l``) back from the contact, are exterior observations with
+  the value ``min(d, 1)``, ``d`` their normalised distance to the contact along the line (a
+  signed-distance-like label capped at the exterior anchors' +1, so it agrees with a unit normal
+  slope). Misses are unchanged.
+
 Excluded targets take every estimated-surface point within ``exclusion_radius`` out of the later
 candidate pools (:func:`~tactile_envs.exploration.candidates.build_candidates`), so no policy can
 choose the same dead end twice, and the outcome of the last touch is part of what the next
@@ -44,8 +59,15 @@ import numpy as np
 from ..estimation import EstimatorConfig, ReferenceSurface, ShapeEstimator
 from ..gpis import Region
 from ..objects import ShapeObject
-from ..validation import positive_float, positive_int
+from ..validation import check_choice, positive_float, positive_int
 from .candidates import CandidateSet, build_candidates
+from .evidence import (
+    APPROACH_EVIDENCE,
+    check_normal_noise_deg,
+    measured_normal,
+    perturb_normal,
+    segment_points,
+)
 from .lines import ApproachLine, approach_line
 
 __all__ = [
@@ -71,12 +93,14 @@ class TouchLike(Protocol):
 
     status: str  # "contact", "miss" or "unreachable"
     point: np.ndarray | None  # world contact point when status == "contact"
+    # With contact_normals=True also: normal, the outward unit normal at the contact (world).
 
 
 class _Given:
     """A touch whose contact is known without executing it (the thesis's extreme points)."""
 
     status = "contact"
+    normal = None
 
     def __init__(self, point: np.ndarray) -> None:
         self.point = point
@@ -118,12 +142,30 @@ class TaskSettings:
         Surface points closer than this to an excluded target (normalised units) leave later
         candidate pools. ``None``: ``0.5 sigma_l``, about half the spacing of 128 candidates on
         an object of the region's size.
+    contact_normals:
+        Also condition on each contact's measured normal (a gradient observation).
+    normal_noise_deg:
+        Angular noise of the measured normal (degrees, in [0, 90)): the true normal tilted by
+        ``|N(0, normal_noise_deg)|`` towards a random tangent direction.
+    normal_noise_var:
+        Noise variance of each gradient component. ``None``: ``0.05 + sin^2(normal_noise_deg)``
+        (a floor for what an SE GP cannot represent, plus the sensor's angular error).
+    approach_evidence:
+        ``"miss"`` (the thesis: free space from a missed line and each line's start) or
+        ``"segment"`` (also points along the free part of every approach that made contact).
+    segment_spacing:
+        Spacing (normalised units) of the ``"segment"`` points. ``None``: ``sigma_l``.
     """
 
     n_candidates: int = 128
     region_margin: float = 0.2
     repeat_radius: float | None = None
     exclusion_radius: float | None = None
+    contact_normals: bool = False
+    normal_noise_deg: float = 0.0
+    normal_noise_var: float | None = None
+    approach_evidence: Literal["miss", "segment"] = "miss"
+    segment_spacing: float | None = None
 
     def __post_init__(self) -> None:
         positive_int(self.n_candidates, "K", minimum=2)
@@ -131,6 +173,13 @@ class TaskSettings:
         for name in ("repeat_radius", "exclusion_radius"):
             if getattr(self, name) is not None:
                 positive_float(getattr(self, name), name, allow_zero=True)
+        if not isinstance(self.contact_normals, (bool, np.bool_)):
+            raise TypeError(f"contact_normals must be True or False, got {self.contact_normals!r}")
+        check_normal_noise_deg(self.normal_noise_deg)
+        for name in ("normal_noise_var", "segment_spacing"):
+            if getattr(self, name) is not None:
+                positive_float(getattr(self, name), name)
+        check_choice(self.approach_evidence, "approach_evidence", APPROACH_EVIDENCE)
 
 
 class ExplorationTask:
@@ -166,6 +215,16 @@ class ExplorationTask:
         self.exclusion_radius = settings.exclusion_radius
         if self.exclusion_radius is None:
             self.exclusion_radius = 0.5 * config.sigma_l
+        self.contact_normals = bool(settings.contact_normals)
+        self.normal_noise_deg = float(settings.normal_noise_deg)
+        self.normal_noise_var = settings.normal_noise_var
+        if self.normal_noise_var is None:
+            self.normal_noise_var = 0.05 + float(np.sin(np.deg2rad(self.normal_noise_deg))) ** 2
+        self.approach_evidence = settings.approach_evidence
+        self.segment_spacing = settings.segment_spacing
+        if self.segment_spacing is None:
+            self.segment_spacing = float(config.sigma_l)
+        self.last_normal: np.ndarray | None = None  # measured normal of the last contact (world)
         verts = transform_points(obj.mesh.vertices, self.pose)
         self.bounds = (verts.min(axis=0), verts.max(axis=0))
         lo, hi = self.bounds
@@ -225,6 +284,47 @@ class ExplorationTask:
         """Metrics of any estimator on this task's grid (e.g. one a user built) vs the truth."""
         return estimator.metrics(self.reference, reference_occupancy=self.occupancy)
 
+    def observation(self, max_touches: int, max_variance: float) -> dict[str, np.ndarray]:
+        """The episode as ``TactileExploration-v0``'s observation dict (its docstring's table).
+
+        ``touches`` and ``touch_normals`` hold the last ``max_touches`` touches (normalised
+        coordinates, zero-padded); the grid mean is clipped to [-10, 10], the variance to
+        [0, ``max_variance``].
+        """
+        est = self.estimator
+        cand = self.candidates
+        touches = np.zeros((max_touches, 3), dtype=np.float32)
+        t = est.touches[-max_touches:]
+        touches[: len(t)] = self.region.to_normalised(t) if len(t) else touches[:0]
+        normals = np.zeros_like(touches)
+        normals[: len(t)] = est.touch_normals[-max_touches:]
+        last = np.zeros(len(TOUCH_OUTCOMES), dtype=np.int8)
+        if self.last_outcome is not None:
+            last[TOUCH_OUTCOMES.index(self.last_outcome)] = 1
+        return {
+            "mean": np.clip(self.mean_grid(), -10.0, 10.0).astype(np.float32),
+            "variance": np.clip(est.variance_grid(), 0.0, max_variance).astype(np.float32),
+            "touches": np.clip(touches, -2.0, 2.0),
+            "touch_count": np.array([len(t)], dtype=np.float32),
+            "touch_normals": np.clip(normals, -1.0, 1.0),
+            "candidates": cand.table.copy(),
+            "candidate_mask": cand.mask.copy(),
+            "last_touch": last,
+        }
+
+    def summary(self) -> dict[str, Any]:
+        """The metrics plus the episode's counters (an env's ``info``)."""
+        est = self.estimator
+        info: dict[str, Any] = {k: float(v) for k, v in self.metrics.items()}
+        info.update(
+            object=self.obj.name,
+            n_touches=int(est.n_touches),
+            touches_taken=int(self.touches_taken),
+            nu=float(est.mean_variance()),
+            alpha=float(est.alpha()),
+        )
+        return info
+
     # ------------------------------------------------------------------ touches
     def line_for_candidate(self, k: int) -> ApproachLine:
         """The approach to candidate ``k``: along its inward normal, from the region boundary."""
@@ -253,18 +353,44 @@ class ExplorationTask:
         """The approach through ``target`` (world) along ``direction``."""
         return approach_line(self.region, target, direction)
 
-    def apply(self, line: ApproachLine, result: TouchLike, *, count: bool = True) -> str:
+    def apply(
+        self,
+        line: ApproachLine,
+        result: TouchLike,
+        *,
+        count: bool = True,
+        rng: np.random.Generator | None = None,
+    ) -> str:
         """Turn the outcome of a touch along ``line`` into evidence (the table above).
 
         Returns the outcome (one of :data:`TOUCH_OUTCOMES`). ``count=False`` leaves
-        :attr:`touches_taken` alone (initial touches).
+        :attr:`touches_taken` alone (initial touches). ``rng`` draws the angular noise of the
+        measured normal (``normal_noise_deg > 0``); without it (a look-ahead) the normal is used
+        as the touch reports it.
         """
         est = self.estimator
         status = result.status
+        self.last_normal = None
         if status == "contact":
             point = np.asarray(result.point, dtype=np.float64)
             outcome = "repeat" if self._is_repeat(point) else "contact"
-            est.add_touch(point, free_space=line.start)
+            normal = None
+            if self.contact_normals:
+                normal = measured_normal(getattr(result, "normal", None), line.direction)
+                if rng is not None and self.normal_noise_deg > 0:
+                    normal = perturb_normal(normal, self.normal_noise_deg, rng)
+                self.last_normal = normal
+            est.add_touch(
+                point,
+                free_space=line.start,
+                normal=normal,
+                normal_noise_var=self.normal_noise_var,
+            )
+            if self.approach_evidence == "segment":
+                scale = self.region.scale
+                pts, dist = segment_points(line, point, self.segment_spacing / scale)
+                if len(pts):
+                    est.add_free_space(pts, values=np.minimum(dist * scale, 1.0))
             if outcome == "repeat":
                 self._excluded.append(self.region.to_normalised(line.target))
         elif status == "miss":
@@ -293,8 +419,12 @@ class ExplorationTask:
         self,
         protocol: Literal["axes", "extremes"],
         execute: Callable[[ApproachLine], TouchLike],
+        rng: np.random.Generator | None = None,
     ) -> list[dict[str, Any]]:
         """The six initial touches; ``execute(line)`` performs one touch (unused by "extremes").
+
+        ``rng`` is passed on to :meth:`apply` (normal noise). Given contacts (the extreme points,
+        the bottom point) carry no normal.
 
         ``"axes"``: approach lines through the centre of the object's bounding box along -z from
         above, then +-x and +-y at mid height (half-way between the table and the top contact),
@@ -317,7 +447,7 @@ class ExplorationTask:
         def touch(target: np.ndarray, direction: np.ndarray) -> TouchLike:
             line = self.line(target, direction)
             res = execute(line)
-            self.apply(line, res, count=False)
+            self.apply(line, res, count=False, rng=rng)
             out.append({"status": res.status, "point": res.point})
             return res
 
