@@ -52,6 +52,11 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--initial", choices=("axes", "extremes"), default="axes")
     p.add_argument("--touch-model", choices=("ray", "physics"), default="ray")
     p.add_argument("--randomize-pose", action="store_true", help="random yaw/position per seed")
+    p.add_argument(
+        "--contact-normals", action="store_true", help="contact normals as gradient observations"
+    )
+    p.add_argument("--normal-noise-deg", type=float, default=0.0, help="normal noise (deg)")
+    p.add_argument("--approach-evidence", choices=("miss", "segment"), default="miss")
     p.add_argument("--env-kwargs", default="{}", help="extra env kwargs as JSON")
     p.add_argument("--workers", type=int, default=min(2, os.cpu_count() or 1))
     p.add_argument("--out", default="outputs/evaluate")
@@ -71,6 +76,12 @@ def env_kwargs(args: argparse.Namespace, obj: str, noise: float) -> dict[str, An
         randomize_pose=args.randomize_pose,
         max_episode_steps=args.budget,
     )
+    if args.contact_normals or args.approach_evidence != "miss":
+        kw.update(
+            contact_normals=args.contact_normals,
+            normal_noise_deg=args.normal_noise_deg,
+            approach_evidence=args.approach_evidence,
+        )
     if args.up_axis and Path(obj).suffix:
         kw["object_kwargs"] = {"up_axis": args.up_axis}
     kw.update(json.loads(args.env_kwargs))

@@ -23,16 +23,16 @@ Two settings (:class:`TaskSettings`) make a contact say more, separately or toge
 
 * ``contact_normals=True``: the touch's measured normal (``result.normal``: the true surface
   normal at a ray hit, the contact frame in physics mode) becomes a gradient observation,
-  ``grad f(contact) = n`` (the unit outward normal in normalised coordinates, the slope of a
-  signed distance, like the sphere prior's), optionally tilted by ``normal_noise_deg`` of angular
+  ``grad f(contact) = s n`` (``n`` the unit outward normal in normalised coordinates, ``s`` the
+  slope :attr:`TaskSettings.gradient_scale`), optionally tilted by ``normal_noise_deg`` of angular
   noise drawn from the ``rng`` passed to :meth:`ExplorationTask.apply`. A missing, non-finite or
   zero-length normal raises ``ValueError``; one pointing into the object (``dot(n, direction) >
   0``) is flipped (:func:`~tactile_envs.exploration.evidence.measured_normal`).
 * ``approach_evidence="segment"``: points along the free part of the approach, every
   ``segment_spacing`` (default ``sigma_l``) back from the contact, are exterior observations with
-  the value ``min(d, 1)``, ``d`` their normalised distance to the contact along the line (a
-  signed-distance-like label capped at the exterior anchors' +1, so it agrees with a unit normal
-  slope). Misses are unchanged.
+  the value ``min(s d, 1)``, ``d`` their normalised distance to the contact along the line and
+  ``s`` the ``gradient_scale`` (a label that rises with the slope the normals observe, capped at
+  the exterior anchors' +1). Misses are unchanged.
 
 Excluded targets take every estimated-surface point within ``exclusion_radius`` out of the later
 candidate pools (:func:`~tactile_envs.exploration.candidates.build_candidates`), so no policy can
@@ -147,9 +147,16 @@ class TaskSettings:
     normal_noise_deg:
         Angular noise of the measured normal (degrees, in [0, 90)): the true normal tilted by
         ``|N(0, normal_noise_deg)|`` towards a random tangent direction.
+    gradient_scale:
+        Slope ``s`` of the observed gradient, ``grad f = s n`` (normalised units). ``None``: one
+        over the region margin in normalised units (3.5 at ``region_margin=0.2``): the exterior
+        anchors and line starts (``f = +1``) lie about one margin outside the surface, so that
+        is the slope the value observations already imply (clipped to [1, 10]; measured: a unit
+        slope, the sphere prior's, made the estimates worse than point touches).
     normal_noise_var:
-        Noise variance of each gradient component. ``None``: ``0.05 + sin^2(normal_noise_deg)``
-        (a floor for what an SE GP cannot represent, plus the sensor's angular error).
+        Noise variance of each gradient component. ``None``: ``s^2 (0.01 +
+        sin^2(normal_noise_deg))`` (a floor for what an SE GP cannot represent, plus the sensor's
+        angular error).
     approach_evidence:
         ``"miss"`` (the thesis: free space from a missed line and each line's start) or
         ``"segment"`` (also points along the free part of every approach that made contact).
@@ -163,6 +170,7 @@ class TaskSettings:
     exclusion_radius: float | None = None
     contact_normals: bool = False
     normal_noise_deg: float = 0.0
+    gradient_scale: float | None = None
     normal_noise_var: float | None = None
     approach_evidence: Literal["miss", "segment"] = "miss"
     segment_spacing: float | None = None
@@ -176,7 +184,7 @@ class TaskSettings:
         if not isinstance(self.contact_normals, (bool, np.bool_)):
             raise TypeError(f"contact_normals must be True or False, got {self.contact_normals!r}")
         check_normal_noise_deg(self.normal_noise_deg)
-        for name in ("normal_noise_var", "segment_spacing"):
+        for name in ("gradient_scale", "normal_noise_var", "segment_spacing"):
             if getattr(self, name) is not None:
                 positive_float(getattr(self, name), name)
         check_choice(self.approach_evidence, "approach_evidence", APPROACH_EVIDENCE)
@@ -217,9 +225,6 @@ class ExplorationTask:
             self.exclusion_radius = 0.5 * config.sigma_l
         self.contact_normals = bool(settings.contact_normals)
         self.normal_noise_deg = float(settings.normal_noise_deg)
-        self.normal_noise_var = settings.normal_noise_var
-        if self.normal_noise_var is None:
-            self.normal_noise_var = 0.05 + float(np.sin(np.deg2rad(self.normal_noise_deg))) ** 2
         self.approach_evidence = settings.approach_evidence
         self.segment_spacing = settings.segment_spacing
         if self.segment_spacing is None:
@@ -231,6 +236,14 @@ class ExplorationTask:
         margin = float(settings.region_margin) * float(np.max(hi - lo))
         region = Region(lo - margin, hi + margin)
         self.estimator = ShapeEstimator(region, config, interior_anchor=0.5 * (lo + hi))
+        self.gradient_scale = settings.gradient_scale
+        if self.gradient_scale is None:
+            self.gradient_scale = float(np.clip(1.0 / max(margin * region.scale, 1e-9), 1.0, 10.0))
+        self.estimator.posterior.gradient_scale = float(self.gradient_scale)
+        self.normal_noise_var = settings.normal_noise_var
+        if self.normal_noise_var is None:
+            sin2 = float(np.sin(np.deg2rad(self.normal_noise_deg))) ** 2
+            self.normal_noise_var = self.gradient_scale**2 * (0.01 + sin2)
         self.reference = ReferenceSurface(transform_points(obj.reference_points, self.pose))
         grid = self.estimator.grid_points()
         self.occupancy = obj.contains(_inverse_transform(grid, self.pose)).reshape(
@@ -390,7 +403,8 @@ class ExplorationTask:
                 scale = self.region.scale
                 pts, dist = segment_points(line, point, self.segment_spacing / scale)
                 if len(pts):
-                    est.add_free_space(pts, values=np.minimum(dist * scale, 1.0))
+                    values = np.minimum(self.gradient_scale * dist * scale, 1.0)
+                    est.add_free_space(pts, values=values)
             if outcome == "repeat":
                 self._excluded.append(self.region.to_normalised(line.target))
         elif status == "miss":
