@@ -29,7 +29,7 @@ Two settings (:class:`TaskSettings`) make a contact say more, separately or toge
   zero-length normal raises ``ValueError``; one pointing into the object (``dot(n, direction) >
   0``) is flipped (:func:`~tactile_envs.exploration.evidence.measured_normal`).
 * ``approach_evidence="segment"``: points along the free part of the approach, every
-  ``segment_spacing`` (default ``sigma_l``) back from the contact, are exterior observations with
+  ``segment_spacing`` (default ``2 sigma_l``) back from the contact, are exterior observations with
   the value ``min(s d, 1)``, ``d`` their normalised distance to the contact along the line and
   ``s`` the ``gradient_scale`` (a label that rises with the slope the normals observe, capped at
   the exterior anchors' +1). Misses are unchanged.
@@ -161,7 +161,8 @@ class TaskSettings:
         ``"miss"`` (the thesis: free space from a missed line and each line's start) or
         ``"segment"`` (also points along the free part of every approach that made contact).
     segment_spacing:
-        Spacing (normalised units) of the ``"segment"`` points. ``None``: ``sigma_l``.
+        Spacing (normalised units) of the ``"segment"`` points. ``None``: ``2 sigma_l`` (measured
+        better than ``sigma_l``).
     """
 
     n_candidates: int = 128
@@ -228,7 +229,7 @@ class ExplorationTask:
         self.approach_evidence = settings.approach_evidence
         self.segment_spacing = settings.segment_spacing
         if self.segment_spacing is None:
-            self.segment_spacing = float(config.sigma_l)
+            self.segment_spacing = 2.0 * float(config.sigma_l)
         self.last_normal: np.ndarray | None = None  # measured normal of the last contact (world)
         verts = transform_points(obj.mesh.vertices, self.pose)
         self.bounds = (verts.min(axis=0), verts.max(axis=0))
