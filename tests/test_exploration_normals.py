@@ -253,3 +253,25 @@ def test_normals_help_on_average_over_seeds():
             vals.append(rows[-1]["chamfer_norm"])
         final[normals] = float(np.mean(vals))
     assert final[True] < final[False]
+
+
+def test_physics_normals_are_the_contact_frame_and_face_outwards():
+    env = make(contact_normals=True, touch_model="physics", touch_budget=2)
+    env.reset(seed=0)
+    task = env.unwrapped.task
+    checked = 0
+    for k in range(2):
+        *_, info = env.step(k)
+        if info["miss"] or info["unreachable"]:
+            continue
+        local = (info["contact_point"] - task.pose[:3, 3]) @ task.pose[:3, :3]
+        true = task.obj.surface_normal(local[None, :])[0] @ task.pose[:3, :3].T
+        assert angle_deg(info["contact_normal"], true) < 10.0
+        checked += 1
+    # The initial side and top touches are physics touches too: outward from the centre.
+    normals = task.estimator.touch_normals
+    has = np.any(normals != 0, axis=1)
+    centre = task.pose[:3, 3] + [0.0, 0.0, 0.06]  # the 0.12 m sphere stands on the table
+    radial = task.estimator.touches[has] - centre
+    assert has.sum() >= 4 and checked >= 1
+    assert np.all(angle_deg(normals[has], radial) < 10.0)
