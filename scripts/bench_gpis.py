@@ -28,7 +28,24 @@ import tempfile
 import time
 from pathlib import Path
 
-import numpy as np
+
+def _early_blas_threads(argv: list[str]) -> None:
+    """Set ``OPENBLAS_NUM_THREADS`` from ``--blas-threads`` before numpy loads OpenBLAS: limiting
+    threads only at run time (threadpoolctl) left small triangular solves ~100x slower after a
+    large GEMM on a loaded machine."""
+    n = "1"
+    for i, a in enumerate(argv):
+        if a == "--blas-threads" and i + 1 < len(argv):
+            n = argv[i + 1]
+        elif a.startswith("--blas-threads="):
+            n = a.split("=", 1)[1]
+    if n.strip() not in ("0", ""):
+        os.environ.setdefault("OPENBLAS_NUM_THREADS", n.strip())
+
+
+_early_blas_threads(sys.argv[1:])
+
+import numpy as np  # noqa: E402
 
 try:
     import tactile_envs.gpis as gp

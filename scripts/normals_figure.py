@@ -124,7 +124,7 @@ def png(obj: str, touches: int, seed: int, out: Path, resolution: int, up_axis: 
             obs, _, _, _, info = env.step(policy.act(obs))
         runs.append((env.unwrapped.task, info))
     ref = runs[0][0].reference.points
-    fig = plt.figure(figsize=(12.6, 4.4))
+    fig = plt.figure(figsize=(12.6, 4.9))
     ax = fig.add_subplot(1, 3, 1, projection="3d")
     ax.scatter(ref[:, 0], ref[:, 1], ref[:, 2], s=0.6, c=ref[:, 2], cmap="viridis")
     ax.set_title(f"ground truth: {object_name(obj)}")
@@ -137,8 +137,11 @@ def png(obj: str, touches: int, seed: int, out: Path, resolution: int, up_axis: 
             f"{label}, {touches} touches\nChamfer {info['chamfer_norm']:.4f}, "
             f"Hausdorff {info['hausdorff_norm']:.3f}"
         )
-    fig.suptitle(f"MultiFidelity, seed {seed}, R = {resolution}: same episode start")
-    fig.tight_layout()
+    fig.suptitle(
+        f"MultiFidelity, seed {seed} (same placement and initial touches), R = {resolution}; "
+        "contacts in red"
+    )
+    fig.tight_layout(rect=(0.0, 0.0, 1.0, 0.92))
     out.parent.mkdir(parents=True, exist_ok=True)
     path = atomic_savefig(fig, out, dpi=100)
     plt.close(fig)

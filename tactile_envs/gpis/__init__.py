@@ -6,6 +6,7 @@ Typical use (the tactile-exploration env does this once per touch)::
     post = GPISPosterior.for_region(region, 32, SquaredExponentialKernel(1.0, 0.25, 0.05))
     post.add_surface_point(region.to_normalised(contact))  # y = 0
     post.add_exterior_points(region.to_normalised(free))   # y = +1, free space on the approach
+    post.add_surface_normals(p[None], n[None])             # or: y = 0 and grad f = s * normal
     surf = estimate_surface(post)                          # Eq. 3.9, outward normals
     idx = surf.subsample(256, rng)
     phi = mutual_information_gain(post, surf.vertices[idx])          # Eq. 3.14

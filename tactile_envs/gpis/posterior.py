@@ -133,8 +133,11 @@ class GPISPosterior:
     Adds are queued and applied in one batched update at the next query (``mean_grid``,
     ``predict``, ``copy``, ...), so ``add_surface_point`` followed by ``add_exterior_points`` for
     the free space of the same approach costs one update. Per touch on 41^3 at n = 100 this is
-    ~2 ms on a 2-core machine (``scripts/bench_gpis.py``); the grid GEMM is compute-bound, so on
-    an oversubscribed machine limit BLAS threads (``OPENBLAS_NUM_THREADS=1`` or threadpoolctl).
+    ~2 ms on a 2-core machine (``scripts/bench_gpis.py``); a touch with a normal (4 rows, 4 GEMM
+    columns) costs about 4x that in float64 and ~4 ms in float32 at 100 touches (400 rows). The
+    grid GEMM is compute-bound, so on an oversubscribed machine limit BLAS threads
+    (``OPENBLAS_NUM_THREADS=1``; threadpoolctl at run time was measured to leave small
+    triangular solves 100x slower after a large GEMM).
 
     Defaults, chosen by measurement (bunny scaled to 1.5 units in [-1, 1]^3, 41^3 grid,
     kernel (1, 0.25, 0.05), the six true extreme points + random surface touches, each touch also
