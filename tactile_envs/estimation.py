@@ -243,8 +243,9 @@ class ShapeEstimator:
 
         ``free_space`` (world, (3,) or (k, 3)) are points the fingertip passed through before the
         contact; they are used only when ``config.free_space`` is set and they lie in the region.
-        ``normal`` (outward, any length): also observe ``grad f = n`` there (a gradient
-        observation, :meth:`GPISPosterior.add_surface_normals`) with per-component noise variance
+        ``normal`` (outward, any length): also observe ``grad f = s n / |n|`` there, ``s`` the
+        posterior's ``gradient_scale`` (a gradient observation,
+        :meth:`GPISPosterior.add_surface_normals`), with per-component noise variance
         ``normal_noise_var`` (default the kernel's ``noise_var``).
         """
         p = self._world_point(point, "point")
