@@ -211,7 +211,7 @@ def test_copy_and_pickle_keep_gradient_rows(grid):
         other.add_surface_normals(pts[:1], -nrm[:1])
         assert other.n_gradient_observations == post.n_gradient_observations + 3
     # Only value rows are surface points; a gradient component of 0 is not a touch.
-    assert len(post.surface_points) == 5
+    assert len(post.contact_points) == 5
 
 
 def test_float32_grid_is_close_to_float64(grid):

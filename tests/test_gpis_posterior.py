@@ -308,7 +308,7 @@ def test_identical_touches_with_the_sphere_prior_keep_every_observation() -> Non
     mean = post.mean_grid()
     assert np.all(np.isfinite(mean))
     assert post.n_observations == n_anchors + 4
-    assert len(post.surface_points) == 4
+    assert len(post.contact_points) == 4
     assert not isinstance(post.prior_mean, SphereMean)
     # A fifth, distinct touch set later still fits the sphere once the points spread out.
     post.add_surface_points(sphere_points(np.random.default_rng(0), 6, r=0.5))
@@ -327,7 +327,7 @@ def test_identical_touches_keep_the_estimator_consistent() -> None:
     est.mean_grid()
     assert est.n_touches == 4
     assert est.posterior.n_observations == n0 + 4
-    assert len(est.posterior.surface_points) == 4
+    assert len(est.posterior.contact_points) == 4
 
 
 def test_a_bad_free_space_argument_adds_no_touch() -> None:

@@ -47,7 +47,7 @@ def test_field_input_gives_same_vertices_and_outward_normals():
         post.mean_grid(),
         GRID,
         interior_points=post.interior_points,
-        surface_points=post.surface_points,
+        contact_points=post.contact_points,
     )
     np.testing.assert_allclose(a.vertices, b.vertices)
     assert np.mean(np.sum(a.normals * b.normals, axis=1)) > 0.99
@@ -79,11 +79,11 @@ def test_keep_modes_drop_or_keep_the_far_piece():
     np.testing.assert_allclose(largest.vertices, kept.vertices)
     touch_on_blob = np.array([[0.8, 0.8, 0.8 + 0.12]])
     sup = estimate_surface(
-        field, GRID, keep="supported", interior_points=centre, surface_points=touch_on_blob
+        field, GRID, keep="supported", interior_points=centre, contact_points=touch_on_blob
     )
     assert sup.n_points == full.n_points
     sup_none = estimate_surface(
-        field, GRID, keep="supported", interior_points=centre, surface_points=np.zeros((0, 3))
+        field, GRID, keep="supported", interior_points=centre, contact_points=np.zeros((0, 3))
     )
     assert sup_none.n_points == kept.n_points
 

@@ -73,13 +73,6 @@ def point_action(action: Any) -> np.ndarray:
     return a
 
 
-def default_object_position() -> np.ndarray:
-    """Default object position (where the arm reaches the object's top and four sides)."""
-    from tactile_envs.sim import DEFAULT_OBJECT_POSITION
-
-    return np.asarray(DEFAULT_OBJECT_POSITION, dtype=np.float64)
-
-
 def can_render(render_mode: str | None, started: bool) -> bool:
     """Whether ``render()`` should draw: False (with Gymnasium's warning) without a render mode;
     ``RuntimeError`` before the first ``reset``."""

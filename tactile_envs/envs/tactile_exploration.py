@@ -21,6 +21,8 @@ from tactile_envs.exploration import (
     yaw_pose,
 )
 from tactile_envs.exploration.placement import ObjectSampler
+from tactile_envs.sim import DEFAULT_OBJECT_POSITION
+from tactile_envs.sim.scene_cache import SceneCache
 from tactile_envs.validation import check_choice, positive_float, positive_int
 
 from .arguments import (
@@ -29,7 +31,6 @@ from .arguments import (
     blas_limit,
     can_render,
     check_grid_memory,
-    default_object_position,
     discrete_action,
     point_action,
 )
@@ -277,8 +278,6 @@ class TactileExplorationEnv(gym.Env):
         else:
             self.action_space = spaces.Box(-1.0, 1.0, (3,), np.float32)
 
-        from tactile_envs.sim.scene_cache import SceneCache
-
         self._scenes = SceneCache(self.scene_cache_size, self.touch_model, self.contact_noise)
         self._task: ExplorationTask | None = None
         self._scene_key: tuple | None = None
@@ -306,7 +305,9 @@ class TactileExplorationEnv(gym.Env):
         placement = self.objects.sample(self.np_random, options)
         obj = self.objects.make_object(placement)
         self._scene_key = placement.key
-        pose = yaw_pose(placement.yaw, default_object_position() + np.r_[placement.offset, 0.0])
+        pose = yaw_pose(
+            placement.yaw, np.asarray(DEFAULT_OBJECT_POSITION) + np.r_[placement.offset, 0.0]
+        )
         self._scenes.get(placement.key, obj)[0].set_object_pose(pose)
         self._task = ExplorationTask(obj, pose, self.config, self.settings)
         contacts = self._task.make_initial_touches(

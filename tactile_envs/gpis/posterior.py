@@ -221,7 +221,7 @@ class GPISPosterior:
         self._chol = np.zeros((cap, cap))
         self._w = np.empty(cap)
         self._kind = np.zeros(cap, dtype=np.int8)
-        self._alpha: np.ndarray | None = None
+        self._dual_coef: np.ndarray | None = None
         if grid is not None:
             rx, ry, rz = grid.shape
             self._exy = np.empty((cap, rx * ry), dtype=dtype)
@@ -306,8 +306,9 @@ class GPISPosterior:
         return self._jitter[: self._n].copy()
 
     @property
-    def surface_points(self) -> np.ndarray:
-        """Observed points with value 0 (touches)."""
+    def contact_points(self) -> np.ndarray:
+        """Observed points with value 0: the touches (``ShapeEstimator.surface_points`` are the
+        estimated surface's points instead)."""
         self._flush()
         value = self._kind[: self._n] == VALUE
         return self._x[: self._n][value & (self._y[: self._n] == 0.0)].copy()
@@ -496,12 +497,12 @@ class GPISPosterior:
         # Rows >= n of the per-observation arrays are scratch space; everything else an update
         # may change is saved here and put back if any chunk fails.
         n0 = self._n
-        saved = (self._prior, self._w[:n0].copy(), self._mean, self._var, self._alpha)
+        saved = (self._prior, self._w[:n0].copy(), self._mean, self._var, self._dual_coef)
         try:
             self._apply(pts, vals, noise, kinds)
         except BaseException:
             self._n = n0
-            self._prior, w, self._mean, self._var, self._alpha = saved
+            self._prior, w, self._mean, self._var, self._dual_coef = saved
             self._w[:n0] = w
             raise
         self._pending = []
@@ -557,7 +558,7 @@ class GPISPosterior:
                 mean += self._grid_combination(alpha[:, None], n)[0]
         self._prior = prior_mean
         self._w[:n] = w
-        self._alpha = alpha
+        self._dual_coef = alpha
         self._mean = mean
 
     # ------------------------------------------------------------------ internals
@@ -713,7 +714,7 @@ class GPISPosterior:
         self._chol[n : n + k, n : n + k] = l22
         self._w[n : n + k] = w_new
         self._n = n + k
-        self._alpha = None
+        self._dual_coef = None
 
     def _cov(
         self, a: np.ndarray, kinds_a: np.ndarray, b: np.ndarray, kinds_b: np.ndarray
@@ -734,15 +735,15 @@ class GPISPosterior:
             out[grad_rows] = g[np.arange(len(grad_rows)), kinds[grad_rows] - 1]
         return out
 
-    def _alpha_vec(self) -> np.ndarray:
+    def _dual_coef_vec(self) -> np.ndarray:
         """``Sigma_XX^-1 (Y - m(X)) = L^-T w`` (cached until the next update)."""
         self._flush()
-        if self._alpha is None:
+        if self._dual_coef is None:
             n = self._n
-            self._alpha = scipy.linalg.solve_triangular(
+            self._dual_coef = scipy.linalg.solve_triangular(
                 self._chol[:n, :n], self._w[:n], lower=True, trans="T", check_finite=False
             )
-        return self._alpha
+        return self._dual_coef
 
     def _require_grid(self) -> RegularGrid:
         self._flush()
@@ -781,7 +782,7 @@ class GPISPosterior:
         var = np.full(p, self.kernel.signal_var)
         n = self._n
         if n and p:
-            alpha = self._alpha_vec()
+            alpha = self._dual_coef_vec()
             l11 = self._chol[:n, :n]
             for lo in range(0, p, chunk_size):
                 sl = slice(lo, min(lo + chunk_size, p))
@@ -806,7 +807,7 @@ class GPISPosterior:
         grad = self._prior.gradient(pts).astype(np.float64)
         n = self._n
         if n and len(pts):
-            alpha = self._alpha_vec()
+            alpha = self._dual_coef_vec()
             xs = self._x[:n]
             inv_l2 = 1.0 / self.kernel.sigma_l**2
             for lo in range(0, len(pts), chunk_size):
@@ -869,7 +870,7 @@ class GPISPosterior:
         new = object.__new__(GPISPosterior)
         new.__dict__.update(self.__dict__)
         new.__dict__.update(self._trimmed_state(16))
-        new._alpha = None if self._alpha is None else self._alpha.copy()
+        new._dual_coef = None if self._dual_coef is None else self._dual_coef.copy()
         new._pending = []
         new._n_pending = 0
         if self._mean is not None:
@@ -887,7 +888,7 @@ class GPISPosterior:
         state = self.__dict__.copy()
         state.update(self._trimmed_state(0))
         state["_grid_points"] = None
-        state["_alpha"] = None
+        state["_dual_coef"] = None
         state["_pending"] = []
         return state
 

@@ -126,7 +126,7 @@ def estimate_surface(
     level: float = 0.0,
     keep: Literal["all", "supported", "enclosing", "largest"] = "supported",
     interior_points: np.ndarray | None = None,
-    surface_points: np.ndarray | None = None,
+    contact_points: np.ndarray | None = None,
     step_size: int = 1,
 ) -> EstimatedSurface:
     """Zero level set of the posterior mean (Eq. 3.9) by ``skimage.measure.marching_cubes``.
@@ -143,7 +143,7 @@ def estimate_surface(
         ``"enclosing"``: only those containing the ``interior_points`` (default: the posterior's
         interior anchors, y < 0; without any, the grid point of lowest mean; a seed in an outside
         voxel counts for the nearest inside region). ``"supported"`` (default): those, plus every
-        region within 2 voxels of a touch (``surface_points``, default the posterior's y = 0
+        region within 2 voxels of a touch (``contact_points``, default the posterior's y = 0
         observations): it drops the spurious far pieces a zero-mean GPIS leaves but, unlike
         ``"enclosing"``, keeps touched parts that the mean has split off the body (measured on the
         bunny, 50 random touches: ``"enclosing"`` lost the ears and doubled the Hausdorff
@@ -171,8 +171,8 @@ def estimate_surface(
         field = posterior.mean_grid()
         if interior_points is None:
             interior_points = posterior.interior_points
-        if surface_points is None:
-            surface_points = posterior.surface_points
+        if contact_points is None:
+            contact_points = posterior.contact_points
     else:
         if not isinstance(grid, RegularGrid):
             raise TypeError("estimate_surface(field, grid): grid must be a RegularGrid")
@@ -190,8 +190,8 @@ def estimate_surface(
         if seeds is None or len(seeds) == 0:
             seeds = grid.points[np.argmin(field)][None, :]
         touches = None
-        if keep == "supported" and surface_points is not None:
-            touches = points_array(surface_points, "surface_points")
+        if keep == "supported" and contact_points is not None:
+            touches = points_array(contact_points, "contact_points")
         field = _keep_enclosing(field, grid, level, seeds, touches)
     elif keep == "largest":
         labels, n_labels = scipy.ndimage.label(field < level, structure=np.ones((3, 3, 3), bool))
