@@ -22,14 +22,13 @@ before/after figure measured side by side in one run on the same (possibly loade
 
 from __future__ import annotations
 
-import argparse
 import os
 import subprocess
 import sys
 import time
 from pathlib import Path
 
-from tactile_scripts.cli import HelpFormatter
+from tactile_scripts.cli import script_parser
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
@@ -128,7 +127,7 @@ def compare(other: Path, args: tuple, repeats: int) -> tuple[float, float]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0], formatter_class=HelpFormatter)
+    p = script_parser(__doc__)
     p.add_argument("--steps", type=int, default=100, help="env steps timed per ray setting")
     p.add_argument(
         "--physics-steps", type=int, default=5, help="env steps timed per physics setting"

@@ -20,7 +20,6 @@ shared and noisy). Finishes in well under a minute on a 2-core machine.
 
 from __future__ import annotations
 
-import argparse
 import os
 import sys
 import time
@@ -51,7 +50,7 @@ except ImportError:  # running from a checkout without installing
     sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
     import tactile_envs.gpis as gp
 from tactile_envs.io import atomic_write_json  # noqa: E402
-from tactile_scripts.cli import HelpFormatter  # noqa: E402
+from tactile_scripts.cli import script_parser  # noqa: E402
 
 KERNEL = gp.SquaredExponentialKernel(sigma_0=1.0, sigma_l=0.25, noise_var=0.05)
 
@@ -304,9 +303,7 @@ def bench_env_step(rng: np.random.Generator, steps: int = 40) -> dict:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(
-        description=__doc__.splitlines()[0], formatter_class=HelpFormatter
-    )
+    parser = script_parser(__doc__)
     parser.add_argument("--seed", type=int, default=0, help="numpy Generator seed")
     parser.add_argument("--json", type=Path, default=None, help="also write the results here")
     parser.add_argument(

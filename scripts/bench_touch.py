@@ -6,11 +6,10 @@ physics steps per second, measured side by side in one run on the same scene.
 
 from __future__ import annotations
 
-import argparse
 import os
 import time
 
-from tactile_scripts.cli import HelpFormatter
+from tactile_scripts.cli import script_parser
 
 os.environ.setdefault("MUJOCO_GL", "osmesa")
 
@@ -34,7 +33,7 @@ def _lines(scene, n: int, rng: np.random.Generator) -> list[tuple[np.ndarray, np
 
 
 def main(argv: list[str] | None = None) -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0], formatter_class=HelpFormatter)
+    ap = script_parser(__doc__)
     ap.add_argument("--object", default="sphere", help="object-library name")
     ap.add_argument("--ray", type=int, default=2000, help="ray touches to time")
     ap.add_argument("--physics", type=int, default=10, help="physics touches to time")

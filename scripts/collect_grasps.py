@@ -24,7 +24,7 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from tactile_scripts.cli import HelpFormatter
+from tactile_scripts.cli import script_parser
 
 os.environ.setdefault("MUJOCO_GL", "osmesa")
 
@@ -107,7 +107,7 @@ def collect(
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(description=__doc__, formatter_class=HelpFormatter)
+    p = script_parser(__doc__, whole_doc=True)
     p.add_argument("--per-mug-task", type=int, default=36, help="successful grasps per mug, task")
     p.add_argument(
         "--workers",

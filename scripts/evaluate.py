@@ -36,7 +36,11 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from tactile_scripts.cli import HelpFormatter
+from tactile_scripts.cli import (
+    add_backend_flags,
+    add_exploration_env_flags,
+    script_parser,
+)
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
@@ -46,11 +50,7 @@ METRICS = ("hausdorff_norm", "featured_hausdorff_norm", "chamfer_norm", "fscore"
 
 
 def _parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(
-        prog="evaluate.py",
-        description=__doc__.split("\n\n")[0],
-        formatter_class=HelpFormatter,
-    )
+    p = script_parser(__doc__, "evaluate.py")
     p.add_argument(
         "--objects", nargs="+", default=["duck"], help="built-in object names or mesh file paths"
     )
@@ -60,58 +60,31 @@ def _parser() -> argparse.ArgumentParser:
         default=["multi_fidelity", "mutual_information", "max_variance", "random"],
         help="policy names (see policies.rollout.POLICIES) or learned:PATH",
     )
-    p.add_argument(
-        "--up-axis",
-        choices=("x", "y", "z"),
-        default=None,
-        help="up axis of mesh files (the Stanford bunny, Spot, the armadillo and the Utah teapot "
-        "files are y-up); unset: z-up, with a warning if a mesh looks y-up",
-    )
     p.add_argument("--seeds", type=int, default=3, help="seeds 0..N-1 (one episode each)")
     p.add_argument(
         "--noise", nargs="+", type=float, default=[0.0], help="contact noise std levels (m)"
     )
     p.add_argument("--budget", type=int, default=50, help="touches per episode after the initial")
-    p.add_argument("--R", type=int, default=32, help="GPIS grid resolution per axis (thesis: 41)")
-    p.add_argument("--K", type=int, default=128, help="candidate touch points per step")
-    p.add_argument(
-        "--initial",
-        choices=("axes", "extremes"),
-        default="axes",
-        help="initial touches: axes (what a robot can do) or extremes (the true extreme points)",
-    )
-    p.add_argument(
-        "--touch-model",
-        choices=("ray", "physics"),
-        default="ray",
-        help="ray: touch lines cast against the object; physics: the WAM executes each touch",
-    )
+    add_exploration_env_flags(p)
     p.add_argument("--randomize-pose", action="store_true", help="random yaw/position per seed")
     p.add_argument(
         "--contact-normals", action="store_true", help="contact normals as gradient observations"
     )
-    p.add_argument("--normal-noise-deg", type=float, default=0.0, help="normal noise (deg)")
-    p.add_argument("--approach-evidence", choices=("miss", "segment"), default="miss")
+    p.add_argument(
+        "--normal-noise-deg",
+        type=float,
+        default=0.0,
+        help="angular noise of the measured normals (deg, in [0, 90))",
+    )
+    p.add_argument(
+        "--approach-evidence",
+        choices=("miss", "segment"),
+        default="miss",
+        help="free-space evidence: miss (a missed line and each line start) or segment (also "
+        "points along the free part of every approach)",
+    )
     p.add_argument("--env-kwargs", default="{}", help="extra env kwargs as JSON")
-    p.add_argument(
-        "--backend",
-        choices=("local", "ray"),
-        default="local",
-        help="local: --workers processes on this machine; ray: one Ray task (1 CPU) per episode "
-        "on a Ray runtime (the 'ray' extra)",
-    )
-    p.add_argument(
-        "--address",
-        default=None,
-        help="with --backend ray: the Ray cluster to use (HOST:PORT of `ray start --head`, or "
-        "auto); unset: a local Ray runtime with --workers CPUs",
-    )
-    p.add_argument(
-        "--workers",
-        type=int,
-        default=min(2, os.cpu_count() or 1),
-        help="parallel episodes (with --backend ray and no --address: the local runtime's CPUs)",
-    )
+    add_backend_flags(p, "episode", min(2, os.cpu_count() or 1))
     p.add_argument("--out", default="outputs/evaluate", help="output folder")
     p.add_argument("--no-plots", action="store_true", help="skip the PNGs")
     p.add_argument(

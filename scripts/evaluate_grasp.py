@@ -183,35 +183,20 @@ def _run_oracle_trial(job: tuple[dict[str, Any], list[np.ndarray]]) -> dict[str,
 
 
 def run_oracle(
-    oracle: CodebookOracle,
-    trials: list[dict[str, Any]],
-    workers: int,
-    env_kwargs: dict[str, Any],
-    on_outcome: Any = None,
-    *,
-    backend: str = "local",
-    address: str | None = None,
+    oracle: CodebookOracle, trials: list[dict[str, Any]], *args: Any, **kwargs: Any
 ) -> list[dict[str, Any] | None]:
-    """:class:`CodebookOracle` on each trial (the best grasp's result and the attempts used)."""
+    """:class:`CodebookOracle` on each trial (the best grasp's result and the attempts used);
+    the other arguments are :func:`_map_in_workers`'."""
     jobs = [(tr, oracle.ranked_records(tr)) for tr in trials]
-    return _map_in_workers(
-        _run_oracle_trial, jobs, workers, env_kwargs, on_outcome, backend=backend, address=address
-    )
+    return _map_in_workers(_run_oracle_trial, jobs, *args, **kwargs)
 
 
 def run_trials(
-    jobs: list[tuple[dict[str, Any], np.ndarray]],
-    workers: int,
-    env_kwargs: dict[str, Any],
-    on_outcome: Any = None,
-    *,
-    backend: str = "local",
-    address: str | None = None,
+    jobs: list[tuple[dict[str, Any], np.ndarray]], *args: Any, **kwargs: Any
 ) -> list[dict[str, Any] | None]:
-    """Execute (trial, record) jobs in ``TaskGrasp-v0`` (raw actions), in order."""
-    return _map_in_workers(
-        _run_trial, jobs, workers, env_kwargs, on_outcome, backend=backend, address=address
-    )
+    """Execute (trial, record) jobs in ``TaskGrasp-v0`` (raw actions), in order; the other
+    arguments are :func:`_map_in_workers`' (workers, env_kwargs, on_outcome, backend, address)."""
+    return _map_in_workers(_run_trial, jobs, *args, **kwargs)
 
 
 def _map_in_workers(
@@ -496,31 +481,11 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _parser() -> argparse.ArgumentParser:
-    from tactile_scripts.cli import HelpFormatter
+    from tactile_scripts.cli import add_backend_flags, script_parser
 
-    p = argparse.ArgumentParser(
-        prog="evaluate_grasp.py", description=__doc__, formatter_class=HelpFormatter
-    )
+    p = script_parser(__doc__, "evaluate_grasp.py", whole_doc=True)
     p.add_argument("--trials", type=int, default=10, help="trials per novel mug and task")
-    p.add_argument(
-        "--workers",
-        type=int,
-        default=max(1, os.cpu_count() or 1),
-        help="parallel trials (with --backend ray and no --address: the local runtime's CPUs)",
-    )
-    p.add_argument(
-        "--backend",
-        choices=("local", "ray"),
-        default="local",
-        help="local: --workers processes on this machine; ray: one Ray task (1 CPU) per trial "
-        "on a Ray runtime (the 'ray' extra)",
-    )
-    p.add_argument(
-        "--address",
-        default=None,
-        help="with --backend ray: the Ray cluster to use (HOST:PORT of `ray start --head`, or "
-        "auto); unset: a local Ray runtime with --workers CPUs",
-    )
+    add_backend_flags(p, "trial", max(1, os.cpu_count() or 1))
     p.add_argument("--seed", type=int, default=0, help="seed of the trials' yaws and the planners")
     p.add_argument(
         "--dataset",

@@ -22,7 +22,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from tactile_scripts.cli import HelpFormatter
+from tactile_scripts.cli import add_exploration_env_flags, script_parser
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
@@ -56,11 +56,7 @@ CSV_COLUMNS = (
 def _parser() -> argparse.ArgumentParser:
     from policies.rollout import POLICIES
 
-    p = argparse.ArgumentParser(
-        prog="tactile-explore",
-        description=__doc__.split("\n\n")[0],
-        formatter_class=HelpFormatter,
-    )
+    p = script_parser(__doc__, "tactile-explore")
     p.add_argument(
         "--object",
         default="duck",
@@ -73,32 +69,9 @@ def _parser() -> argparse.ArgumentParser:
         help=f"policy to run, repeatable: {', '.join(POLICIES)} or learned:PATH.zip; "
         f"unset: {' '.join(DEFAULT_POLICIES)}",
     )
-    p.add_argument(
-        "--up-axis",
-        choices=("x", "y", "z"),
-        default=None,
-        help="up axis of a mesh file (the Stanford bunny, Spot, the armadillo and the Utah teapot "
-        "files are y-up); unset: read as z-up, with a warning if the mesh looks y-up",
-    )
     p.add_argument("--budget", type=int, default=50, help="touches after the initial ones")
     p.add_argument("--noise", type=float, default=0.0, help="contact noise std (m)")
-    p.add_argument(
-        "--touch-model",
-        choices=("ray", "physics"),
-        default="ray",
-        help="ray: the touch line is cast against the object (fast); physics: the WAM arm "
-        "executes each touch in MuJoCo and the contact comes from the simulation",
-    )
-    p.add_argument(
-        "--initial",
-        choices=("axes", "extremes"),
-        default="axes",
-        help="the six initial contacts before the policy: axes (touches from above, from +-x "
-        "and +-y at mid height, and the bottom point on the table: what a robot can do) or "
-        "extremes (the object's true extreme points, as in the thesis's simulations)",
-    )
-    p.add_argument("--R", type=int, default=32, help="GPIS grid resolution per axis (thesis: 41)")
-    p.add_argument("--K", type=int, default=128, help="candidate touch points per step")
+    add_exploration_env_flags(p)
     p.add_argument(
         "--seed", type=int, default=0, help="seed of the object pose, noise and random policies"
     )

@@ -13,11 +13,12 @@ the same seed twice, point-only and with normals, and draws both estimates besid
 
 from __future__ import annotations
 
-import argparse
 import json
 import os
 import sys
 from pathlib import Path
+
+from tactile_scripts.cli import HelpFormatter, script_parser
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
@@ -149,17 +150,25 @@ def png(obj: str, touches: int, seed: int, out: Path, resolution: int, up_axis: 
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p = script_parser(__doc__)
     sub = p.add_subparsers(dest="cmd", required=True)
-    t = sub.add_parser("table")
-    t.add_argument("folder", type=Path)
-    g = sub.add_parser("png")
-    g.add_argument("--object", default="duck")
-    g.add_argument("--touches", type=int, default=20)
-    g.add_argument("--seed", type=int, default=0)
-    g.add_argument("--R", type=int, default=28)
-    g.add_argument("--up-axis", default=None)
-    g.add_argument("--out", type=Path, default=None)
+    t = sub.add_parser(
+        "table", help="the README table from evaluate.py folders", formatter_class=HelpFormatter
+    )
+    t.add_argument("folder", type=Path, help="folder holding the evaluate.py runs of each setting")
+    g = sub.add_parser(
+        "png", help="one object with and without normals", formatter_class=HelpFormatter
+    )
+    g.add_argument("--object", default="duck", help="built-in object name or mesh path")
+    g.add_argument("--touches", type=int, default=20, help="touches after the initial ones")
+    g.add_argument("--seed", type=int, default=0, help="seed of the placement and the episode")
+    g.add_argument("--R", type=int, default=28, help="GPIS grid resolution per axis")
+    g.add_argument(
+        "--up-axis", choices=("x", "y", "z"), default=None, help="up axis of a mesh file"
+    )
+    g.add_argument(
+        "--out", type=Path, default=None, help="PNG to write; unset: docs/images/normals_NAME.png"
+    )
     args = p.parse_args(argv)
     if args.cmd == "table":
         text, _ = table(args.folder)

@@ -5,11 +5,10 @@ python scripts/render_touch_mug.py [--out docs/images/touch_mug.png] [--width 12
 
 from __future__ import annotations
 
-import argparse
 import os
 from pathlib import Path
 
-from tactile_scripts.cli import HelpFormatter
+from tactile_scripts.cli import script_parser
 
 os.environ.setdefault("MUJOCO_GL", "osmesa")
 
@@ -23,7 +22,7 @@ from tactile_envs.sim import TouchExecutor, build_scene
 
 
 def main(argv: list[str] | None = None) -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0], formatter_class=HelpFormatter)
+    ap = script_parser(__doc__)
     ap.add_argument(
         "--out",
         default=str(Path(__file__).resolve().parent.parent / "docs/images/touch_mug.png"),

@@ -24,7 +24,6 @@ Krause et al.'s noise-free sensor model) and the candidates form a coarse grid (
 
 from __future__ import annotations
 
-import argparse
 import sys
 from pathlib import Path
 
@@ -37,7 +36,7 @@ from tactile_envs.gpis import (
     hausdorff,
     mi_denominators,
 )
-from tactile_scripts.cli import HelpFormatter
+from tactile_scripts.cli import script_parser
 
 HALF = 1.1
 
@@ -131,7 +130,7 @@ def on_boundary(points: np.ndarray, spacing: float) -> np.ndarray:
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0], formatter_class=HelpFormatter)
+    p = script_parser(__doc__)
     p.add_argument("--runs", type=int, default=20, help="random initial sets (seeds 0..runs-1)")
     p.add_argument("--candidates", type=int, default=11, help="candidate grid points per axis")
     p.add_argument("--mi-noise", type=float, default=1e-6, help="noise in the MI variances")

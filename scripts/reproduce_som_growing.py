@@ -18,7 +18,6 @@ Writes ``som_growing.png`` (Figs. 4.8/4.11 and the box plots of 4.10/4.12) to ``
 
 from __future__ import annotations
 
-import argparse
 import time
 from pathlib import Path
 
@@ -27,7 +26,7 @@ import numpy as np
 from policies.som import AutoGrowingSOM, DensityGrowingSOM
 from policies.som.synthetic import concentric_circles, flower
 from tactile_envs.io import atomic_savefig
-from tactile_scripts.cli import HelpFormatter
+from tactile_scripts.cli import script_parser
 
 DATASETS = {
     "circles": {
@@ -55,7 +54,7 @@ def _table(head: tuple[str, ...], rows: list[tuple]) -> str:
 
 
 def main(argv: list[str] | None = None) -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0], formatter_class=HelpFormatter)
+    ap = script_parser(__doc__)
     ap.add_argument(
         "--out", type=Path, default=Path("som_growing_out"), help="output folder (tables, PNGs)"
     )

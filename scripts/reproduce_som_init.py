@@ -11,7 +11,6 @@ one draw). The thesis does not give the outlier positions or K; ours are in
 
 from __future__ import annotations
 
-import argparse
 from pathlib import Path
 
 import numpy as np
@@ -25,7 +24,7 @@ from policies.som import (
 )
 from policies.som.synthetic import outlier_dataset_1, outlier_dataset_2, outlier_dataset_3
 from tactile_envs.io import atomic_savefig
-from tactile_scripts.cli import HelpFormatter
+from tactile_scripts.cli import script_parser
 
 # (figure, dataset, K, number of outlier regions, first outlier region label)
 CASES = (
@@ -71,7 +70,7 @@ def two_batch_iterations(X: np.ndarray, W: np.ndarray, sigma_h0: float = 0.05) -
 
 
 def main(argv: list[str] | None = None) -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0], formatter_class=HelpFormatter)
+    ap = script_parser(__doc__)
     ap.add_argument(
         "--out", type=Path, default=Path("som_init_out"), help="output folder (tables, PNGs)"
     )

@@ -21,14 +21,13 @@ The thesis's MATLAB times (2.7 GHz Core i5) are printed beside ours with the rat
 
 from __future__ import annotations
 
-import argparse
 import sys
 import time
 
 import numpy as np
 
 from tactile_envs.gpis import SquaredExponentialKernel, mi_denominators
-from tactile_scripts.cli import HelpFormatter
+from tactile_scripts.cli import script_parser
 
 #: Table 3.3 (seconds, mean of 100 runs): (select, out of) -> (conventional, sequential)
 THESIS = {
@@ -122,9 +121,7 @@ def run(n_ref: int, n_select: int, runs: int, method: str, seed: int = 0) -> tup
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(
-        description=__doc__.split("\n\n")[0], formatter_class=HelpFormatter
-    )
+    ap = script_parser(__doc__)
     ap.add_argument("--runs", type=int, default=100, help="Monte Carlo runs (sequential)")
     ap.add_argument(
         "--conventional-runs",

@@ -20,14 +20,13 @@ compare directly.
 
 from __future__ import annotations
 
-import argparse
 import itertools
 import os
 import sys
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
-from tactile_scripts.cli import HelpFormatter
+from tactile_scripts.cli import script_parser
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
@@ -119,9 +118,7 @@ def run_one(job: tuple) -> tuple:
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(
-        description=__doc__.split("\n\n")[0], formatter_class=HelpFormatter
-    )
+    ap = script_parser(__doc__)
     ap.add_argument(
         "--objects",
         nargs="+",

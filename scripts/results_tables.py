@@ -19,7 +19,6 @@ bounding-box diagonal).
 
 from __future__ import annotations
 
-import argparse
 import csv
 import math
 import sys
@@ -28,7 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
-from tactile_scripts.cli import HelpFormatter
+from tactile_scripts.cli import script_parser
 
 __all__ = ["load_runs", "metric_table", "reach_table", "main"]
 
@@ -235,7 +234,7 @@ def _labels(pairs: Sequence[str]) -> dict[str, str]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(description=__doc__, formatter_class=HelpFormatter)
+    p = script_parser(__doc__, whole_doc=True)
     p.add_argument("folders", nargs="+", help="evaluate.py output folders (or runs.csv files)")
     p.add_argument(
         "--steps",

@@ -214,8 +214,7 @@ def test_policies_run_unchanged_with_either_setting(policy, kw):
 def test_learned_checkpoint_loads_and_runs_with_normals():
     from policies.learned import LearnedPolicy
 
-    env = gym.make(
-        "TactileExploration-v0",
+    env = make(
         object="cylinder",
         R=24,
         K=64,
@@ -239,16 +238,8 @@ def test_normals_help_on_average_over_seeds():
     for normals in (False, True):
         vals = []
         for seed in range(3):
-            env = gym.make(
-                "TactileExploration-v0",
-                object="duck",
-                R=20,
-                K=48,
-                touch_budget=8,
-                max_episode_steps=8,
-                randomize_pose=True,
-                contact_normals=normals,
-            )
+            env = make(object="duck", R=20, K=48, touch_budget=8, max_episode_steps=8,
+                       randomize_pose=True, contact_normals=normals)  # fmt: skip
             rows = run_episode(env, make_policy("multi_fidelity", env, seed=seed), seed=seed)
             vals.append(rows[-1]["chamfer_norm"])
         final[normals] = float(np.mean(vals))

@@ -85,18 +85,18 @@ def test_exploration_memory_is_bounded_short() -> None:
     assert after - before < 30.0, f"RSS {before:.0f} -> {after:.0f} MB over 8 episodes"
 
 
+# Unbounded caches: ~11 MB per procedural TaskGrasp episode (~1 GB here). Bounded: flat, within
+# +-50 MB of allocator noise.
 @pytest.mark.slow
 @pytest.mark.soak
-def test_procedural_task_grasp_soak() -> None:
-    # Unbounded caches: ~11 MB per episode (~1 GB here). Bounded: flat, +-50 MB of allocator noise.
-    before, after = grasp_growth(100, warmup=12, cache=8)
-    print(f"TaskGrasp-v0 procedural, 100 episodes: RSS {before:.0f} -> {after:.0f} MB")
-    assert after - before < 150.0
-
-
-@pytest.mark.slow
-@pytest.mark.soak
-def test_exploration_soak() -> None:
-    before, after = exploration_growth(200, warmup=14, cache=8)
-    print(f"TactileExploration-v0, 200 episodes over 7 objects: RSS {before:.0f} -> {after:.0f} MB")
-    assert after - before < 100.0
+@pytest.mark.parametrize(
+    "what, growth, episodes, warmup, limit_mb",
+    [
+        ("TaskGrasp-v0 procedural", grasp_growth, 100, 12, 150.0),
+        ("TactileExploration-v0 over 7 objects", exploration_growth, 200, 14, 100.0),
+    ],
+)
+def test_memory_soak(what, growth, episodes, warmup, limit_mb) -> None:
+    before, after = growth(episodes, warmup=warmup, cache=8)
+    print(f"{what}, {episodes} episodes: RSS {before:.0f} -> {after:.0f} MB")
+    assert after - before < limit_mb

@@ -133,27 +133,12 @@ def _read_yaml(path: Path) -> dict[str, Any]:
     return dict(data or {})
 
 
-def run_zoo(
-    algo: str,
-    env_id: str,
-    conf_file: str | Path,
-    *,
-    seed: int,
-    log_folder: str | Path,
-    trained_agent: str | Path | None = None,
-    extra: Sequence[str] = (),
-) -> ZooRun:
-    """Run ``rl_zoo3.train`` with :func:`zoo_argv`'s arguments; returns the new run's files."""
+def run_zoo(algo: str, env_id: str, conf_file: str | Path, **kwargs: Any) -> ZooRun:
+    """Run ``rl_zoo3.train`` with :func:`zoo_argv`'s arguments (``seed``, ``log_folder``,
+    ``trained_agent``, ``extra`` as keywords); returns the new run's files."""
     zoo_train = import_zoo()
-    argv = zoo_argv(
-        algo,
-        env_id,
-        conf_file,
-        seed=seed,
-        log_folder=log_folder,
-        trained_agent=trained_agent,
-        extra=extra,
-    )
+    argv = zoo_argv(algo, env_id, conf_file, **kwargs)
+    log_folder = kwargs["log_folder"]
     folder = Path(log_folder) / algo
     before = _runs(folder, env_id)
     t0 = time.perf_counter()
