@@ -81,6 +81,7 @@ from tactile_envs.grasp_records import (
     field_columns,
     preferred_approach,
 )
+from tactile_envs.io import atomic_savefig
 from tactile_envs.objects import NOVEL_MUGS, make_object
 
 PLANNERS = ("som", "kmeans", "nearest", "random")
@@ -439,7 +440,7 @@ def grasp_figure(codebook: GraspCodebook, path: Path, seed: int, env_kwargs: dic
     fig.suptitle("SOM codebook grasps on the novel mugs (cf. thesis Figs. 4.19-4.21)")
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=90)
+    atomic_savefig(fig, path, dpi=90)
     plt.close(fig)
     return notes
 

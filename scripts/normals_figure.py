@@ -151,7 +151,7 @@ def png(obj: str, touches: int, seed: int, out: Path, resolution: int, up_axis: 
 
 def main(argv: list[str] | None = None) -> int:
     p = script_parser(__doc__)
-    sub = p.add_subparsers(dest="cmd", required=True)
+    sub = p.add_subparsers(dest="cmd", required=True, help="what to make: table or png")
     t = sub.add_parser(
         "table", help="the README table from evaluate.py folders", formatter_class=HelpFormatter
     )

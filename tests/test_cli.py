@@ -48,11 +48,15 @@ def _parser_of(name: str, monkeypatch) -> argparse.ArgumentParser:
 
 @pytest.mark.parametrize("name", SCRIPTS)
 def test_every_flag_has_help_and_the_defaults_are_shown(name: str, monkeypatch) -> None:
-    parser = _parser_of(name, monkeypatch)
-    assert issubclass(parser.formatter_class, argparse.ArgumentDefaultsHelpFormatter), name
-    for action in parser._actions:
-        assert action.help, f"{name}: {action.option_strings or action.dest} has no help"
-    assert "(default:" in parser.format_help()
+    parsers = [_parser_of(name, monkeypatch)]
+    for action in parsers[0]._actions:  # subcommands (e.g. normals_figure's table and png)
+        if isinstance(action, argparse._SubParsersAction):
+            parsers += list(action.choices.values())
+    for parser in parsers:
+        assert issubclass(parser.formatter_class, argparse.ArgumentDefaultsHelpFormatter), name
+        for action in parser._actions:
+            assert action.help, f"{name}: {action.option_strings or action.dest} has no help"
+    assert any("(default:" in parser.format_help() for parser in parsers)
 
 
 def test_explore_defaults_match_the_env_and_the_readme() -> None:
