@@ -115,7 +115,8 @@ class TactileExplorationEnv(gym.Env):
 
     ## Starting State
     ``reset`` picks the object (``object``: a name, a mesh path, or a list sampled with the env's
-    ``np_random``), optionally randomises its yaw, position and scale, and performs the initial
+    ``np_random``; a split of the object suite, ``"suite:train"``, ``"suite:val"`` or
+    ``"suite:test"``, draws one of its ids per reset), optionally randomises its yaw, position and scale, and performs the initial
     touches: ``initial_touches="axes"`` (default; approach lines through the region centre along
     +-x, +-y at mid height and -z from above, plus the bottom point under the top one at table
     height, Section 3.5.4) or ``"extremes"`` (the object's true extreme points along +-x, +-y, +-z,
@@ -133,7 +134,7 @@ class TactileExplorationEnv(gym.Env):
 
     | kwarg | default | meaning |
     |---|---|---|
-    | object | "duck" | name, mesh path, or list of them |
+    | object | "duck" | name, mesh path, suite split (``"suite:train"``), or list of them |
     | object_size | None | largest extent (m), 0.02-0.4; None: the object's default |
     | object_kwargs | None | extra arguments of ``make_object`` (e.g. ``{"up_axis": "y"}``) |
     | R | 32 | grid resolution per axis (41 reproduces the thesis) |

@@ -5,6 +5,12 @@ object spec (a built-in name or a mesh path) uniformly from the list, a size mul
 ``scale_range``, and with ``randomize_pose`` a yaw in [0, 2 pi) and a +-2 cm offset on the table.
 ``reset(options=...)`` may fix any of them. Everything is checked when the sampler is built, so a
 bad object name or mesh fails before the first episode.
+
+A split of the object suite (``"suite:train"``, ``"suite:val"``, ``"suite:test"``; see
+:mod:`tactile_envs.objects.suite`) is one entry of the list that stands for all its ids: when it
+is drawn, an id of the split is drawn too (uniformly, from the same generator), and the placement
+names that one object (``"suite:<id>"``). Each suite object is read from the disk cache (built and
+cached on first use), so an episode on a new object costs a file read and a scene build.
 """
 
 from __future__ import annotations
@@ -16,6 +22,7 @@ from typing import Any
 import numpy as np
 
 from ..objects import ShapeObject, make_object
+from ..objects.suite import parse_suite_spec, suite_ids
 from ..validation import finite_float, positive_float
 
 __all__ = ["MAX_POSITION_OFFSET", "OBJECT_SIZE_RANGE", "ObjectSampler", "Placement"]
@@ -85,6 +92,8 @@ class ObjectSampler:
             scale_range = (lo, hi)
         sampler = cls(tuple(names), size, dict(object_kwargs or {}), scale_range, randomize_pose)
         for s in sampler.specs:  # fail early on unknown names, with the list of known ones
+            if _suite_split(s) is not None:
+                continue  # a split: its name is checked; its objects are built when drawn
             sampler.make_object(Placement(s, 1.0, 0.0, np.zeros(2)))
         return sampler
 
@@ -96,6 +105,10 @@ class ObjectSampler:
         spec = options.pop("object", None)
         if spec is None:
             spec = self.specs[int(rng.integers(len(self.specs)))]
+        split = _suite_split(spec)
+        if split is not None:
+            ids = suite_ids(split)
+            spec = f"suite:{ids.start + int(rng.integers(len(ids)))}"
         scale = 1.0 if self.scale_range is None else float(rng.uniform(*self.scale_range))
         yaw, offset = 0.0, np.zeros(2)
         if self.randomize_pose:
@@ -119,6 +132,14 @@ class ObjectSampler:
             obj = make_object(placement.spec, size=size, **self.object_kwargs)
         check_object_size(float(obj.extent.max()), f"object {placement.spec!r} size")
         return obj
+
+
+def _suite_split(spec: Any) -> str | None:
+    """The split named by ``spec`` (``"suite:train"`` -> ``"train"``), else None (checked)."""
+    if not isinstance(spec, str) or not spec.strip().lower().startswith("suite:"):
+        return None
+    split, object_id = parse_suite_spec(spec)
+    return split if object_id is None else None
 
 
 def check_object_size(size: float, name: str) -> None:

@@ -9,6 +9,7 @@ of interest and six extreme points (the thesis's initial touches)::
     duck = make_object("duck")                 # the default object of the main job
     mug = make_object("mug_donald_duck")       # Table 4.5 dimensions, handle towards +x
     bunny = make_object("path/to/bunny.obj", size=0.15, up_axis="y")
+    blob = make_object("suite:123")            # one object of the procedural suite (cached)
 """
 
 from tactile_envs.objects.builtin import (
@@ -33,9 +34,12 @@ from tactile_envs.objects.mugs import (
 )
 from tactile_envs.objects.registry import DEFAULT_OBJECT, clear_cache, list_objects, make_object
 from tactile_envs.objects.shape import RayHit, ShapeObject
+from tactile_envs.objects.suite import FAMILIES, SPLITS, suite_ids, suite_object
 
 __all__ = [
     "BUILTIN_DEFAULT_SIZES",
+    "FAMILIES",
+    "SPLITS",
     "BUILTIN_NAMES",
     "DEFAULT_OBJECT",
     "MESH_SUFFIXES",
@@ -54,5 +58,7 @@ __all__ = [
     "make_mug",
     "make_object",
     "mug_name",
+    "suite_ids",
+    "suite_object",
     "teapot_field",
 ]

@@ -25,6 +25,7 @@ from tactile_envs.objects.mugs import (
     mug_name,
 )
 from tactile_envs.objects.shape import ShapeObject
+from tactile_envs.objects.suite import parse_suite_spec, suite_object
 
 __all__ = ["DEFAULT_OBJECT", "clear_cache", "list_objects", "make_object"]
 
@@ -61,6 +62,8 @@ def _build(
     kwargs = _thaw(options)
     if kind == "builtin":
         return build_builtin(key, size, **kwargs)
+    if kind == "suite":
+        return suite_object(key, size)
     if kind == "mug":
         name, dims = key
         return make_mug(dims, name=name, **kwargs)
@@ -99,7 +102,11 @@ def make_object(
     ``"torus"``, ``"duck"``, ``"teapot"``), a mug name (``"mug_thermos"``, ``"Donald duck"``,
     ``"mug_stormtrooper"``, ...; see :data:`TRAINING_MUGS`, :data:`NOVEL_MUGS`), ``"mug"`` with
     ``dims=(L, W, H)`` in cm, or the path of an OBJ/STL/PLY file (:func:`load_mesh_object`).
-    ``size`` (m) is the largest extent (built-ins and files; mugs keep their true dimensions).
+    ``"suite:<id>"`` is one object of the procedural suite (:mod:`tactile_envs.objects.suite`;
+    ``"suite:<split>:<id>"`` also checks the id's split; a split alone, ``"suite:train"``, is a
+    distribution that ``TactileExploration-v0`` samples per reset, not one object).
+    ``size`` (m) is the largest extent (built-ins, suite objects and files; mugs keep their true
+    dimensions).
     Other keywords go to the builder (e.g. ``n_points``, ``seed``, ``max_faces``, a primitive's
     dimensions, ``repair`` and ``up_axis`` for files).
     """
@@ -115,6 +122,18 @@ def make_object(
     except TypeError:
         raise TypeError(f"object options must be hashable values, got {kwargs!r}") from None
     name = "" if isinstance(spec, os.PathLike) else _normalise(spec)
+    if name.startswith("suite:"):
+        split, object_id = parse_suite_spec(name)
+        if object_id is None:
+            raise ValueError(
+                f"{spec!r} is a split of the object suite, not one object: pass it as the env's "
+                "object (sampled per reset) or name one id, e.g. 'suite:123'"
+            )
+        if kwargs:
+            raise ValueError(
+                f"suite objects take no builder options (only size), got {sorted(kwargs)}"
+            )
+        return _fresh(_build("suite", object_id, size, ()))
     known = name in list_objects() or mug_name(name) in MUG_DIMENSIONS_CM
     if not known and _looks_like_path(spec):
         path = Path(spec).expanduser()
