@@ -25,6 +25,7 @@ from gymnasium import spaces
 from tactile_envs.estimation import ShapeEstimator, farthest_point_sampling
 from tactile_envs.exploration import FEATURE_INDEX, feature_column
 from tactile_envs.gpis import multi_fidelity_weight, normalise_criterion
+from tactile_envs.threads import blas_limit
 
 __all__ = [
     "GreedyOracle",
@@ -281,7 +282,10 @@ class GreedyOracle(Policy):
             valid = np.arange(len(self.env.task.candidates))
         if self.max_evaluations is not None and len(valid) > self.max_evaluations:
             valid = valid[:: int(np.ceil(len(valid) / self.max_evaluations))]
-        errors = [self.lookahead(int(k)) for k in valid]
+        # The env's BLAS thread limit holds for the look-ahead too: it makes many small
+        # factorisations, which a threaded BLAS slows down ~10x on a busy machine.
+        with blas_limit(getattr(self.env, "blas_threads", None)):
+            errors = [self.lookahead(int(k)) for k in valid]
         return self._action(obs, int(valid[int(np.argmin(errors))]))
 
     def choose(self, **_: Any) -> int:  # pragma: no cover - act() is overridden

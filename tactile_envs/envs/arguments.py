@@ -1,11 +1,10 @@
-"""Checks of the envs' arguments, actions and render calls, and the BLAS thread limit.
+"""Checks of the envs' arguments, actions and render calls.
 
 Each check raises ``ValueError`` naming the bad value and what is allowed, before any work.
 """
 
 from __future__ import annotations
 
-import contextlib
 from typing import Any
 
 import gymnasium as gym
@@ -15,19 +14,6 @@ TOUCH_MODELS = ("ray", "physics")
 REWARD_METRICS = ("chamfer_norm", "hausdorff_norm", "featured_hausdorff_norm", "chamfer")
 #: Memory the posterior grids of one env may take before ``R`` is refused (bytes).
 MEMORY_LIMIT = 8 * 2**30
-_BLAS_CONTROLLER: Any = None
-
-
-def blas_limit(threads: int | None) -> Any:
-    """Context limiting BLAS threads (a cached threadpoolctl controller: ~30 us per use)."""
-    global _BLAS_CONTROLLER
-    if threads is None:
-        return contextlib.nullcontext()
-    if _BLAS_CONTROLLER is None:
-        from threadpoolctl import ThreadpoolController
-
-        _BLAS_CONTROLLER = ThreadpoolController()
-    return _BLAS_CONTROLLER.limit(limits=threads, user_api="blas")
 
 
 def check_grid_memory(r: int, n_obs: int) -> None:

@@ -23,12 +23,12 @@ from tactile_envs.exploration import (
 from tactile_envs.exploration.placement import ObjectSampler
 from tactile_envs.sim import DEFAULT_OBJECT_POSITION
 from tactile_envs.sim.scene_cache import SceneCache
+from tactile_envs.threads import blas_limit
 from tactile_envs.validation import check_choice, positive_float, positive_int
 
 from .arguments import (
     REWARD_METRICS,
     TOUCH_MODELS,
-    blas_limit,
     can_render,
     check_grid_memory,
     discrete_action,
@@ -116,11 +116,11 @@ class TactileExplorationEnv(gym.Env):
     ## Starting State
     ``reset`` picks the object (``object``: a name, a mesh path, or a list sampled with the env's
     ``np_random``; a split of the object suite, ``"suite:train"``, ``"suite:val"`` or
-    ``"suite:test"``, draws one of its ids per reset), optionally randomises its yaw, position and scale, and performs the initial
-    touches: ``initial_touches="axes"`` (default; approach lines through the region centre along
-    +-x, +-y at mid height and -z from above, plus the bottom point under the top one at table
-    height, Section 3.5.4) or ``"extremes"`` (the object's true extreme points along +-x, +-y, +-z,
-    as in the thesis's simulations, Section 3.5.3).
+    ``"suite:test"``, draws one of its ids per reset), optionally randomises its yaw, position and
+    scale, and performs the initial touches: ``initial_touches="axes"`` (default; approach lines
+    through the region centre along +-x, +-y at mid height and -z from above, plus the bottom point
+    under the top one at table height, Section 3.5.4) or ``"extremes"`` (the object's true extreme
+    points along +-x, +-y, +-z, as in the thesis's simulations, Section 3.5.3).
 
     ## Episode End
     Terminates when ``touch_budget`` touches have been made (default 50). Truncation is left to the
