@@ -9,7 +9,6 @@ with its id, family and largest extent. Objects are built and cached on first us
 
 from __future__ import annotations
 
-import argparse
 import os
 import sys
 from pathlib import Path
@@ -17,6 +16,8 @@ from pathlib import Path
 os.environ.setdefault("MPLBACKEND", "Agg")
 
 import numpy as np
+
+from tactile_scripts.cli import script_parser
 
 _ROOT = Path(__file__).resolve().parent.parent
 
@@ -80,9 +81,14 @@ def render(ids: list[int], out: Path, cols: int = 6) -> Path:
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p = script_parser(__doc__)
     p.add_argument("--ids", default="0-23", help="ids, e.g. 0-23 or 1,5,9000-9005")
-    p.add_argument("--out", type=Path, default=_ROOT / "docs" / "images" / "suite_gallery.png")
+    p.add_argument(
+        "--out",
+        type=Path,
+        default=_ROOT / "docs" / "images" / "suite_gallery.png",
+        help="PNG to write",
+    )
     args = p.parse_args(argv)
     print(render(_ids(args.ids), args.out))
     return 0
