@@ -272,6 +272,31 @@ class MugObject(ShapeObject):
         )
 
 
+def mug_field(
+    length: float,
+    width: float,
+    height: float,
+    wall: float = 0.004,
+    bottom: float = 0.006,
+    handle_radius: float = 0.0055,
+) -> MugField:
+    """The signed distance of a mug with main-body outer dimensions ``length x width x height``
+    (m): a C-shaped handle on the +x side over the middle ~55% of the height, reaching 0.3 L
+    (clipped to 2.2-3.4 cm) beyond the body (the handles of the mugs of Fig. 4.14)."""
+    return MugField(
+        length,
+        width,
+        height,
+        wall,
+        bottom,
+        handle_radius=handle_radius,
+        handle_reach=float(np.clip(0.3 * length, 0.022, 0.034)),
+        handle_half_height=0.27 * height,
+        handle_z=0.55 * height,
+        blend=0.006,
+    )
+
+
 def make_mug(
     dims: ArrayLike,
     *,
@@ -304,21 +329,8 @@ def make_mug(
         )
     if not 0 < wall < 0.25 * min(length, width) or not 0 < bottom < 0.5 * height:
         raise ValueError(f"wall {wall!r} m / bottom {bottom!r} m do not fit dims {tuple(arr)}")
-    reach = float(np.clip(0.3 * length, 0.022, 0.034))
-    half_h = 0.27 * height
-    handle_z = 0.55 * height
-    field = MugField(
-        length,
-        width,
-        height,
-        wall,
-        bottom,
-        handle_radius=handle_radius,
-        handle_reach=reach,
-        handle_half_height=half_h,
-        handle_z=handle_z,
-        blend=0.006,
-    )
+    field = mug_field(length, width, height, wall, bottom, handle_radius)
+    reach, half_h, handle_z = field.handle_reach, field.handle_half_height, field.handle_z
     a, b = 0.5 * length, 0.5 * width
     x_far = field.handle_x + reach + handle_radius + 0.004
     box = ((-a - 0.002, -b - 0.002, 0.0), (x_far, b + 0.002, height + 0.002))

@@ -54,7 +54,7 @@ from tactile_envs.objects._geometry import (
     project_to_zero_set,
     sample_surface_even,
 )
-from tactile_envs.objects.mugs import MugField, MugObject, make_mug
+from tactile_envs.objects.mugs import MugField, MugObject, make_mug, mug_field
 from tactile_envs.objects.sdf import (
     SDF,
     Capsule,
@@ -491,22 +491,9 @@ def _build_mug(object_id: int) -> dict[str, Any]:
 
 
 def _mug_field(object_id: int) -> MugField:
-    # The same field make_mug builds for these dims (its parameters follow from the dims).
-    dims = _mug_dims(_rng(object_id))
-    length, width, height = (d / 100.0 for d in dims)
-    wall, bottom, handle_radius = 0.004, 0.006, 0.0055
-    return MugField(
-        length,
-        width,
-        height,
-        wall,
-        bottom,
-        handle_radius=handle_radius,
-        handle_reach=float(np.clip(0.3 * length, 0.022, 0.034)),
-        handle_half_height=0.27 * height,
-        handle_z=0.55 * height,
-        blend=0.006,
-    )
+    # The same field make_mug builds for these dims.
+    length, width, height = (d / 100.0 for d in _mug_dims(_rng(object_id)))
+    return mug_field(length, width, height)
 
 
 def _field(object_id: int, scale: float, offset: Any) -> SDF:
