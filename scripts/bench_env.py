@@ -18,10 +18,16 @@ K = 128; < 300 MB per env at R = 41 after 300 touches.
 checkout and once the checkout at ``DIR`` (e.g. a ``git worktree`` of an older commit),
 alternating ``--repeats`` times, and prints the best steps/s of each side and their ratio: a
 before/after figure measured side by side in one run on the same (possibly loaded) machine.
+``--oracle-decisions N`` also times N :class:`policies.GreedyOracle` decisions on the duck (median
+ms per decision; with ``--compare-with``, the other checkout's figure and whether it chose the same
+candidates).
+
+    python scripts/bench_env.py --quick --oracle-decisions 4 --compare-with ../old-checkout
 """
 
 from __future__ import annotations
 
+import json
 import os
 import subprocess
 import sys
@@ -95,35 +101,59 @@ def bench_steps(
 
 
 _ROOT = Path(__file__).resolve().parent.parent
-_STEPS_CHILD = r"""
-import sys
-root = sys.argv[1]
-sys.path[:0] = [root, root + "/scripts"]
-import bench_env
-sps, _ = bench_env.bench_steps(sys.argv[2], sys.argv[3], int(sys.argv[4]), int(sys.argv[5]),
-                               int(sys.argv[6]))
-print(sps)
+# Runs one of this file's benchmark functions in a fresh process that imports the project from
+# another checkout: the measuring code is the same on both sides, only the library differs.
+_CHILD = r"""
+import importlib.util, json, sys
+root, bench, name = sys.argv[1:4]
+sys.path[:0] = [root]
+spec = importlib.util.spec_from_file_location("bench_env_under_test", bench)
+module = importlib.util.module_from_spec(spec)
+spec.loader.exec_module(module)
+print(json.dumps(getattr(module, name)(*json.loads(sys.argv[4]))))
 """
 
 
-def steps_in(root: Path, *args: object) -> float:
-    """:func:`bench_steps` (steps/s) run in a fresh process importing the checkout at ``root``."""
+def run_in(root: Path, name: str, *args: object) -> object:
+    """This file's function ``name(*args)`` in a fresh process importing the checkout ``root``."""
     out = subprocess.run(
-        [sys.executable, "-c", _STEPS_CHILD, str(root), *map(str, args)],
+        [sys.executable, "-c", _CHILD, str(root), __file__, name, json.dumps(args)],
         capture_output=True,
         text=True,
         check=True,
     )
-    return float(out.stdout.strip().splitlines()[-1])
+    return json.loads(out.stdout.strip().splitlines()[-1])
 
 
 def compare(other: Path, args: tuple, repeats: int) -> tuple[float, float]:
     """Best steps/s of this checkout and of ``other``, measured alternately ``repeats`` times."""
     here, there = [], []
     for _ in range(repeats):
-        here.append(steps_in(_ROOT, *args))
-        there.append(steps_in(other, *args))
+        here.append(run_in(_ROOT, "bench_steps", *args)[0])
+        there.append(run_in(other, "bench_steps", *args)[0])
     return max(here), max(there)
+
+
+def bench_oracle(r: int, k: int, decisions: int) -> tuple[float, list[int]]:
+    """Median ms per :class:`policies.GreedyOracle` decision over ``decisions`` steps on the duck
+    (seed 0), and the chosen candidates."""
+    import gymnasium as gym
+
+    import tactile_envs  # noqa: F401
+    from policies import GreedyOracle
+
+    env = gym.make("TactileExploration-v0", object="duck", R=r, K=k)
+    oracle = GreedyOracle(env)
+    obs, _ = env.reset(seed=0)
+    times, choices = [], []
+    for _ in range(decisions):
+        t0 = time.perf_counter()
+        action = oracle.act(obs)
+        times.append(time.perf_counter() - t0)
+        choices.append(int(action))
+        obs, *_ = env.step(action)
+    env.close()
+    return 1000.0 * float(sorted(times)[len(times) // 2]), choices
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -145,6 +175,12 @@ def main(argv: list[str] | None = None) -> int:
         help="another checkout of the project to measure side by side (before/after)",
     )
     p.add_argument("--repeats", type=int, default=3, help="alternations for --compare-with")
+    p.add_argument(
+        "--oracle-decisions",
+        type=int,
+        default=0,
+        help="also time this many GreedyOracle decisions on the duck at R=32 (ms per decision)",
+    )
     args = p.parse_args(argv)
     if args.compare_with is not None and not (args.compare_with / "tactile_envs").is_dir():
         p.error(f"--compare-with {str(args.compare_with)!r} is not a tactile-envs checkout")
@@ -166,6 +202,16 @@ def main(argv: list[str] | None = None) -> int:
                     here, there = compare(args.compare_with.resolve(), job, args.repeats)
                     row += f" {here:>8.1f} {there:>8.1f} {here / there:>6.2f}"
                 print(row, flush=True)
+    if args.oracle_decisions > 0:
+        ms, choices = bench_oracle(32, args.K, args.oracle_decisions)
+        row = f"GreedyOracle, R=32, K={args.K}: {ms:.0f} ms per decision"
+        if args.compare_with is not None:
+            there, their_choices = run_in(
+                args.compare_with.resolve(), "bench_oracle", 32, args.K, args.oracle_decisions
+            )
+            same = "same choices" if their_choices == choices else "other choices"
+            row += f"; other checkout {there:.0f} ms ({there / ms:.1f}x this), {same}"
+        print(row, flush=True)
     if not args.quick:
         out = subprocess.run(
             [sys.executable, "-c", _MEMORY_CHILD, str(args.memory_touches)],
