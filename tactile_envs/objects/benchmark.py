@@ -3,7 +3,8 @@
 They are not shipped with the package (their licences are their own). Point the environment
 variable ``TACTILE_ENVS_MESHES`` at a folder holding ``bunny.obj``, ``spot.obj``,
 ``armadillo.obj`` and ``teapot.obj`` (any subset); without it, a ``shared/data/meshes`` folder
-beside the source checkout is used when present (the project's CI layout). The meshes of these
+beside the source checkout (the working directory, or the package's own checkout for an editable
+install) is used when present (the project's CI layout). The meshes of these
 repositories are y-up: load them with ``up_axis="y"``.
 """
 
@@ -33,8 +34,13 @@ def benchmark_mesh_dir() -> Path | None:
         if not path.is_dir():
             raise ValueError(f"TACTILE_ENVS_MESHES={env!r} is not a folder")
         return path
-    path = _CHECKOUT.parent / "shared" / "data" / "meshes"
-    return path if path.is_dir() else None
+    # A source checkout: the working directory (tests and scripts run from the checkout root)
+    # or, for an editable install, the package's own checkout.
+    for checkout in (Path.cwd(), _CHECKOUT):
+        path = checkout.parent / "shared" / "data" / "meshes"
+        if path.is_dir():
+            return path
+    return None
 
 
 def benchmark_mesh(name: str) -> Path | None:
