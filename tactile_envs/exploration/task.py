@@ -96,16 +96,6 @@ class TouchLike(Protocol):
     # With contact_normals=True also: normal, the outward unit normal at the contact (world).
 
 
-class _Given:
-    """A touch whose contact is known without executing it (the thesis's extreme points)."""
-
-    status = "contact"
-    normal = None
-
-    def __init__(self, point: np.ndarray) -> None:
-        self.point = point
-
-
 def yaw_pose(yaw: float, position: np.ndarray) -> np.ndarray:
     """(4, 4) pose: a rotation by ``yaw`` about the world z axis, then a translation."""
     c, s = np.cos(yaw), np.sin(yaw)
