@@ -377,12 +377,30 @@ class LearnedGraspPlanner(GraspPlanner):
             for k, v in (manifest.get("env_kwargs") or {}).items()
             if k in ("codebook", "tasks")
         }
-        return cls(policy, {**base, **(env_kwargs or {})})
+        planner = cls(policy, {**base, **(env_kwargs or {})})
+        planner._source = (str(path), env_kwargs, kwargs)
+        return planner
+
+    def __reduce__(self) -> tuple:
+        # Pickled (e.g. to evaluation workers) as "load it again from its file".
+        source = getattr(self, "_source", None)
+        if source is None:
+            raise TypeError("only a LearnedGraspPlanner made by LearnedGraspPlanner.load pickles")
+        path, env_kwargs, kwargs = source
+        return (_load_grasp_planner, (path, env_kwargs, kwargs))
 
     def choose_index(self, trial: dict[str, Any]) -> int:
-        """The codebook index the model picks for ``trial`` (mug, task, yaw)."""
+        """The codebook index the model picks for ``trial`` (mug, task, yaw).
+
+        The model sees the env's observation of the trial; a trial with perceived
+        ``object_dims`` / ``handle_direction`` (:mod:`policies.grasping.planner`) has those
+        put in place of the true ones.
+        """
         options = {k: trial[k] for k in ("mug", "task", "yaw") if k in trial}
         obs, _ = self.env.reset(seed=0, options=options)
+        for key in ("object_dims", "handle_direction"):
+            if key in trial:
+                obs[key] = np.asarray(trial[key], dtype=np.float32).reshape(3)
         return int(self.policy.act(obs))
 
     def plan_trial(self, trial: dict[str, Any]) -> np.ndarray:
@@ -394,3 +412,9 @@ class LearnedGraspPlanner(GraspPlanner):
 
     def __repr__(self) -> str:
         return f"LearnedGraspPlanner({self.policy!r}, codebook={self.env.action_space.n} grasps)"
+
+
+def _load_grasp_planner(
+    path: str, env_kwargs: dict[str, Any] | None, kwargs: dict[str, Any]
+) -> LearnedGraspPlanner:
+    return LearnedGraspPlanner.load(path, env_kwargs, **kwargs)

@@ -103,16 +103,34 @@ def wilson_interval(successes: int, n: int, z: float = 1.959964) -> tuple[float,
 
 
 def make_trials(
-    mugs: Sequence[str], tasks: Sequence[str], per_cell: int, seed: int
+    mugs: Sequence[Any],
+    tasks: Sequence[str],
+    per_cell: int,
+    seed: int,
+    touch_budgets: Sequence[int | None] = (None,),
 ) -> list[dict[str, Any]]:
-    """The evaluation trials: every mug x task ``per_cell`` times with a seeded random yaw."""
+    """The evaluation trials: every mug x task ``per_cell`` times with a seeded random yaw.
+
+    Each trial also gets a seed (``TaskGrasp-v0``'s ``reset(seed=...)``: what the env draws per
+    episode, such as the friction, follows from it). With tactile perception every situation is
+    repeated for each of ``touch_budgets`` (same mug, task, yaw and seed: paired comparisons);
+    ``None`` = the true dims and handle direction are observed.
+    """
     rng = np.random.default_rng(seed)
-    return [
+    situations = [
         {"mug": m, "task": t, "yaw": float(rng.uniform(-math.pi, math.pi))}
         for m in mugs
         for t in tasks
         for _ in range(per_cell)
     ]
+    for s in situations:
+        s["seed"] = int(rng.integers(2**31 - 1))
+    return [{**s, "touch_budget": b} for b in touch_budgets for s in situations]
+
+
+def env_options(trial: dict[str, Any]) -> dict[str, Any]:
+    """The ``TaskGrasp-v0`` reset options of a trial (mug, task, yaw)."""
+    return {k: trial[k] for k in ("mug", "task", "yaw")}
 
 
 def fit_planners(
@@ -143,29 +161,96 @@ def fit_planners(
     return out
 
 
-_ENV: TaskGraspEnv | None = None
+_ENV_KWARGS: dict[str, Any] = {}
+_ENVS: dict[Any, TaskGraspEnv] = {}
+_PLANNERS: dict[str, GraspPlanner] = {}
 
 
-def _init_worker(env_kwargs: dict[str, Any]) -> None:
-    global _ENV
-    _ENV = TaskGraspEnv(action_type="raw", **env_kwargs)
+def _init_worker(
+    env_kwargs: dict[str, Any], planners: dict[str, GraspPlanner] | None = None
+) -> None:
+    global _ENV_KWARGS, _PLANNERS
+    _ENV_KWARGS = dict(env_kwargs)
+    _ENVS.clear()
+    _PLANNERS = dict(planners or {})
+
+
+def _env(touch_budget: int | None) -> TaskGraspEnv:
+    """This worker's env for a trial's touch budget (``None``: true perception)."""
+    if touch_budget not in _ENVS:
+        kwargs = dict(_ENV_KWARGS)
+        if touch_budget is not None:
+            kwargs.update(perception="tactile", touch_budget=int(touch_budget))
+        _ENVS[touch_budget] = TaskGraspEnv(action_type="raw", **kwargs)
+    return _ENVS[touch_budget]
 
 
 _KINEMATICS = field_columns(KINEMATICS_FIELDS)
+#: ``info`` entries copied into each trial's result when the env reports them (physics and
+#: perception diagnostics).
+INFO_FIELDS = (
+    "friction",
+    "mass",
+    "force_closure",
+    "epsilon",
+    "max_tilt_deg",
+    "upright_ok",
+    "reachable",
+    "simulation_unstable",
+    "estimated_dims",
+    "true_dims",
+    "dims_error_mm",
+    "handle_angle_error_deg",
+    "n_touches",
+)
 
 
-def _run_trial(job: tuple[dict[str, Any], np.ndarray]) -> dict[str, Any]:
-    trial, record = job
-    assert _ENV is not None
-    _ENV.reset(seed=0, options=trial)
-    _, reward, _, _, info = _ENV.step(np.asarray(record[_KINEMATICS], dtype=np.float32))
-    return {
+def _jsonable(v: Any) -> Any:
+    if isinstance(v, np.ndarray):
+        return v.tolist()
+    if isinstance(v, np.generic):
+        return v.item()
+    return v
+
+
+def _execute(trial: dict[str, Any], record: np.ndarray, env: TaskGraspEnv) -> dict[str, Any]:
+    _, reward, _, _, info = env.step(np.asarray(record[_KINEMATICS], dtype=np.float32))
+    out = {
         "success": bool(info["is_success"]),
         "reward": float(reward),
         "lifted": bool(info["lifted"]),
         "task_ok": bool(info["task_ok"]),
         "executed_record": info["executed_record"],
     }
+    out.update({k: _jsonable(info[k]) for k in INFO_FIELDS if k in info})
+    return out
+
+
+def _run_trial(job: tuple[dict[str, Any], np.ndarray]) -> dict[str, Any]:
+    """Execute a given grasp record on a trial (the planner was asked beforehand)."""
+    trial, record = job
+    env = _env(trial.get("touch_budget"))
+    env.reset(seed=trial.get("seed", 0), options=env_options(trial))
+    return _execute(trial, record, env)
+
+
+def perceived_trial(trial: dict[str, Any], obs: dict[str, np.ndarray]) -> dict[str, Any]:
+    """The trial as a planner sees it: plus the observed ``object_dims`` and ``handle_direction``
+    (the truth, or the tactile estimate; :class:`policies.grasping.GraspPlanner`)."""
+    return {
+        **trial,
+        "object_dims": np.asarray(obs["object_dims"], dtype=float),
+        "handle_direction": np.asarray(obs["handle_direction"], dtype=float),
+    }
+
+
+def _run_planned_trial(job: tuple[tuple[str, int, dict[str, Any]], None]) -> dict[str, Any]:
+    """Reset (perceiving the mug), ask the planner with what was observed, execute."""
+    name, _, trial = job[0]
+    env = _env(trial.get("touch_budget"))
+    obs, _ = env.reset(seed=trial.get("seed", 0), options=env_options(trial))
+    record = np.asarray(_PLANNERS[name].plan_trial(perceived_trial(trial, obs)), dtype=float)
+    return _execute(trial, record, env)
 
 
 def _run_oracle_trial(job: tuple[dict[str, Any], list[np.ndarray]]) -> dict[str, Any]:
@@ -209,8 +294,12 @@ def _map_in_workers(
     *,
     backend: str = "local",
     address: str | None = None,
+    planners: dict[str, GraspPlanner] | None = None,
 ) -> list[dict[str, Any] | None]:
     """``fn`` over ``jobs``, in this process, a pool of env-holding workers or Ray tasks.
+
+    Each worker holds ``TaskGrasp-v0`` envs built from ``env_kwargs`` and a copy of ``planners``
+    (pickled to it), so that a planner can be asked with what the worker's env observed.
 
     Results in job order. A job that raises gives ``None`` (and its error to ``on_outcome``,
     called as each job ends); with ``on_outcome=None`` the first error is raised once all jobs
@@ -221,7 +310,7 @@ def _map_in_workers(
 
     outcomes = run_jobs(
         fn, jobs, workers=workers, on_outcome=on_outcome, initializer=_init_worker,
-        initargs=(env_kwargs,), backend=backend, address=address,
+        initargs=(env_kwargs, planners), backend=backend, address=address,
     )  # fmt: skip
     if on_outcome is None:
         failed = [o for o in outcomes if not o.ok]
@@ -231,12 +320,20 @@ def _map_in_workers(
     return [o.value if o.ok else None for o in outcomes]
 
 
-TRIAL_KEY_FIELDS = ("planner", "trial", "mug", "task", "yaw")
+TRIAL_KEY_FIELDS = ("planner", "trial", "mug", "task", "yaw", "touch_budget")
 RESULTS_KIND = "tactile_envs.evaluate_grasp"
 
 
 def _trial_key(name: str, i: int, tr: dict[str, Any]) -> tuple:
-    return (name, float(i), tr["mug"], tr["task"], float(tr["yaw"]))
+    budget = tr.get("touch_budget")
+    return (
+        name,
+        float(i),
+        tr["mug"],
+        tr["task"],
+        float(tr["yaw"]),
+        None if budget is None else float(budget),
+    )
 
 
 def evaluate(
@@ -286,12 +383,22 @@ def evaluate(
         for i, tr in todo(name):
             if isinstance(planner, CodebookOracle):
                 oracle_jobs.append(((name, i, tr), planner.ranked_records(tr)))
-            else:
-                jobs.append(((name, i, tr), np.asarray(planner.plan_trial(tr), dtype=float)))
+            else:  # planned in the worker, from what its env observed
+                jobs.append(((name, i, tr), None))
     out: dict[str, list[dict[str, Any] | None]] = {n: [None] * len(trials) for n in planners}
-    for batch, fn in ((jobs, _run_keyed_trial), (oracle_jobs, _run_keyed_oracle_trial)):
+    asked = {n: p for n, p in planners.items() if not isinstance(p, CodebookOracle)}
+    for batch, fn in ((jobs, _run_planned_trial), (oracle_jobs, _run_keyed_oracle_trial)):
+        if not batch:
+            continue
         res = _map_in_workers(
-            fn, batch, workers, env_kwargs, on_outcome, backend=backend, address=address
+            fn,
+            batch,
+            workers,
+            env_kwargs,
+            on_outcome,
+            backend=backend,
+            address=address,
+            planners=asked if fn is _run_planned_trial else None,
         )
         for ((name, i, _), _), r in zip(batch, res):
             out[name][i] = r
@@ -313,20 +420,25 @@ def read_results(
     return out
 
 
-def _run_keyed_trial(job: tuple[tuple[str, int, dict[str, Any]], np.ndarray]) -> dict[str, Any]:
-    return _run_trial((job[0][2], job[1]))
-
-
 def _run_keyed_oracle_trial(job: tuple[tuple[str, int, dict[str, Any]], list]) -> dict[str, Any]:
     return _run_oracle_trial((job[0][2], job[1]))
 
 
+def budget_label(budget: int | None) -> str:
+    """How a touch budget is shown: ``"truth"`` (true perception) or ``"N touches"``."""
+    return "truth" if budget is None else f"{int(budget)} touches"
+
+
 def summary_table(trials: list[dict[str, Any]], results: dict[str, list[dict[str, Any]]]) -> str:
-    """Success rate [95% Wilson CI] per mug x task and overall, one column per planner."""
-    cells = sorted({(t["mug"], t["task"]) for t in trials}, key=lambda c: (c[0], c[1]))
+    """Success rate [95% Wilson CI] per (perception) x mug x task and overall, one column per
+    planner."""
+    budgets = sorted({t.get("touch_budget") for t in trials}, key=lambda b: -1 if b is None else b)
+    cells = sorted({(t["mug"], t["task"]) for t in trials}, key=lambda c: (str(c[0]), c[1]))
     names = list(results)
     width = {n: max(26, len(n) + 2) for n in names}
-    head = f"{'mug':16s} {'task':15s}" + "".join(f"{n:>{width[n]}s}" for n in names)
+    head = f"{'perception':12s} {'mug':16s} {'task':15s}" + "".join(
+        f"{n:>{width[n]}s}" for n in names
+    )
     lines = [head, "-" * len(head)]
 
     def fmt(succ: list[bool]) -> str:  # trials that failed to run (None) are left out
@@ -337,16 +449,155 @@ def summary_table(trials: list[dict[str, Any]], results: dict[str, list[dict[str
     def successes(n: str, idx: Sequence[int]) -> list[bool]:
         return [results[n][i]["success"] for i in idx if results[n][i] is not None]
 
-    for mug, task in cells:
-        idx = [i for i, t in enumerate(trials) if t["mug"] == mug and t["task"] == task]
-        row = f"{mug:16s} {task:15s}"
-        row += "".join(f"{fmt(successes(n, idx)):>{width[n]}s}" for n in names)
+    for budget in budgets:
+        label = budget_label(budget)
+        at = [i for i, t in enumerate(trials) if t.get("touch_budget") == budget]
+        for mug, task in cells:
+            idx = [i for i in at if trials[i]["mug"] == mug and trials[i]["task"] == task]
+            row = f"{label:12s} {_mug_label(mug):16s} {task:15s}"
+            row += "".join(f"{fmt(successes(n, idx)):>{width[n]}s}" for n in names)
+            lines.append(row)
+        for task in sorted({t for _, t in cells}):
+            idx = [i for i in at if trials[i]["task"] == task]
+            row = f"{label:12s} {'all':16s} {task:15s}"
+            row += "".join(f"{fmt(successes(n, idx)):>{width[n]}s}" for n in names)
+            lines.append(row)
+        lines.append("-" * len(head))
+        row = f"{label:12s} {'all':16s} {'both':15s}"
+        row += "".join(f"{fmt(successes(n, at)):>{width[n]}s}" for n in names)
         lines.append(row)
-    lines.append("-" * len(head))
-    row = f"{'all':16s} {'both':15s}"
-    row += "".join(f"{fmt(successes(n, range(len(trials)))):>{width[n]}s}" for n in names)
-    lines.append(row)
+        lines.append("-" * len(head))
     return "\n".join(lines)
+
+
+def _mug_label(mug: Any) -> str:
+    text = str(mug)
+    return text if len(text) <= 16 else "..." + text[-13:]
+
+
+def perception_table(
+    trials: list[dict[str, Any]], results: dict[str, list[dict[str, Any] | None]]
+) -> str:
+    """Median and worst dimension (mm) and handle-angle (deg) errors per touch budget.
+
+    Perception does not depend on the planner, so the first planner's trials are used.
+    """
+    res = next(iter(results.values()))
+    lines = []
+    for budget in sorted(
+        {t.get("touch_budget") for t in trials if t.get("touch_budget") is not None}
+    ):
+        rows = [
+            r for t, r in zip(trials, res)
+            if r is not None and t.get("touch_budget") == budget and "dims_error_mm" in r
+        ]  # fmt: skip
+        if not rows:
+            continue
+        dims = np.abs(np.array([r["dims_error_mm"] for r in rows], dtype=float))
+        ang = np.array([r["handle_angle_error_deg"] for r in rows], dtype=float)
+        lines.append(
+            f"{budget_label(budget):12s} n={len(rows):3d}  dims error (L, W, H) median "
+            f"{np.round(np.median(dims, axis=0), 1).tolist()} mm, worst "
+            f"{np.round(dims.max(axis=0), 1).tolist()} mm; handle angle median "
+            f"{np.median(ang):.1f} deg, worst {ang.max():.1f} deg"
+        )
+    return "\n".join(lines)
+
+
+def budget_figure(
+    trials: list[dict[str, Any]], results: dict[str, list[dict[str, Any] | None]], path: Path
+) -> None:
+    """PNG: success rate (95% Wilson CI) vs touch budget per planner and task."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    budgets = sorted({t["touch_budget"] for t in trials if t.get("touch_budget") is not None})
+    tasks = sorted({t["task"] for t in trials})
+    fig, axes = plt.subplots(1, len(tasks) + 1, figsize=(4.2 * (len(tasks) + 1), 3.6), sharey=True)
+    for ax, task in zip(axes, [*tasks, None]):
+        for name, res in results.items():
+            rate, lo, hi = [], [], []
+            for b in budgets:
+                succ = [
+                    r["success"] for t, r in zip(trials, res)
+                    if r is not None and t.get("touch_budget") == b
+                    and (task is None or t["task"] == task)
+                ]  # fmt: skip
+                k, n = int(np.sum(succ)), len(succ)
+                ci = wilson_interval(k, n)
+                rate.append(k / max(n, 1))
+                lo.append(rate[-1] - ci[0])
+                hi.append(ci[1] - rate[-1])
+            ax.errorbar(budgets, rate, yerr=[lo, hi], marker="o", capsize=3, label=name)
+        ax.set_title(task or "both tasks")
+        ax.set_xlabel("touch budget")
+        ax.set_ylim(0, 1.02)
+        ax.grid(alpha=0.3)
+    axes[0].set_ylabel("success rate (95% Wilson CI)")
+    axes[-1].legend(fontsize=8)
+    fig.suptitle("Grasp success with tactile perception vs touches")
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    atomic_savefig(fig, path, dpi=90)
+    plt.close(fig)
+
+
+def outcome_figure(
+    trials: list[dict[str, Any]],
+    results: dict[str, list[dict[str, Any] | None]],
+    planners: dict[str, GraspPlanner],
+    env_kwargs: dict[str, Any],
+    path: Path,
+) -> list[str]:
+    """PNG: one success and one failure per task of the first planner, re-run and rendered.
+
+    Each shown trial is executed again in this process (deterministic: the same outcome as in the
+    evaluation, which is checked) and rendered in its held state.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    name = next(n for n, p in planners.items() if not isinstance(p, CodebookOracle))
+    picks: list[tuple[int, str]] = []
+    for task in sorted({t["task"] for t in trials}):
+        for want in (True, False):
+            for i, (t, r) in enumerate(zip(trials, results[name])):
+                if r is not None and t["task"] == task and r["success"] == want:
+                    picks.append((i, "success" if want else "failure"))
+                    break
+    if not picks:
+        return []
+    _init_worker({**env_kwargs, "render_mode": "rgb_array"}, {name: planners[name]})
+    fig, axes = plt.subplots(1, len(picks), figsize=(4.0 * len(picks), 3.4), squeeze=False)
+    notes = []
+    try:
+        for ax, (i, verdict) in zip(axes[0], picks):
+            tr = trials[i]
+            r = _run_planned_trial(((name, i, tr), None))
+            env = _env(tr.get("touch_budget"))
+            ax.imshow(env.render())
+            ax.set_axis_off()
+            why = "" if r["success"] else (
+                " (not lifted)" if not r["lifted"] else " (task rule)" if not r["task_ok"]
+                else " (pushed out)"
+            )  # fmt: skip
+            ax.set_title(f"{tr['task']}: {verdict}{why}\n{_mug_label(tr['mug'])}", fontsize=9)
+            same = r["success"] == results[name][i]["success"]
+            notes.append(f"{tr['task']} {verdict}: trial {i} ({tr['mug']}), rerun agrees: {same}")
+    finally:
+        for env in _ENVS.values():
+            env.close()
+        _ENVS.clear()
+    fig.suptitle(f"{name} grasps: one success and one failure per task")
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    atomic_savefig(fig, path, dpi=90)
+    plt.close(fig)
+    return notes
 
 
 def learning_curve(
@@ -464,6 +715,10 @@ def main(argv: list[str] | None = None) -> int:
     a = p.parse_args(argv)
     if a.trials < 1 or a.workers < 1 or a.curve_trials < 0:
         p.error("--trials and --workers must be >= 1, --curve-trials >= 0")
+    if any(b < 0 for b in a.touch_budgets):
+        p.error(f"--touch-budgets must be >= 0, got {a.touch_budgets}")
+    if a.budget_figure is not None and a.perception != "tactile":
+        p.error("--budget-figure needs --perception tactile")
     if a.resume and a.out is None:
         p.error("--resume needs --out (the folder of the run to continue)")
     if a.backend == "ray":
@@ -485,7 +740,34 @@ def _parser() -> argparse.ArgumentParser:
     from tactile_scripts.cli import add_backend_flags, script_parser
 
     p = script_parser(__doc__, "evaluate_grasp.py", whole_doc=True)
-    p.add_argument("--trials", type=int, default=10, help="trials per novel mug and task")
+    p.add_argument("--trials", type=int, default=10, help="trials per mug and task")
+    p.add_argument(
+        "--mugs",
+        default="novel",
+        help="the mugs of the trials: 'novel' (the thesis's three), 'training', or a mug name",
+    )
+    p.add_argument(
+        "--perception",
+        choices=("truth", "tactile"),
+        default="truth",
+        help="truth: the planner is told the mug's dims and handle direction (the thesis); "
+        "tactile: they are estimated from touches before the grasp",
+    )
+    p.add_argument(
+        "--touch-budgets",
+        nargs="+",
+        type=int,
+        default=[20],
+        help="with --perception tactile: the touch budgets to evaluate (each trial at each)",
+    )
+    p.add_argument(
+        "--friction",
+        nargs=2,
+        type=float,
+        default=None,
+        metavar=("LOW", "HIGH"),
+        help="range of the hand-mug friction drawn per trial (default: the env's)",
+    )
     add_backend_flags(p, "trial", max(1, os.cpu_count() or 1))
     p.add_argument("--seed", type=int, default=0, help="seed of the trials' yaws and the planners")
     p.add_argument(
@@ -516,6 +798,18 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--curve-trials", type=int, default=0, help="0: no learning curve")
     p.add_argument("--figure", type=Path, default=None, help="PNG of the SOM's novel-mug grasps")
     p.add_argument(
+        "--budget-figure",
+        type=Path,
+        default=None,
+        help="PNG of success vs touch budget (with --perception tactile)",
+    )
+    p.add_argument(
+        "--outcome-figure",
+        type=Path,
+        default=None,
+        help="PNG of one success and one failure per task of the first planner",
+    )
+    p.add_argument(
         "--out", type=Path, default=None, help="folder of results.jsonl and summary.txt/.json"
     )
     p.add_argument(
@@ -524,19 +818,37 @@ def _parser() -> argparse.ArgumentParser:
     return p
 
 
+def trial_mugs(spec: str) -> tuple[Any, ...]:
+    """The mugs evaluated for ``--mugs`` (as TaskGrasp-v0's ``mugs`` would sample them)."""
+    env = TaskGraspEnv(action_type="raw", mugs=spec)
+    try:
+        pool = env.mug_pool
+    finally:
+        env.close()
+    if isinstance(pool, str):
+        raise ValueError(f"--mugs {spec!r} draws a new mug every episode; name a fixed set")
+    return tuple(pool)
+
+
 def _run(a: argparse.Namespace) -> int:
-    env_kwargs = {"mugs": "novel", "disturbance_scale": a.disturbance_scale}
+    env_kwargs: dict[str, Any] = {"mugs": a.mugs, "disturbance_scale": a.disturbance_scale}
+    if a.friction is not None:
+        env_kwargs["friction_range"] = tuple(a.friction)
     TaskGraspEnv(action_type="raw", **env_kwargs)  # bad settings fail here, before any trial
     dataset = load_grasp_dataset(a.dataset)
     codebook = GraspCodebook.load(a.codebook)
     planners = fit_planners(dataset, codebook, a.seed, a.planners)
-    trials = make_trials(NOVEL_MUGS, TASK_NAMES, a.trials, a.seed)
+    budgets = tuple(a.touch_budgets) if a.perception == "tactile" else (None,)
+    trials = make_trials(trial_mugs(a.mugs), TASK_NAMES, a.trials, a.seed, budgets)
     results_file = None
     if a.out is not None:
         from tactile_envs.results import ResultsFile
 
         config = {
             "seed": a.seed,
+            "mugs": a.mugs,
+            "perception": a.perception,
+            "friction": a.friction,
             "disturbance_scale": a.disturbance_scale,
             "dataset": str(a.dataset),
             "codebook": str(a.codebook),
@@ -591,6 +903,8 @@ def _run(a: argparse.Namespace) -> int:
         f"(codebook: {codebook.n_leaves} grasps; disturbance {a.disturbance_scale} x weight)"
     )
     print(table)
+    if a.perception == "tactile":
+        print(perception_table(trials, results))
     for name, res in results.items():
         done = [r for r in res if r is not None]
         if done and "attempts" in done[0]:
@@ -614,6 +928,13 @@ def _run(a: argparse.Namespace) -> int:
                 f"learning curve {key:8s}: first half {k1}/{half}, second half "
                 f"{k2}/{len(succ) - half}, running rate {np.round(running, 2).tolist()}"
             )
+    if a.budget_figure is not None:
+        budget_figure(trials, results, a.budget_figure)
+        print(f"success vs touch budget -> {a.budget_figure}")
+    if a.outcome_figure is not None:
+        for line in outcome_figure(trials, results, planners, env_kwargs, a.outcome_figure):
+            print("outcome figure:", line)
+        print(f"outcomes -> {a.outcome_figure}")
     if a.figure is not None:
         for line in grasp_figure(codebook, a.figure, a.seed, env_kwargs):
             print("figure:", line)
@@ -630,28 +951,37 @@ def _run(a: argparse.Namespace) -> int:
 def _summary_json(
     trials: list[dict[str, Any]], results: dict[str, list[dict[str, Any] | None]]
 ) -> dict[str, Any]:
-    """Success counts with Wilson intervals per planner (overall and per mug x task)."""
+    """Success counts with Wilson intervals per planner and perception (overall and per mug x
+    task)."""
     out: dict[str, Any] = {}
+    budgets = sorted({t.get("touch_budget") for t in trials}, key=lambda b: -1 if b is None else b)
     for name, res in results.items():
-        cells: dict[str, Any] = {}
-        for mug, task in sorted({(t["mug"], t["task"]) for t in trials}):
-            succ = [
-                r["success"]
-                for t, r in zip(trials, res)
-                if r is not None and (t["mug"], t["task"]) == (mug, task)
-            ]
+        per: dict[str, Any] = {}
+        for budget in budgets:
+            pairs = [(t, r) for t, r in zip(trials, res) if t.get("touch_budget") == budget]
+            cells: dict[str, Any] = {}
+            for mug, task in sorted({(str(t["mug"]), t["task"]) for t, _ in pairs}):
+                succ = [
+                    r["success"]
+                    for t, r in pairs
+                    if r is not None and (str(t["mug"]), t["task"]) == (mug, task)
+                ]
+                k, n = int(np.sum(succ)), len(succ)
+                cells[f"{mug}|{task}"] = {
+                    "successes": k,
+                    "trials": n,
+                    "wilson95": wilson_interval(k, n),
+                }
+            succ = [r["success"] for _, r in pairs if r is not None]
             k, n = int(np.sum(succ)), len(succ)
-            ci = wilson_interval(k, n)
-            cells[f"{mug}|{task}"] = {"successes": k, "trials": n, "wilson95": ci}
-        succ = [r["success"] for r in res if r is not None]
-        k, n = int(np.sum(succ)), len(succ)
-        out[name] = {
-            "successes": k,
-            "trials": n,
-            "not_run_or_failed": sum(r is None for r in res),
-            "wilson95": wilson_interval(k, n),
-            "cells": cells,
-        }
+            per[budget_label(budget)] = {
+                "successes": k,
+                "trials": n,
+                "not_run_or_failed": sum(r is None for _, r in pairs),
+                "wilson95": wilson_interval(k, n),
+                "cells": cells,
+            }
+        out[name] = per if len(per) > 1 else next(iter(per.values()))
     return out
 
 

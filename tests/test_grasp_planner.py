@@ -85,3 +85,35 @@ def test_every_planner_has_the_one_planner_interface():
         evaluate({"som": codebook}, [trial])  # a bare codebook is not a planner
     with pytest.raises(TypeError, match="select"):
         CodebookPlanner(dataset)
+
+
+def test_a_planner_queries_with_what_was_perceived_not_the_truth():
+    """A trial with perceived dims and handle direction is planned from those (tactile
+    perception); without them from the truth."""
+    from policies.grasping import CodebookPlanner, handle_direction, trial_query
+    from tactile_envs.grasp_records import preferred_approach
+
+    codebook = GraspCodebook.load(assets_dir() / "grasps" / "codebook.npz")
+    som = CodebookPlanner(codebook, "som")
+    trial = {"mug": NOVEL_MUGS[0], "task": "delivery", "yaw": 0.3}
+    truth = handle_direction(trial["mug"], trial["yaw"])
+    turned = np.array([-truth[1], truth[0], 0.0])  # the handle seen 90 degrees off
+    perceived = {**trial, "object_dims": [0.12, 0.11, 0.16], "handle_direction": turned}
+    task, dims, approach = trial_query(perceived)
+    np.testing.assert_allclose(dims, [0.12, 0.11, 0.16])
+    np.testing.assert_allclose(approach, preferred_approach("delivery", turned))
+    _, dims0, approach0 = trial_query(trial)
+    assert not np.allclose(dims0, dims) and approach0 @ approach < 0.5
+    assert not np.array_equal(som.plan_trial(perceived), som.plan_trial(trial))
+
+
+def test_trials_repeat_each_situation_at_every_touch_budget():
+    trials = make_trials(NOVEL_MUGS, TASK_NAMES, 2, seed=3, touch_budgets=(5, 20))
+    assert len(trials) == 2 * len(NOVEL_MUGS) * len(TASK_NAMES) * 2
+    half = len(trials) // 2
+    for a, b in zip(trials[:half], trials[half:]):
+        assert (a["touch_budget"], b["touch_budget"]) == (5, 20)
+        assert {k: a[k] for k in ("mug", "task", "yaw", "seed")} == {
+            k: b[k] for k in ("mug", "task", "yaw", "seed")
+        }
+    assert len({t["seed"] for t in trials[:half]}) == half  # a seed of its own per situation

@@ -51,7 +51,7 @@ def test_plans_the_codebook_grasp_the_policy_picks_in_the_env(untrained: Path) -
         trials = evaluate_grasp.make_trials(NOVEL_MUGS, TASK_NAMES, 2, seed=4)
         picked = set()
         for tr in trials:
-            obs, _ = env.reset(seed=0, options=tr)
+            obs, _ = env.reset(seed=0, options=evaluate_grasp.env_options(tr))
             idx = policy.act(obs)
             assert planner.choose_index(tr) == idx
             np.testing.assert_array_equal(planner.plan_trial(tr), env.codebook_records[idx])
@@ -71,7 +71,7 @@ def test_evaluate_grasp_scores_it_like_the_env_scores_the_index(untrained: Path)
     env = TaskGraspEnv(mugs="novel")
     try:
         for tr, r in zip(trials, res[name]):
-            env.reset(seed=0, options=tr)
+            env.reset(seed=tr["seed"], options=evaluate_grasp.env_options(tr))
             _, reward, _, _, info = env.step(planners[name].choose_index(tr))
             assert r["reward"] == pytest.approx(reward, abs=1e-9)
             assert r["success"] == info["is_success"]
@@ -118,3 +118,24 @@ def test_shipped_taskgrasp_agent_beats_random_codebook_grasps_on_novel_mugs() ->
     print(f"successes on 18 novel-mug trials: learned {learned.sum()}, random {rnd.sum()}")
     assert learned.sum() >= rnd.sum() + 5, (learned, rnd)
     assert learned.sum() >= 9, learned
+
+
+def test_a_loaded_planner_pickles_as_a_reload_of_its_file(untrained: Path) -> None:
+    """Evaluation workers get the planners pickled: a loaded one comes back making the same
+    choices; the perceived dims / handle direction of a trial reach the model's observation."""
+    import pickle
+
+    planner = LearnedGraspPlanner.load(untrained)
+    copy = pickle.loads(pickle.dumps(planner))
+    try:
+        trials = evaluate_grasp.make_trials(NOVEL_MUGS, TASK_NAMES, 2, seed=4)
+        assert [copy.choose_index(t) for t in trials] == [planner.choose_index(t) for t in trials]
+        obs, _ = planner.env.reset(seed=0, options=evaluate_grasp.env_options(trials[0]))
+        seen = []
+        original = planner.policy.act
+        planner.policy.act = lambda o: seen.append(o) or original(o)
+        planner.choose_index({**trials[0], "handle_direction": -obs["handle_direction"]})
+        np.testing.assert_allclose(seen[0]["handle_direction"], -obs["handle_direction"])
+    finally:
+        planner.close()
+        copy.close()

@@ -2,10 +2,13 @@
 
 A *trial* is one grasping situation of ``TaskGrasp-v0`` (thesis Section 4.7.4): a mug (a registry
 name such as ``"mug_sushi"``), a task (``"transportation"`` or ``"delivery"``) and the mug's yaw
-(rad). A :class:`GraspPlanner` maps a trial to the 25-number grasp record psi (Eq. 4.5) it would
-execute: ``plan_trial(trial) -> record``. Every planner of ``scripts/evaluate_grasp.py`` implements
-it: :class:`CodebookPlanner` (the multi-step SOM codebook and the k-means, nearest-neighbour and
-random baselines), :class:`~policies.grasping.oracle.CodebookOracle` and
+(rad), optionally with what the robot perceived of the mug: ``"object_dims"`` (L, W, H in metres)
+and ``"handle_direction"`` (world, unit), the env's observation, which with tactile perception
+is an estimate from touch. Without them a planner is told the truth (the thesis's assumption,
+Section 4.7.4). A :class:`GraspPlanner` maps a trial to the 25-number grasp record psi (Eq. 4.5)
+it would execute: ``plan_trial(trial) -> record``. Every planner of ``scripts/evaluate_grasp.py``
+implements it: :class:`CodebookPlanner` (the multi-step SOM codebook and the k-means,
+nearest-neighbour and random baselines), :class:`~policies.grasping.oracle.CodebookOracle` and
 :class:`policies.learned.LearnedGraspPlanner`.
 
 The codebook planners query the codebook as Section 4.6.1 does for a novel object (Fig. 4.4): with
@@ -28,7 +31,8 @@ from tactile_envs.objects import make_object
 
 __all__ = ["CodebookPlanner", "GraspPlanner", "GraspSelector", "handle_direction", "trial_query"]
 
-#: A trial: ``{"mug": registry name, "task": task name, "yaw": rad}`` (``TaskGrasp-v0`` options).
+#: A trial: ``{"mug": registry name, "task": task name, "yaw": rad}`` (``TaskGrasp-v0`` options),
+#: optionally ``"object_dims"`` and ``"handle_direction"``: what was perceived.
 Trial = Mapping[str, Any]
 
 
@@ -40,9 +44,19 @@ def handle_direction(mug: str, yaw: float) -> np.ndarray:
 
 
 def trial_query(trial: Trial) -> tuple[str, np.ndarray, np.ndarray]:
-    """The codebook query of a trial: ``(task, object dims, preferred approach direction)``."""
-    dims = np.asarray(make_object(trial["mug"]).dims, dtype=float)
-    approach = preferred_approach(trial["task"], handle_direction(trial["mug"], trial["yaw"]))
+    """The codebook query of a trial: ``(task, object dims, preferred approach direction)``.
+
+    Dims and handle direction are the trial's perceived ones when it has them, else the truth.
+    """
+    if "object_dims" in trial:
+        dims = np.asarray(trial["object_dims"], dtype=float).reshape(3)
+    else:
+        dims = np.asarray(make_object(trial["mug"]).dims, dtype=float)
+    if "handle_direction" in trial:
+        handle = np.asarray(trial["handle_direction"], dtype=float).reshape(3)
+    else:
+        handle = handle_direction(trial["mug"], trial["yaw"])
+    approach = preferred_approach(trial["task"], handle)
     return trial["task"], dims, approach
 
 
