@@ -52,7 +52,17 @@ METRICS = ("hausdorff_norm", "featured_hausdorff_norm", "chamfer_norm", "fscore"
 def _parser() -> argparse.ArgumentParser:
     p = script_parser(__doc__, "evaluate.py")
     p.add_argument(
-        "--objects", nargs="+", default=["duck"], help="built-in object names or mesh file paths"
+        "--objects",
+        nargs="+",
+        default=["duck"],
+        help="built-in object names, mesh file paths, suite objects (suite:ID) or a suite split "
+        "(suite:train|val|test: its first --suite-count ids)",
+    )
+    p.add_argument(
+        "--suite-count",
+        type=int,
+        default=100,
+        help="objects taken from a suite split named in --objects (its first ids: every family)",
     )
     p.add_argument(
         "--policies",
@@ -96,7 +106,34 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
-    return _parser().parse_args(argv)
+    parser = _parser()
+    args = parser.parse_args(argv)
+    try:
+        args.objects = expand_objects(args.objects, args.suite_count)
+    except ValueError as exc:
+        parser.error(str(exc))
+    return args
+
+
+def expand_objects(objects: list[str], suite_count: int) -> list[str]:
+    """``suite:<split>`` -> its first ``suite_count`` ids as ``suite:<id>`` (one episode per id
+    and seed, so results are per object); other names stay as they are."""
+    from tactile_envs.objects.suite import parse_suite_spec, suite_ids
+
+    out = []
+    for obj in objects:
+        if isinstance(obj, str) and obj.strip().lower().startswith("suite:"):
+            split, object_id = parse_suite_spec(obj)
+            if object_id is None:
+                ids = suite_ids(split)
+                if not 1 <= suite_count <= len(ids):
+                    raise ValueError(
+                        f"--suite-count must be in [1, {len(ids)}] for {obj!r}, got {suite_count}"
+                    )
+                out.extend(f"suite:{i}" for i in ids[:suite_count])
+                continue
+        out.append(obj)
+    return out
 
 
 RESULTS_NAME = "results.jsonl"

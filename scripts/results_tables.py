@@ -15,6 +15,17 @@ folders is an error (the tables would otherwise silently mix runs).
 The touch counts are policy touches: step 0 is the state after the initial touches (the first
 row of each run in ``runs.csv``). Distances are the env's normalised ones (divided by the object's
 bounding-box diagonal).
+
+Across many objects (e.g. the object suite's test split, ``evaluate.py --objects suite:test``),
+``--iqm`` reports what the field reports for a distribution of tasks (Agarwal et al. 2021,
+``rliable``): per policy and touch count the interquartile mean over all (object, seed) episodes
+with a stratified-bootstrap 95% confidence interval (runs resampled within each object), the worst
+object beside it, and the touches needed to reach the reference's error at its last touch count,
+per episode against the same placement. ``--curves PNG`` draws the IQM curves with their CI bands.
+Needs the ``eval`` extra (``pip install "tactile-envs[eval]"``).
+
+    python scripts/results_tables.py outputs/eval_suite --iqm --reference multi_fidelity \
+        --curves docs/suite_test_curves.png
 """
 
 from __future__ import annotations
@@ -24,12 +35,13 @@ import math
 import sys
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from tactile_scripts.cli import script_parser
 
-__all__ = ["load_runs", "metric_table", "reach_table", "main"]
+__all__ = ["iqm_curves", "iqm_table", "load_runs", "metric_table", "reach_table", "main"]
 
 METRIC_TITLES = {
     "chamfer_norm": "Normalised Chamfer distance (lower is better)",
@@ -213,6 +225,155 @@ def reach_table(
     return "\n".join(lines)
 
 
+def score_array(runs: Runs, policy: str, metric: str) -> tuple[np.ndarray, list[str]]:
+    """``(seeds, objects, steps)`` curves of ``policy`` (rliable's runs x tasks layout) and the
+    object names; the seeds must be the same on every object, the steps are cut to the shortest.
+    """
+    objects = [o for p, o in runs if p == policy]
+    if not objects:
+        raise ValueError(f"policy {policy!r} has no runs")
+    seed_sets = {o: sorted(runs[(policy, o)]) for o in objects}
+    seeds = seed_sets[objects[0]]
+    bad = [o for o in objects if seed_sets[o] != seeds]
+    if bad:
+        raise ValueError(
+            f"{policy!r}: objects {bad} have seeds {seed_sets[bad[0]]}, not {seeds} as "
+            f"{objects[0]!r}: the interquartile mean needs the same seeds on every object"
+        )
+    n = min(len(runs[(policy, o)][s][metric]) for o in objects for s in seeds)
+    arr = np.array([[runs[(policy, o)][s][metric][:n] for o in objects] for s in seeds])
+    return arr, objects
+
+
+def _rliable() -> Any:
+    try:
+        from rliable import library, metrics
+    except ImportError:
+        raise ImportError(
+            "the interquartile-mean tables need rliable: pip install 'tactile-envs[eval]'"
+        ) from None
+    return library, metrics
+
+
+def iqm_intervals(
+    scores: dict[str, np.ndarray], reps: int = 2000, seed: int = 0
+) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
+    """IQM per step (last axis) of ``(runs, tasks, steps)`` score arrays and their stratified-
+    bootstrap 95% CIs (rliable): ``(point[policy] (steps,), ci[policy] (2, steps))``."""
+    library, metrics = _rliable()
+
+    def iqm(x: np.ndarray) -> np.ndarray:
+        return np.array([metrics.aggregate_iqm(x[..., k]) for k in range(x.shape[-1])])
+
+    # rliable's stratified bootstrap draws its indices from NumPy's global generator: seed it
+    # for reproducible CIs and give the caller's global state back afterwards
+    state = np.random.get_state()  # noqa: NPY002
+    np.random.seed(seed)  # noqa: NPY002
+    try:
+        return library.get_interval_estimates(scores, iqm, reps=reps)
+    finally:
+        np.random.set_state(state)  # noqa: NPY002
+
+
+def reach_steps(runs: Runs, policy: str, reference: str, metric: str) -> np.ndarray:
+    """Touches each (seed, object) episode of ``policy`` needs to reach the same placement's
+    ``reference`` error at the reference's last step; ``inf`` where it never gets there."""
+    arr, objects = score_array(runs, policy, metric)
+    ref, ref_objects = score_array(runs, reference, metric)
+    if ref_objects != objects or ref.shape[0] != arr.shape[0]:
+        raise ValueError(f"{policy!r} and {reference!r} were not run on the same objects/seeds")
+    target = ref[:, :, -1]
+    out = np.full(target.shape, np.inf)
+    for i, j in np.ndindex(target.shape):
+        hit = first_reach(arr[i, j], target[i, j])
+        if hit is not None:
+            out[i, j] = hit
+    return out
+
+
+def iqm_table(
+    runs: Runs,
+    metric: str,
+    steps: Sequence[int],
+    policies: Sequence[str] | None = None,
+    reference: str | None = None,
+    reps: int = 2000,
+    labels: dict[str, str] | None = None,
+) -> str:
+    """Markdown: per policy the IQM [95% CI] over (object, seed) at each step, the worst object
+    (highest mean over seeds at the last step) and, with ``reference``, the share of episodes
+    that reach the reference's last-step error and the median touches they need."""
+    labels = labels or {}
+    pols = list(policies) if policies else list(dict.fromkeys(p for p, _ in runs))
+    scores, objects = {}, {}
+    for pol in pols:
+        scores[pol], objects[pol] = score_array(runs, pol, metric)
+    n = min(a.shape[-1] for a in scores.values())
+    steps = [s for s in steps if s < n]
+    point, ci = iqm_intervals({p: a[..., steps] for p, a in scores.items()}, reps=reps)
+    head = "| policy | " + " | ".join(f"{s} touches" for s in steps) + " | worst object |"
+    sep = "|---|" + "---|" * (len(steps) + 1)
+    if reference:
+        head += f" reach {reference}@{n - 1} | median touches |"
+        sep += "---|---|"
+    lines = [head, sep]
+    for pol in pols:
+        cells = [
+            f"{point[pol][k]:.4f} [{ci[pol][0, k]:.4f}, {ci[pol][1, k]:.4f}]"
+            for k in range(len(steps))
+        ]
+        per_object = scores[pol][:, :, n - 1].mean(axis=0)
+        worst = int(np.argmax(per_object))
+        row = f"| {labels.get(pol, pol)} | " + " | ".join(cells)
+        row += f" | {_object_label(objects[pol][worst])}: {per_object[worst]:.4f} |"
+        if reference:
+            hits = reach_steps(runs, pol, reference, metric).ravel()
+            got = hits[np.isfinite(hits)]
+            med = f"{float(np.median(got)):g}" if got.size else "—"
+            row += f" {got.size}/{hits.size} | {med} |"
+        lines.append(row)
+    return "\n".join(lines)
+
+
+def iqm_curves(
+    runs: Runs,
+    path: Path,
+    policies: Sequence[str] | None = None,
+    metrics: Sequence[str] = ("chamfer_norm", "hausdorff_norm"),
+    reps: int = 500,
+    labels: dict[str, str] | None = None,
+) -> None:
+    """PNG: IQM vs touches with stratified-bootstrap 95% CI bands, one panel per metric."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from tactile_envs.io import atomic_savefig
+
+    labels = labels or {}
+    pols = list(policies) if policies else list(dict.fromkeys(p for p, _ in runs))
+    fig, axes = plt.subplots(1, len(metrics), figsize=(5.2 * len(metrics), 3.8), squeeze=False)
+    for ax, metric in zip(axes[0], metrics):
+        scores = {p: score_array(runs, p, metric)[0] for p in pols}
+        point, ci = iqm_intervals(scores, reps=reps)
+        n_obj = next(iter(scores.values())).shape[1]
+        for pol in pols:
+            x = np.arange(len(point[pol]))
+            ax.plot(x, point[pol], label=labels.get(pol, pol))
+            ax.fill_between(x, ci[pol][0], ci[pol][1], alpha=0.2)
+        ax.set_xlabel("touches (after the initial ones)")
+        ax.set_ylabel(f"IQM {metric} ({n_obj} objects)")
+        ax.set_yscale("log")
+        ax.grid(alpha=0.3, which="both")
+    axes[0][-1].legend(fontsize=8)
+    fig.suptitle("Interquartile mean over objects and seeds, 95% stratified-bootstrap CIs")
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    atomic_savefig(fig, path, dpi=90)
+    plt.close(fig)
+
+
 def _per_seed_text(hits: list[int | None]) -> str:
     """``"k/N, median m"`` (runs that got there, median touches among them) or the list if N < 5."""
     if len(hits) < 5:
@@ -255,6 +416,14 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--label", nargs="*", default=[], help="POLICY=TEXT row labels")
     p.add_argument("--noise", type=float, default=0.0, help="contact noise level of the rows")
     p.add_argument("--out", type=Path, default=None, help="also write the tables here (atomic)")
+    p.add_argument(
+        "--iqm",
+        action="store_true",
+        help="interquartile mean over (object, seed) with 95%% stratified-bootstrap CIs "
+        "instead of per-object rows (rliable)",
+    )
+    p.add_argument("--curves", type=Path, default=None, help="PNG of the IQM curves with CI bands")
+    p.add_argument("--reps", type=int, default=2000, help="bootstrap resamples of the CIs")
     a = p.parse_args(argv)
     if any(s < 0 for s in a.steps):
         p.error(f"--steps must be >= 0, got {a.steps}")
@@ -262,10 +431,19 @@ def main(argv: list[str] | None = None) -> int:
         runs = load_runs(a.folders, a.noise)
         labels = _labels(a.label)
         parts = []
-        for metric in a.metrics:
+        if a.iqm:
+            for metric in a.metrics:
+                parts.append(f"### {METRIC_TITLES[metric]}: IQM over objects and seeds\n\n")
+                parts.append(
+                    iqm_table(runs, metric, a.steps, a.policies, a.reference, a.reps, labels)
+                    + "\n\n"
+                )
+        if a.curves is not None:
+            iqm_curves(runs, a.curves, a.policies, a.metrics, min(a.reps, 1000), labels)
+        for metric in a.metrics if not a.iqm else ():
             parts.append(f"### {METRIC_TITLES[metric]}\n\n")
             parts.append(metric_table(runs, metric, a.steps, a.policies, labels) + "\n\n")
-        if a.reference:
+        if a.reference and not a.iqm:
             parts.append(
                 f"### Touches to reach {a.reference}'s error at its last touch count "
                 "(normalised Chamfer)\n\n"
@@ -273,7 +451,7 @@ def main(argv: list[str] | None = None) -> int:
             order = a.policies or list(dict.fromkeys(q for q, _ in runs))
             others = [pol for pol in order if pol != a.reference]
             parts.append(reach_table(runs, a.reference, others, labels=labels) + "\n")
-    except (FileNotFoundError, ValueError) as exc:
+    except (FileNotFoundError, ValueError, ImportError) as exc:
         print(f"results_tables.py: {exc}", file=sys.stderr)
         return 2
     text = "".join(parts)

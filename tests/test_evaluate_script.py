@@ -302,3 +302,17 @@ def test_grasp_trials_stream_to_a_results_file_and_resume(tmp_path: Path, monkey
         res = eg.evaluate(planners, trials, 1, env_kwargs, rf)
     assert len(ran) == 1  # only the failed trial ran again
     assert [r["success"] for r in res["som"]] == [r["success"] for r in reference["som"]]
+
+
+def test_a_suite_split_expands_to_its_first_ids_one_object_each() -> None:
+    from tactile_envs.objects.suite import suite_ids
+    from tactile_scripts.evaluate import expand_objects, parse_args
+
+    test_ids = suite_ids("test")
+    got = expand_objects(["duck", "suite:test", "suite:17"], 4)
+    assert got == ["duck", *(f"suite:{i}" for i in test_ids[:4]), "suite:17"]
+    assert parse_args(["--objects", "suite:val", "--suite-count", "2"]).objects == [
+        f"suite:{i}" for i in suite_ids("val")[:2]
+    ]
+    with pytest.raises(SystemExit):  # argparse's error: the count names the allowed range
+        parse_args(["--objects", "suite:test", "--suite-count", str(len(test_ids) + 1)])

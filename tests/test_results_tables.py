@@ -135,3 +135,58 @@ def test_cli_writes_the_tables_atomically(tmp_path: Path, runs, capsys) -> None:
     text = out.read_text()
     assert text == capsys.readouterr().out
     assert "oracle (upper bound)" in text and "### Touches to reach ref" in text
+
+
+def _suite_runs(tmp_path: Path) -> Path:
+    """Two policies on 6 objects x 4 seeds; 'good' is 'bad' halved, one object far worse."""
+    rng = np.random.default_rng(3)
+    curves = {}
+    for obj in range(6):
+        for seed in range(4):
+            base = np.linspace(0.06, 0.02, 11) * (1 + 0.3 * rng.random())
+            if obj == 5:
+                base = base * 4  # the hard object
+            curves[("bad", f"suite:{9000 + obj}", seed)] = base
+            curves[("good", f"suite:{9000 + obj}", seed)] = base / 2
+    return _write_runs(tmp_path / "suite", curves)
+
+
+def test_iqm_is_the_interquartile_mean_over_objects_and_seeds(tmp_path: Path) -> None:
+    pytest.importorskip("rliable")
+    runs = rt.load_runs([_suite_runs(tmp_path)])
+    arr, objects = rt.score_array(runs, "good", "chamfer_norm")
+    assert arr.shape == (4, 6, 11) and objects[0] == "suite:9000"
+    point, ci = rt.iqm_intervals({"good": arr[..., [0, 10]]}, reps=300)
+    # direct formula: mean of the middle 50% of all 24 episode values (scipy's trim_mean 25%)
+    from scipy.stats import trim_mean
+
+    for k, step in enumerate((0, 10)):
+        assert point["good"][k] == pytest.approx(trim_mean(arr[..., step].ravel(), 0.25))
+        assert ci["good"][0, k] <= point["good"][k] <= ci["good"][1, k]
+    again = rt.iqm_intervals({"good": arr[..., [0, 10]]}, reps=300)
+    np.testing.assert_array_equal(again[1]["good"], ci["good"])  # seeded bootstrap
+    table = rt.iqm_table(runs, "chamfer_norm", [0, 10], ["good", "bad"], "bad", reps=300)
+    good_row = next(line for line in table.splitlines() if line.startswith("| good"))
+    assert "suite:9005" in good_row  # the worst object is named
+    assert "24/24 | 0 |" not in good_row and "24/24" in good_row  # halved error: reached early
+    reach = rt.reach_steps(runs, "good", "bad", "chamfer_norm")
+    assert reach.shape == (4, 6) and np.all(reach <= 10)
+
+
+def test_iqm_needs_the_same_seeds_on_every_object(tmp_path: Path) -> None:
+    curves = {
+        ("p", "a", 0): np.ones(3),
+        ("p", "a", 1): np.ones(3),
+        ("p", "b", 0): np.ones(3),
+    }
+    runs = rt.load_runs([_write_runs(tmp_path / "x", curves)])
+    with pytest.raises(ValueError, match="same seeds on every object"):
+        rt.score_array(runs, "p", "chamfer_norm")
+
+
+def test_iqm_curves_png(tmp_path: Path) -> None:
+    pytest.importorskip("rliable")
+    runs = rt.load_runs([_suite_runs(tmp_path)])
+    out = tmp_path / "curves.png"
+    rt.iqm_curves(runs, out, reps=100)
+    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
