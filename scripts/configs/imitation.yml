@@ -1,0 +1,49 @@
+# Imitation of the look-ahead oracle (scripts/imitate.py, policies.imitation), then PPO.
+#
+# Stage 1 (this file): behaviour cloning on the oracle's own episodes, then DAgger rounds (the
+# learner acts with probability 1 - beta, the oracle labels every visited state). The network and
+# its PPO hyperparameters come from `ppo_conf` (an rl-zoo3 file), so that stage 2, PPO
+# fine-tuning, continues the same model:
+#
+#   python scripts/imitate.py --out outputs/imitation --finetune-steps 50000
+#
+# runs both stages (stage 2 is scripts/train.py --init-from OUT/exploration_dagger.zip with
+# `ppo_conf` and this file's env_kwargs).
+TactileExploration-v0:
+  ppo_conf: ppo.yml
+  # the training distribution: the object suite's train split, random placements
+  env_kwargs:
+    object: suite:train
+    R: 24
+    K: 64
+    touch_budget: 20
+    randomize_pose: true
+  oracle: {metric: chamfer_norm, max_evaluations: 32}
+  dagger:
+    rounds: 4
+    states_per_round: 1000
+    validation_states: 200
+    beta_decay: 0.5
+    epochs: 20
+    batch_size: 64
+    learning_rate: 0.001
+
+# A 2-minute run of the same recipe (tests, and to try the command).
+smoke:
+  env_id: TactileExploration-v0
+  ppo_conf: ppo_smoke.yml
+  env_kwargs:
+    object: [rounded_box, cylinder]
+    R: 16
+    K: 16
+    touch_budget: 8
+    randomize_pose: true
+  oracle: {metric: chamfer_norm, max_evaluations: null}
+  dagger:
+    rounds: 2
+    states_per_round: 48
+    validation_states: 16
+    beta_decay: 0.5
+    epochs: 10
+    batch_size: 32
+    learning_rate: 0.003
