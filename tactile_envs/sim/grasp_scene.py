@@ -18,13 +18,12 @@ Why a separate builder
       limits; approach directions, positions and orientations are still expressed in the WAM base
       frame (the world axes: the WAM is mounted upright at ``robot_mount``), as Table 4.6 asks.
     * **Mug collision from primitives.** A mug is concave; MuJoCo would collide its mesh through the
-      convex hull (closing the cup mouth and the handle opening) and SDF collision is too slow for
-      a 5 s grasp trial with a dozen contacts. For a :class:`~tactile_envs.objects.MugObject` the
-      collision model is rebuilt from its analytic parameters: the wall as ``n_wall`` boxes
-      tangent to the outer ellipse (outer face on the true surface, <= 0.5 mm chord error at 24
-      segments), a bottom plate, and the C-shaped handle as capsules along its centre curve
-      (radius = tube radius). The exact mesh is the visual geom (group 1). Any other object falls
-      back to its convex hull. Mass and inertia come from the watertight mesh at ``density``.
+      convex hull (closing the cup mouth and the handle opening). For a
+      :class:`~tactile_envs.objects.MugObject` the collision model is rebuilt from its shape
+      (:mod:`tactile_envs.sim.mug_collision`: wall boxes following the profile, a foot, handle
+      capsules along the handle's centre curve; a mug loaded from a mesh file uses its labelled
+      convex pieces). The exact mesh is the visual geom (group 1). Any other object falls back to
+      its convex hull. Mass and inertia come from the watertight mesh at ``density``.
 
 Frames
     The *palm frame* is the hand frame of ``bhand.xml`` moved to the palm centre (the
@@ -33,8 +32,8 @@ Frames
     palm-frame poses.
 
 Contacts: hand geoms ``contype=1, conaffinity=2`` (as in bhand.xml), workcell ``2/1`` (scene.xml),
-mug foot ``3/3`` (touches the hand and the table), mug wall and handle ``2/0`` (touch the hand
-only: the foot carries the mug on the table with 4 contacts instead of ~100 box corners).
+every mug collision geom ``3/3`` (touches the hand and the table; at rest only the foot touches
+the table, 4 contacts).
 """
 
 from __future__ import annotations
@@ -50,6 +49,7 @@ from dm_control import mjcf
 from tactile_envs._paths import assets_dir
 from tactile_envs.rotations import yaw_pitch_to_quat
 from tactile_envs.sim.model_gen import PALM_HEIGHT
+from tactile_envs.sim.mug_collision import add_mug_collision
 from tactile_envs.sim.scene import (
     DEFAULT_OBJECT_POSITION,
     PADS,
@@ -84,87 +84,6 @@ HAND_JOINTS = (
 )
 _MUG_CONTYPE = 3
 _HAND_BODY_PREFIX = "bhand/"
-
-
-def _mug_collision_geoms(body: Any, obj: Any, n_wall: int) -> dict[str, list[str]]:
-    """Primitive collision geoms of a MugObject in its resting frame; names by part."""
-    f, sc = obj.field, 1.0
-    while hasattr(f, "child"):  # objects.sdf.Transformed: uniform scale + offset (= body_center)
-        sc *= float(f.scale)
-        f = f.child
-    off = np.asarray(obj.body_center, dtype=float)
-    a, b, t, tb, h = (sc * v for v in (f.a, f.b, f.wall, f.bottom, f.height))
-    hx, hr, hh, hz, rad = (
-        sc * v
-        for v in (f.handle_x, f.handle_reach, f.handle_half_height, f.handle_z, f.handle_radius)
-    )
-    common = {
-        "contype": _MUG_CONTYPE,
-        "conaffinity": _MUG_CONTYPE,
-        "condim": 4,
-        "friction": (1.0, 0.01, 0.0001),
-        "group": 3,
-        "rgba": (0.4, 0.6, 0.9, 0.3),
-        "mass": 0.0,
-    }
-    # walls and handle touch the hand only (contype 2 & hand conaffinity 2): the foot alone rests
-    # on the table, 4 contacts instead of ~100 box corners
-    hand_only = {"contype": 2, "conaffinity": 0}
-    parts: dict[str, list[str]] = {"wall": [], "bottom": [], "handle": []}
-    phi = np.linspace(0.0, 2.0 * np.pi, n_wall, endpoint=False)
-    thick = min(2.0 * t, 0.4 * min(a, b))  # thicker inwards only: the outer face stays exact
-    for k, p in enumerate(phi):
-        outer = np.array([a * np.cos(p), b * np.sin(p)])
-        nrm = np.array([b * np.cos(p), a * np.sin(p)])
-        nrm /= np.linalg.norm(nrm)
-        tang = np.array([-nrm[1], nrm[0]])
-        nxt = np.array([a * np.cos(p + 2 * np.pi / n_wall), b * np.sin(p + 2 * np.pi / n_wall)])
-        prv = np.array([a * np.cos(p - 2 * np.pi / n_wall), b * np.sin(p - 2 * np.pi / n_wall)])
-        half_len = 0.55 * 0.5 * (np.linalg.norm(nxt - outer) + np.linalg.norm(prv - outer))
-        centre = outer - 0.5 * thick * nrm
-        ang = np.arctan2(tang[1], tang[0])
-        name = f"wall_{k:02d}"
-        body.add(
-            "geom",
-            name=name,
-            type="box",
-            size=(half_len, 0.5 * thick, 0.5 * h),
-            pos=(centre[0] + off[0], centre[1] + off[1], 0.5 * h + off[2]),
-            quat=yaw_pitch_to_quat(ang),
-            **{**common, **hand_only},
-        )
-        parts["wall"].append(name)
-    body.add(  # the foot: a box inscribed in the base ellipse (4 stable contacts on the table)
-        "geom",
-        name="bottom",
-        type="box",
-        size=(a / np.sqrt(2.0), b / np.sqrt(2.0), 0.5 * tb),
-        pos=(off[0], off[1], 0.5 * tb + off[2]),
-        **common,
-    )
-    parts["bottom"].append("bottom")
-    # handle: outer half of the ellipse ((x - x_h)/reach)^2 + ((z - z_h)/half_h)^2 = 1, y = 0
-    ts = np.linspace(-0.5 * np.pi, 0.5 * np.pi, 9)
-    pts = np.stack(
-        [
-            hx + hr * np.cos(ts),
-            np.zeros_like(ts),
-            hz + hh * np.sin(ts),
-        ],
-        axis=1,
-    )
-    for k in range(len(ts) - 1):
-        name = f"handle_{k}"
-        body.add(
-            "geom",
-            name=name,
-            type="capsule",
-            size=(rad,),
-            fromto=np.concatenate([pts[k] + off, pts[k + 1] + off]),
-            **{**common, **hand_only},
-        )
-        parts["handle"].append(name)
-    return parts
 
 
 @dataclass
@@ -425,7 +344,7 @@ def build_grasp_scene(
     )
     add_visual_mesh(root, body, mesh, "object_shape", mass=0.0)
     if is_mug:
-        parts = _mug_collision_geoms(body, obj, int(n_wall))
+        parts = add_mug_collision(root, body, obj, int(n_wall))
     else:
         body.add(
             "geom",
