@@ -23,7 +23,16 @@ from tactile_envs.grasp_records import (
     grasp_record,
 )
 from tactile_envs.io import GRASP_CODEBOOK_KIND, GRASP_CODEBOOK_VERSION, load_versioned_npz
-from tactile_envs.objects import NOVEL_MUGS, TRAINING_MUGS, make_mug, make_object, mug_name
+from tactile_envs.objects import (
+    MESH_SUFFIXES,
+    NOVEL_MUGS,
+    TRAINING_MUGS,
+    make_mug,
+    make_object,
+    mug_name,
+)
+from tactile_envs.objects.mug_families import family_mug, mug_suite_ids, parse_mug_suite_spec
+from tactile_envs.objects.mug_mesh import load_mug_mesh
 from tactile_envs.sim.grasp import DEFAULT_GRASP_CONFIG, GraspConfig, execute_grasp
 from tactile_envs.sim.grasp_scene import GraspScene, build_grasp_scene
 from tactile_envs.validation import positive_int
@@ -150,7 +159,8 @@ def _rest_state(scene: GraspScene, yaw: float) -> None:
     mujoco.mj_forward(scene.model, scene.data)
 
 
-def _resolve_mugs(mugs: Any) -> tuple[str, ...] | str:
+def _resolve_mugs(mugs: Any) -> tuple[Any, ...] | str | range:
+    """The env's mug pool: a tuple of mug keys, ``"procedural"`` or a range of family ids."""
     if isinstance(mugs, str):
         if mugs == "training":
             return TRAINING_MUGS
@@ -158,25 +168,50 @@ def _resolve_mugs(mugs: Any) -> tuple[str, ...] | str:
             return NOVEL_MUGS
         if mugs == "procedural":
             return "procedural"
-        return (_mug_registry_name(mugs),)
+        if mugs.strip().lower().startswith("suite:"):
+            split, mug_id = parse_mug_suite_spec(mugs)
+            return mug_suite_ids(split) if mug_id is None else (("suite", mug_id),)
+        return (_mug_key(mugs),)
+    if isinstance(mugs, os.PathLike):
+        return (_mug_key(mugs),)
     if isinstance(mugs, Sequence) and len(mugs) > 0:
-        return tuple(_mug_registry_name(m) for m in mugs)
+        return tuple(_mug_key(m) for m in mugs)
     raise ValueError(
-        f"mugs must be 'training', 'novel', 'procedural', a mug name or a non-empty list of names; "
-        f"got {mugs!r}"
+        "mugs must be 'training', 'novel', 'procedural', 'suite:train' / 'suite:val' / "
+        f"'suite:test', a mug name, a mug mesh path or a non-empty list of those; got {mugs!r}"
     )
 
 
-def _mug_registry_name(name: Any) -> str:
+def _mug_key(name: Any) -> Any:
+    """Cache key of one mug: a registry name, ``("suite", id)`` or ``("file", path)``."""
+    if isinstance(name, os.PathLike):
+        return ("file", str(Path(name).expanduser()))
     if not isinstance(name, str):
-        raise TypeError(f"mug names must be strings, got {name!r}")
+        raise TypeError(f"mug names must be strings or paths, got {name!r}")
+    if name.strip().lower().startswith("suite:"):
+        split, mug_id = parse_mug_suite_spec(name)
+        if mug_id is None:
+            raise ValueError(f"{name!r} is a split of family mugs, not one mug: use 'suite:<id>'")
+        return ("suite", mug_id)
     key = mug_name(name)
-    if key not in TRAINING_MUGS + NOVEL_MUGS:
-        raise ValueError(
-            f"unknown mug {name!r}; known mugs: {TRAINING_MUGS + NOVEL_MUGS} (or 'training', "
-            f"'novel', 'procedural')"
-        )
-    return key
+    if key in TRAINING_MUGS + NOVEL_MUGS:
+        return key
+    if name.lower().endswith(MESH_SUFFIXES) or Path(name).expanduser().is_file():
+        return ("file", str(Path(name).expanduser()))
+    raise ValueError(
+        f"unknown mug {name!r}; known mugs: {TRAINING_MUGS + NOVEL_MUGS} (or 'training', "
+        f"'novel', 'procedural', 'suite:<split>', 'suite:<id>', a mug mesh file path)"
+    )
+
+
+def _mug_label(key: Any) -> str:
+    if isinstance(key, str):
+        return key
+    if key[0] == "suite":
+        return f"suite:{key[1]}"
+    if key[0] == "file":
+        return key[1]
+    return "procedural"
 
 
 class TaskGraspEnv(gym.Env):
@@ -232,8 +267,18 @@ class TaskGraspEnv(gym.Env):
     ## Starting State
     ``reset`` draws (from ``self.np_random``) a mug from ``mugs``, a task from ``tasks`` and a yaw
     in [-pi, pi); ``options`` may fix any of them: ``{"mug": name, "task": name, "yaw": rad}``
-    (``mug`` may also be ``(L, W, H)`` metres for a procedural mug). Procedural mugs have
-    length 7.8-11 cm, width 0.9-1 x length, height 8.8-15.5 cm (rounded to 1 mm).
+    (``mug`` may also be ``(L, W, H)`` metres for a procedural mug, ``"suite:<id>"`` for a family
+    mug or the path of a mug mesh file). Procedural mugs have length 7.8-11 cm, width 0.9-1 x
+    length, height 8.8-15.5 cm (rounded to 1 mm); they share the thesis mugs' shape.
+
+    ``mugs="suite:train"`` (or ``"suite:val"``, ``"suite:test"``) draws a family mug id of that
+    split per reset (:mod:`tactile_envs.objects.mug_families`: cylinder, tapered, barrel and
+    rounded-square bodies; C, D, ring and square handles; small and large gaps; high and low
+    handles; 6-12 cm across, 8-17 cm tall). The test split holds out profile x handle
+    combinations and the sizes outside the training range. ``info["mug"]`` is then
+    ``"suite:<id>"``. A mug mesh file (metres, z up, standing on z = 0) is read by
+    :func:`tactile_envs.objects.mug_mesh.load_mug_mesh`, which finds its body, dims and handle
+    direction from the shape.
 
     ## Episode End
     The episode terminates after the one grasp (``terminated=True``); it is never truncated. Call
@@ -242,7 +287,8 @@ class TaskGraspEnv(gym.Env):
     ## Arguments
     | argument | default | meaning |
     |---|---|---|
-    | mugs | "training" | "training" (Table 4.5), "novel" (4.7), "procedural", name(s) |
+    | mugs | "training" | "training" (Table 4.5), "novel" (4.7), "procedural", "suite:train", |
+    |  |  | "suite:val", "suite:test", name(s), "suite:<id>", mug mesh path(s) |
     | tasks | both | subset of ("transportation", "delivery") |
     | codebook | None | shipped; a path, an object with ``leaf_records``, a (K, 25) array |
     | action_type | "codebook" | "codebook" or "raw" |
@@ -261,7 +307,7 @@ class TaskGraspEnv(gym.Env):
 
     def __init__(
         self,
-        mugs: str | Sequence[str] = "training",
+        mugs: str | os.PathLike[str] | Sequence[str] = "training",
         tasks: Sequence[str] = TASK_NAMES,
         codebook: Any = None,
         action_type: str = "codebook",
@@ -365,7 +411,11 @@ class TaskGraspEnv(gym.Env):
         if key in self._objects:
             self._objects.move_to_end(key)
             return self._objects[key]
-        if isinstance(key, tuple):
+        if isinstance(key, tuple) and key[0] == "suite":
+            obj = family_mug(key[1])
+        elif isinstance(key, tuple) and key[0] == "file":
+            obj = load_mug_mesh(key[1])
+        elif isinstance(key, tuple):
             obj = make_mug(key, units="m", name="mug_procedural")
         else:
             obj = make_object(key)
@@ -404,20 +454,27 @@ class TaskGraspEnv(gym.Env):
         # draw everything first so the random stream does not depend on the options given
         if self.mug_pool == "procedural":
             drawn_mug: Any = self._sample_procedural()
+        elif isinstance(self.mug_pool, range):
+            drawn_mug = ("suite", self.mug_pool[int(self.np_random.integers(len(self.mug_pool)))])
         else:
             drawn_mug = self.mug_pool[int(self.np_random.integers(len(self.mug_pool)))]
         drawn_task = self.tasks[int(self.np_random.integers(len(self.tasks)))]
         drawn_yaw = float(self.np_random.uniform(-math.pi, math.pi))
         mug = options.get("mug", drawn_mug)
-        if isinstance(mug, str):
-            mug = _mug_registry_name(mug)
+        if isinstance(mug, str | os.PathLike):
+            mug = _mug_key(mug)
+        elif isinstance(mug, tuple) and len(mug) == 2 and mug[0] in ("suite", "file"):
+            pass  # a key drawn from the pool
         elif isinstance(mug, Sequence | np.ndarray):
             dims = np.asarray(mug, dtype=float).reshape(-1)
             if dims.shape != (3,) or not np.all(np.isfinite(dims)) or np.any(dims <= 0):
                 raise ValueError(f"options['mug'] dims must be 3 positive metres, got {mug!r}")
             mug = tuple(round(float(v), 4) for v in dims)
         else:
-            raise TypeError(f"options['mug'] must be a mug name or (L, W, H) metres, got {mug!r}")
+            raise TypeError(
+                "options['mug'] must be a mug name, 'suite:<id>', a mug mesh path or (L, W, H) "
+                f"metres, got {mug!r}"
+            )
         task = options.get("task", drawn_task)
         if task not in TASK_NAMES:
             raise ValueError(f"options['task'] must be one of {TASK_NAMES}, got {task!r}")
@@ -446,8 +503,7 @@ class TaskGraspEnv(gym.Env):
     def _reset_info(self) -> dict[str, Any]:
         ep = self._episode
         assert ep is not None
-        name = ep["mug"] if isinstance(ep["mug"], str) else "procedural"
-        return {"mug": name, "task": ep["task"], "yaw": ep["yaw"]}
+        return {"mug": _mug_label(ep["mug"]), "task": ep["task"], "yaw": ep["yaw"]}
 
     def _action_grasp(self, action: Any) -> np.ndarray:
         if self.action_type == "codebook":
