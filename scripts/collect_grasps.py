@@ -8,6 +8,13 @@ result does not depend on ``--workers``.
     python scripts/collect_grasps.py --per-mug-task 36 --workers 2 --seed 0 --attempts-factor 10 \\
         --out assets/grasps/dataset.npz --codebook-out assets/grasps/codebook.npz
     python scripts/collect_grasps.py --fit-only      # refit the codebook from the dataset
+    python scripts/collect_grasps.py --mugs suite:train --suite-mugs 24 --per-mug-task 12 \
+        --out /tmp/families.npz --codebook-out /tmp/families_codebook.npz
+
+``--mugs suite:train`` demonstrates on family mugs of the train split
+(:mod:`tactile_envs.objects.mug_families`: other body profiles, handle shapes and sizes):
+``--suite-mugs`` ids drawn without replacement from the split by ``--seed``; ``suite:<id>``
+names one (train or val ids only: the test split stays unseen).
 """
 
 from __future__ import annotations
@@ -32,6 +39,7 @@ from policies.grasping import collect_demonstrations
 from policies.som import GraspDataset, MultiStepSOM, load_grasp_dataset, save_grasp_dataset
 from tactile_envs.grasp_records import TASK_NAMES
 from tactile_envs.objects import TRAINING_MUGS, make_object
+from tactile_envs.objects.mug_families import family_mug, mug_suite_ids, parse_mug_suite_spec
 from tactile_envs.sim.grasp import GraspConfig
 
 DEMONSTRATOR_VERSION = 1
@@ -40,8 +48,14 @@ DEMONSTRATOR_VERSION = 1
 def _job(args: tuple[str, str, int, int, dict, int]) -> tuple[str, str, np.ndarray, dict, float]:
     name, task, n, seed, cfg, limit = args
     t0 = time.perf_counter()
+    obj = family_mug(parse_mug_suite_spec(name)[1]) if name.startswith("suite:") else None
     recs, stats = collect_demonstrations(
-        make_object(name), task, n, seed, config=GraspConfig(**cfg), max_attempts=limit
+        obj if obj is not None else make_object(name),
+        task,
+        n,
+        seed,
+        config=GraspConfig(**cfg),
+        max_attempts=limit,
     )
     return name, task, recs, stats, time.perf_counter() - t0
 
@@ -106,6 +120,32 @@ def collect(
     return dataset, table
 
 
+def expand_mugs(mugs: list[str], suite_mugs: int, seed: int) -> list[str]:
+    """Registry names and ``suite:<id>`` names of the demonstration mugs (``--mugs``)."""
+    out: list[str] = []
+    for m in mugs:
+        if not m.startswith("suite:"):
+            if m not in TRAINING_MUGS:
+                raise ValueError(
+                    f"unknown training mug {m!r}; choose from {list(TRAINING_MUGS)}, "
+                    "suite:train, suite:val or suite:<id>"
+                )
+            out.append(m)
+            continue
+        split, mug_id = parse_mug_suite_spec(m)
+        if split == "test" or (mug_id is not None and mug_id in mug_suite_ids("test")):
+            raise ValueError(f"{m}: demonstrations come from train or val family mugs, not test")
+        if mug_id is not None:
+            out.append(f"suite:{mug_id}")
+            continue
+        if suite_mugs < 1:
+            raise ValueError(f"--suite-mugs must be >= 1, got {suite_mugs}")
+        ids = mug_suite_ids(split)
+        pick = np.random.default_rng([seed, 0x6D7567]).choice(len(ids), suite_mugs, replace=False)
+        out += [f"suite:{ids[int(k)]}" for k in sorted(pick)]
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
     p = script_parser(__doc__, whole_doc=True)
     p.add_argument("--per-mug-task", type=int, default=36, help="successful grasps per mug, task")
@@ -117,7 +157,16 @@ def main(argv: list[str] | None = None) -> int:
     )
     p.add_argument("--seed", type=int, default=0, help="seed of the demonstrator's trials")
     p.add_argument(
-        "--mugs", nargs="*", default=list(TRAINING_MUGS), help="training mugs (registry names)"
+        "--mugs",
+        nargs="*",
+        default=list(TRAINING_MUGS),
+        help="training mugs (registry names), suite:train (family mugs) or suite:<id>",
+    )
+    p.add_argument(
+        "--suite-mugs",
+        type=int,
+        default=16,
+        help="family mugs drawn from the split for --mugs suite:train / suite:val",
     )
     p.add_argument("--disturbance-scale", type=float, default=2.0, help="x mug weight")
     p.add_argument(
@@ -164,9 +213,10 @@ def main(argv: list[str] | None = None) -> int:
         p.error(f"--per-mug-task must be >= 1, got {a.per_mug_task}")
     if a.workers < 1:
         p.error(f"--workers must be >= 1, got {a.workers}")
-    unknown = [m for m in a.mugs if m not in TRAINING_MUGS]
-    if unknown:
-        p.error(f"unknown training mugs {unknown}; choose from {list(TRAINING_MUGS)}")
+    try:
+        a.mugs = expand_mugs(a.mugs, a.suite_mugs, a.seed)
+    except ValueError as exc:
+        p.error(str(exc))
     if a.fit_only:
         _fit(load_grasp_dataset(a.out), a)
         return 0

@@ -44,12 +44,23 @@ from tactile_envs.sim.hand import (
 __all__ = ["ScriptedDemonstrator", "collect_demonstrations", "demonstration_trial"]
 
 
-def _body_radius(obj: Any, direction_local: np.ndarray) -> float:
-    """Outer radius of the elliptic body along a horizontal direction of the mug's frame."""
-    a, b = obj.body_radii
-    u = np.asarray(direction_local[:2], dtype=float)
-    u = u / np.linalg.norm(u)
-    return float(1.0 / math.sqrt((u[0] / a) ** 2 + (u[1] / b) ** 2))
+def _body_radius(obj: Any, direction_local: np.ndarray, at_lip: bool = False) -> float:
+    """Outer radius of the body along a horizontal direction of the mug's frame.
+
+    The cross-section is the superellipse of semi-axes ``body_radii`` (``lip_radii`` at the lip
+    when ``at_lip`` and the mug has them: a tapered or barrel body) and exponent
+    ``cross_section_exponent`` (2, an ellipse, unless the mug says otherwise), its first axis
+    along the handle direction.
+    """
+    a, b = getattr(obj, "lip_radii", obj.body_radii) if at_lip else obj.body_radii
+    n = float(getattr(obj, "cross_section_exponent", 2.0))
+    h = np.asarray(obj.handle_direction, dtype=float)
+    c, s = h[0] / math.hypot(h[0], h[1]), h[1] / math.hypot(h[0], h[1])
+    d = np.asarray(direction_local[:2], dtype=float)
+    u = np.array([c * d[0] + s * d[1], -s * d[0] + c * d[1]]) / np.linalg.norm(d)
+    if n == 2.0:
+        return float(1.0 / math.sqrt((u[0] / a) ** 2 + (u[1] / b) ** 2))
+    return float(1.0 / (abs(u[0] / a) ** n + abs(u[1] / b) ** n) ** (1.0 / n))
 
 
 def _f1_base_radius(spread: float, shift: float) -> float:
@@ -117,10 +128,13 @@ def demonstration_trial(
         y_axis = -thumb
         x_axis = np.cross(y_axis, z_axis)
         rot = np.stack([x_axis, y_axis, z_axis], axis=1)
-        r_t = _body_radius(obj, ry.T @ thumb)
+        r_t = _body_radius(obj, ry.T @ thumb, at_lip=True)
         shift = max(0.0, r_t - (-F3_BASE_Y - KNUCKLE_RADIUS) + 0.004) + rng.uniform(0.0, 0.006)
         # widen the spread until F1/F2's knuckles clear the lip too (wide mugs such as Pluto)
-        r_max = max(obj.body_radii)
+        r_max = max(
+            _body_radius(obj, np.array([math.cos(t), math.sin(t)]), at_lip=True)
+            for t in np.linspace(0.0, math.pi, 13)
+        )
         while (
             spread < 0.5 * math.pi
             and _f1_base_radius(spread, shift) - KNUCKLE_RADIUS < r_max + 0.004

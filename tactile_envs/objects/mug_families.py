@@ -122,7 +122,7 @@ _HELD_OUT = tuple(sorted(HELD_OUT_COMBINATIONS))
 _HANDLE_EXPONENT = {"C": 2.0, "D": 3.0, "square": 8.0}
 _KIND = "tactile-envs mug family"
 _SPACING = 0.001
-_MAX_FACES = 5000
+_MAX_FACES = 20000
 _N_POINTS = 4000
 
 
@@ -520,21 +520,27 @@ def make_family_mug(
     a, b, h = field.a, field.b, field.height
     far = float(base["curve"][:, 0].max()) + field.handle_radius + 0.004
     box = ((-a - 0.002, -b - 0.002, 0.0), (max(far, a + 0.002), b + 0.002, h + 0.002))
-    obj = build_analytic_object(
-        name,
-        field,
-        box,
-        size=None,
-        spacing=spacing,
-        max_faces=max_faces,
-        n_points=n_points,
-        seed=seed,
-        cls=FamilyMugObject,
-        info={"parameters": params},
-        post=lambda scale, offset: {"mug": _located(base, offset, params)},
-    )
-    assert isinstance(obj, FamilyMugObject)
-    return obj
+    want = np.array([far - 0.004 + a, 2.0 * b, h])  # the handle's far side to the back wall
+    faces = max_faces
+    while True:
+        obj = build_analytic_object(
+            name,
+            field,
+            box,
+            size=None,
+            spacing=spacing,
+            max_faces=faces,
+            n_points=n_points,
+            seed=seed,
+            cls=FamilyMugObject,
+            info={"parameters": params},
+            post=lambda scale, offset: {"mug": _located(base, offset, params)},
+        )
+        assert isinstance(obj, FamilyMugObject)
+        # Decimation must keep the shape: a collapsed handle shows in the extent.
+        if faces is None or np.all(np.abs(obj.extent - want) < 1e-3):
+            return obj
+        faces = 2 * faces if faces < 8 * _MAX_FACES else None
 
 
 def _cache_path(i: int) -> Path:
