@@ -25,7 +25,8 @@ are found from the shape:
    ``wall`` (the grasp scoring's handle and lip contacts read these labels).
 
 Not a mug: :class:`NotAMugError` (a ``ValueError``) when there is no near-axisymmetric body (the
-profile fit leaves more than 3 mm RMS), no cavity (the axis at 60% height is inside the solid),
+profile fit leaves more than 3 mm RMS, or fewer than 75% of a band's sectors within 2.5 mm of
+it), no cavity (the axis at 60% height is inside the solid),
 no handle (no cell stands out), or an ambiguous one (the standing-out cells are spread around).
 A file that cannot be read, or is not watertight, raises the loader's
 :class:`~tactile_envs.objects.mesh_io.MeshLoadError`.
@@ -169,6 +170,12 @@ def _analyse(obj: Any, path: Any, max_parts: int, spacing: float | None) -> dict
         coef[b] = c
         excess[b] = np.where(have, rmax[b] - basis @ c, 0.0)
         rms.append(float(np.sqrt(np.mean((rmax[b, keep] - fit[keep]) ** 2))))
+        if keep.sum() < 0.75 * have.sum():
+            raise NotAMugError(
+                path,
+                f"no near-axisymmetric body: at z={edges[b]:.3f} only {keep.sum()} of "
+                f"{have.sum()} angular sectors follow a smooth closed profile",
+            )
     if max(rms) > _MAX_RMS:
         raise NotAMugError(
             path,
