@@ -177,10 +177,13 @@ def _primitive_geoms(body: Any, obj: Any, n_wall: int, common: dict[str, Any]) -
     )
     parts["bottom"].append("bottom")
     curve = prof["curve"]
-    n_seg = 8 if len(curve) <= 9 else 12
-    arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(curve, axis=0), axis=1))])
-    want = np.linspace(0.0, arc[-1], n_seg + 1)
-    pts = np.column_stack([np.interp(want, arc, curve[:, i]) for i in range(3)])
+    if len(curve) <= 13:  # already coarse (the thesis mugs' 8 segments): kept as it is
+        pts = curve
+    else:  # 12 segments evenly spaced along the curve
+        arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(curve, axis=0), axis=1))])
+        want = np.linspace(0.0, arc[-1], 13)
+        pts = np.column_stack([np.interp(want, arc, curve[:, i]) for i in range(3)])
+    n_seg = len(pts) - 1
     for k in range(n_seg):
         name = f"handle_{k}"
         body.add(
