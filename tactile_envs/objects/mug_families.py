@@ -9,9 +9,9 @@ the same shape is not tested on novelty. This module generates mugs that really 
   parabola of the height); ``rounded_square`` (superellipse cross-section, exponent 4: flat sides
   and round corners);
 * **handle shape** (a tube of radius ``r_h`` around a centre curve in the x-z plane, on the +x
-  side): ``C`` (half ellipse), ``D`` (half superellipse of exponent 3: a flat outer side and full
-  corners), ``square`` (exponent 8: nearly straight sides, tight corners), ``ring`` (a closed
-  circular loop touching the wall);
+  side): ``C`` (half ellipse), ``D`` (a straight top bar and outer side over a round lower half:
+  superellipse of exponent 6 above the centre, ellipse below), ``square`` (exponent 8: nearly
+  straight sides, tight corners), ``ring`` (a closed circular loop touching the wall);
 * **gap** between the wall and the inside of the handle: small (12-16 mm, two fingers) or large
   (22-28 mm); **height** of the handle: high (centre at 0.58-0.62 H) or low (0.42-0.46 H);
 * **size** of the main body: 6-12 cm across, 8-17 cm tall.
@@ -119,7 +119,7 @@ _TRAIN_COMBINATIONS = tuple(
     (p, h) for p in PROFILES for h in HANDLE_SHAPES if (p, h) not in HELD_OUT_COMBINATIONS
 )
 _HELD_OUT = tuple(sorted(HELD_OUT_COMBINATIONS))
-_HANDLE_EXPONENT = {"C": 2.0, "D": 3.0, "square": 8.0}
+_HANDLE_EXPONENT = {"C": 2.0, "D": 2.0, "square": 8.0}  # D: 6 on its upper half
 _KIND = "tactile-envs mug family"
 _SPACING = 0.001
 _MAX_FACES = 20000
@@ -381,7 +381,8 @@ def handle_centre_curve(
 
     ``wall_x(z)``: x of the wall's mid-surface at height z on the +x side. ``C``/``D``/``square``:
     ``x = wall_x(z) + reach |cos phi|^(2/e)``, ``z = z_h + half_height sgn(sin phi)
-    |sin phi|^(2/e)`` for phi in [-pi/2, pi/2] (e = 2, 3, 8). ``ring``: a full circle of radius
+    |sin phi|^(2/e)`` for phi in [-pi/2, pi/2] (e = 2; 6 above and 2 below the centre; 8).
+    ``ring``: a full circle of radius
     ``(reach + half_height) / 2`` whose inner side lies on the wall's mid-surface at ``z_h``.
     """
     if shape == "ring":
@@ -391,8 +392,8 @@ def handle_centre_curve(
         return np.column_stack([x0 - r * np.cos(phi), np.zeros(n), handle_z + r * np.sin(phi)])
     if shape not in _HANDLE_EXPONENT:
         raise ValueError(f"handle shape must be one of {HANDLE_SHAPES}, got {shape!r}")
-    e = _HANDLE_EXPONENT[shape]
     phi = np.linspace(-0.5 * np.pi, 0.5 * np.pi, n)
+    e = np.where(phi > 0, 6.0, 2.0) if shape == "D" else _HANDLE_EXPONENT[shape]
     c, s = np.cos(phi), np.sin(phi)
     z = handle_z + half_height * np.sign(s) * np.abs(s) ** (2.0 / e)
     x = np.asarray(wall_x(z), dtype=np.float64) + reach * np.abs(c) ** (2.0 / e)
