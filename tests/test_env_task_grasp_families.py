@@ -79,6 +79,9 @@ def test_suite_mug_options_and_errors() -> None:
 
 
 def test_check_env_on_family_mugs() -> None:
+    from stable_baselines3.common.env_checker import check_env as sb3_check_env
+
     env = _env(mugs="suite:9001")  # one mug: check_env resets many times
     check_env(env, skip_render_check=True)
+    sb3_check_env(env, warn=False)
     env.close()

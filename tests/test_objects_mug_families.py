@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import pickle
 import time
 
 import numpy as np
@@ -138,6 +139,11 @@ def test_family_mug_cache_and_bad_ids(tmp_path, monkeypatch) -> None:
     np.testing.assert_allclose(again.handle_curve, built.handle_curve)
     assert again.dims == built.dims and again.handle_span == built.handle_span
     assert again.signed_distance(again.reference_points).max() < 1e-6
+    back = pickle.loads(pickle.dumps(again))
+    assert isinstance(back, F.FamilyMugObject) and back.profile == again.profile
+    np.testing.assert_array_equal(back.handle_curve, again.handle_curve)
+    with pytest.raises(ValueError):
+        back.handle_curve[0, 0] = 1.0
     with pytest.raises(ValueError, match="0-9999"):
         F.family_mug(10000)
     with pytest.raises(TypeError, match="integer"):

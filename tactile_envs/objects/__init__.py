@@ -10,6 +10,8 @@ of interest and six extreme points (the thesis's initial touches)::
     mug = make_object("mug_donald_duck")       # Table 4.5 dimensions, handle towards +x
     bunny = make_object("path/to/bunny.obj", size=0.15, up_axis="y")
     blob = make_object("suite:123")            # one object of the procedural suite (cached)
+    cup = family_mug(42)                       # a mug family member (profile x handle x size)
+    own = load_mug_mesh("my_mug.stl")          # a user's mug: body, dims, handle from the shape
 """
 
 from tactile_envs.objects.builtin import (
@@ -24,6 +26,8 @@ from tactile_envs.objects.mesh_io import (
     MeshLoadError,
     load_mesh_object,
 )
+from tactile_envs.objects.mug_families import FamilyMugObject, family_mug
+from tactile_envs.objects.mug_mesh import MeshMugObject, NotAMugError, load_mug_mesh
 from tactile_envs.objects.mugs import (
     MUG_DIMENSIONS_CM,
     NOVEL_MUGS,
@@ -46,15 +50,20 @@ __all__ = [
     "MUG_DIMENSIONS_CM",
     "NOVEL_MUGS",
     "TRAINING_MUGS",
+    "FamilyMugObject",
     "MeshFileNotFoundError",
     "MeshLoadError",
+    "MeshMugObject",
     "MugObject",
+    "NotAMugError",
     "RayHit",
     "ShapeObject",
     "clear_cache",
     "duck_field",
+    "family_mug",
     "list_objects",
     "load_mesh_object",
+    "load_mug_mesh",
     "make_mug",
     "make_object",
     "mug_name",
