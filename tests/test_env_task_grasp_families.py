@@ -75,6 +75,8 @@ def test_suite_mug_options_and_errors() -> None:
         TaskGraspEnv(mugs="suite:train:9001")
     with pytest.raises(ValueError, match="unknown mug"):
         TaskGraspEnv(mugs=["teacup"])
+    with pytest.raises(FileNotFoundError, match="does not exist"):
+        TaskGraspEnv(mugs="no_such_mug.stl")
     env.close()
 
 

@@ -185,7 +185,7 @@ def _resolve_mugs(mugs: Any) -> tuple[Any, ...] | str | range:
 def _mug_key(name: Any) -> Any:
     """Cache key of one mug: a registry name, ``("suite", id)`` or ``("file", path)``."""
     if isinstance(name, os.PathLike):
-        return ("file", str(Path(name).expanduser()))
+        return _mug_file(name)
     if not isinstance(name, str):
         raise TypeError(f"mug names must be strings or paths, got {name!r}")
     if name.strip().lower().startswith("suite:"):
@@ -197,11 +197,18 @@ def _mug_key(name: Any) -> Any:
     if key in TRAINING_MUGS + NOVEL_MUGS:
         return key
     if name.lower().endswith(MESH_SUFFIXES) or Path(name).expanduser().is_file():
-        return ("file", str(Path(name).expanduser()))
+        return _mug_file(name)
     raise ValueError(
         f"unknown mug {name!r}; known mugs: {TRAINING_MUGS + NOVEL_MUGS} (or 'training', "
         f"'novel', 'procedural', 'suite:<split>', 'suite:<id>', a mug mesh file path)"
     )
+
+
+def _mug_file(name: str | os.PathLike[str]) -> tuple[str, str]:
+    path = Path(name).expanduser()
+    if not path.is_file():
+        raise FileNotFoundError(f"mug mesh file {str(name)!r} does not exist")
+    return ("file", str(path))
 
 
 def _mug_label(key: Any) -> str:
