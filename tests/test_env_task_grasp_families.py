@@ -16,10 +16,13 @@ from tactile_envs.sim.grasp import GraspConfig
 FAST = GraspConfig(approach_time=0.2, close_time_max=0.8, lift_time=0.3, hold_time=0.3)
 
 
+_BUILT: dict[int, F.FamilyMugObject] = {}
+
+
 @pytest.fixture(autouse=True)
 def coarse_family_mugs(monkeypatch):
     """Family mugs on a 2 mm grid (the split and attributes do not depend on the mesh)."""
-    built: dict[int, F.FamilyMugObject] = {}
+    built = _BUILT
 
     def coarse(i: int) -> F.FamilyMugObject:
         if i not in built:

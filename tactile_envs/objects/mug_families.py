@@ -601,12 +601,3 @@ def family_mug(mug_id: int, *, use_cache: bool = True) -> FamilyMugObject:
         except OSError:
             pass  # a read-only cache: the mug is still built
     return obj
-
-
-def _describe(i: int) -> str:  # pragma: no cover - a debugging aid
-    p = family_mug_parameters(i)
-    return (
-        f"{i}: {p['split']} {p['profile']} {p['handle']} {100 * p['length']:.1f} x "
-        f"{100 * p['width']:.1f} x {100 * p['height']:.1f} cm, gap {p['gap_kind']}, "
-        f"handle {p['handle_height']}"
-    )
