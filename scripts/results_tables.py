@@ -21,8 +21,10 @@ Across many objects (e.g. the object suite's test split, ``evaluate.py --objects
 ``rliable``): per policy and touch count the interquartile mean over all (object, seed) episodes
 with a stratified-bootstrap 95% confidence interval (runs resampled within each object), the worst
 object beside it, and the touches needed to reach the reference's error at its last touch count,
-per episode against the same placement. ``--curves PNG`` draws the IQM curves with their CI bands.
-Needs the ``eval`` extra (``pip install "tactile-envs[eval]"``).
+per episode against the same placement. A step whose estimate has no surface at all (every touch
+missed and the zero level set vanished) counts as an error of one bounding-box diagonal.
+``--curves PNG`` draws the IQM curves with their CI bands. Needs the ``eval`` extra
+(``pip install "tactile-envs[eval]"``).
 
     python scripts/results_tables.py outputs/eval_suite --iqm --reference multi_fidelity \
         --curves docs/suite_test_curves.png
@@ -50,6 +52,10 @@ METRIC_TITLES = {
     "fscore": "F-score (higher is better)",
     "iou": "Volumetric IoU (higher is better)",
 }
+
+#: The normalised distance given to a step whose estimate has no surface (one bounding-box
+#: diagonal) in the interquartile-mean tables.
+NO_SURFACE_ERROR = 1.0
 
 #: runs[(policy, object)][seed] = {metric: curve (steps,)}
 Runs = dict[tuple[str, str], dict[int, dict[str, np.ndarray]]]
@@ -242,6 +248,9 @@ def score_array(runs: Runs, policy: str, metric: str) -> tuple[np.ndarray, list[
         )
     n = min(len(runs[(policy, o)][s][metric]) for o in objects for s in seeds)
     arr = np.array([[runs[(policy, o)][s][metric][:n] for o in objects] for s in seeds])
+    # A step whose estimate has no surface (every touch missed, the zero level set vanished) has
+    # no distance: it counts as the worst, one bounding-box diagonal (F-score and IoU: 0).
+    arr[np.isnan(arr)] = 0.0 if metric in ("fscore", "iou") else NO_SURFACE_ERROR
     return arr, objects
 
 
@@ -326,7 +335,9 @@ def iqm_table(
         worst = int(np.argmax(per_object))
         row = f"| {labels.get(pol, pol)} | " + " | ".join(cells)
         row += f" | {_object_label(objects[pol][worst])}: {per_object[worst]:.4f} |"
-        if reference:
+        if reference and pol == reference:
+            row += " | |"
+        elif reference:
             hits = reach_steps(runs, pol, reference, metric).ravel()
             got = hits[np.isfinite(hits)]
             med = f"{float(np.median(got)):g}" if got.size else "—"
