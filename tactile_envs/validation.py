@@ -1,7 +1,8 @@
 """Input checks shared by the whole project: clear errors naming the bad value and what is allowed,
 not a crash deep inside NumPy (numpy only; every layer, and ``policies``, may import it).
 
-Scalars: :func:`positive_float`, :func:`finite_float`, :func:`positive_int`, :func:`check_choice`.
+Scalars: :func:`positive_float`, :func:`finite_float`, :func:`positive_int`, :func:`check_choice`,
+:func:`value_range` (a ``(low, high)`` interval to draw from).
 Arrays: :func:`points_array`, :func:`point_array` (points in R^dim), :func:`values_array` (one
 value per point), :func:`check_data` (a scikit-learn style ``(n_samples, n_features)`` matrix).
 A wrong type raises ``TypeError``, a wrong value ``ValueError``.
@@ -34,6 +35,18 @@ def finite_float(value: object, name: str) -> float:
     if not np.isfinite(v):
         raise ValueError(f"{name} must be finite, got {value!r}")
     return v
+
+
+def value_range(value: object, name: str, low: float, high: float) -> tuple[float, float]:
+    """``value`` as a ``(lo, hi)`` pair of floats with ``low < lo <= hi <= high`` (a fixed value is
+    a range with equal ends), else ValueError/TypeError."""
+    allowed = f"a (low, high) pair with {low:g} < low <= high <= {high:g}"
+    if isinstance(value, str | bytes) or not hasattr(value, "__len__") or len(value) != 2:
+        raise TypeError(f"{name} must be {allowed}, got {value!r}")
+    lo, hi = (finite_float(v, name) for v in value)
+    if not (low < lo <= hi <= high):
+        raise ValueError(f"{name} must be {allowed}, got {value!r}")
+    return lo, hi
 
 
 def positive_int(value: object, name: str, *, minimum: int = 1) -> int:

@@ -9,6 +9,7 @@ Public API::
         .touch(p, u, rng=None) -> TouchResult
     build_grasp_scene(mug, ...) -> GraspScene     (free mug, free-floating BarrettHand wrist)
     execute_grasp(scene, grasp, task, ...) -> GraspOutcome; PRESHAPES (BarrettHand hand poses)
+    ferrari_canny(positions, normals, mu, centre, ...) -> GraspQuality (force closure, epsilon)
 
 The grasp record psi that ``execute_grasp`` reads and writes is laid out in
 :mod:`tactile_envs.grasp_records`; the scripted demonstrator is a policy,
@@ -16,6 +17,7 @@ The grasp record psi that ``execute_grasp`` reads and writes is laid out in
 """
 
 from tactile_envs.sim.grasp import execute_grasp
+from tactile_envs.sim.grasp_quality import GraspQuality, ferrari_canny
 from tactile_envs.sim.grasp_scene import GraspScene, build_grasp_scene
 from tactile_envs.sim.hand import PRESHAPES
 from tactile_envs.sim.ik import IKResult, solve_ik
@@ -57,12 +59,14 @@ __all__ = [
     "WAM_DH",
     "WAM_JOINT_LIMITS",
     "WAM_LINK_MASS",
+    "GraspQuality",
     "GraspScene",
     "IKResult",
     "Scene",
     "TouchExecutor",
     "TouchResult",
     "build_grasp_scene",
+    "ferrari_canny",
     "build_scene",
     "default_roll",
     "dh_forward_kinematics",

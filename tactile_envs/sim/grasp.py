@@ -23,7 +23,22 @@ hold, then push the mug with disturbance forces, and returns a :class:`GraspOutc
   = top approach (palm normal within ``top_tolerance_deg`` of straight down), no contact with the
   lip (the top ``lip_band`` of the wall) or the handle, and the thumb opposite the handle (F3's
   horizontal direction from the palm centre within ``thumb_tolerance_deg`` of minus the handle
-  direction). Contacts are monitored from the first touch to the end of the hold.
+  direction). Contacts are monitored from the first touch to the end of the hold;
+* **upright test**: the tilt of the mug's axis from vertical is tracked through the hold (every
+  ``contact_every`` steps); it must stay within the task's limit
+  (``transportation_tilt_limit_deg`` = 15 deg: a mug carried from place to place may hold a drink,
+  and a mug of 4 cm radius filled to 1 cm below the lip spills at atan(1 / 4) = 14 deg;
+  ``delivery_tilt_limit_deg`` = 20 deg: a mug handed to a person is held briefly and then taken by
+  its handle, so a little more tilt is tolerated, but a mug swinging in the hand is not a
+  delivery);
+* **grasp quality** (:mod:`tactile_envs.sim.grasp_quality`): at the held state (after the hold,
+  before the disturbances) the hand-mug contacts that carry force, with the friction in force on
+  each contact, give force closure and the Ferrari-Canny L1 epsilon (torques about the mug's
+  centre of mass divided by the mug's radius about it, ``GraspScene.object_radius``). They are
+  reported, not part of success (the disturbance test is their measured counterpart);
+* **trust**: any MuJoCo warning during the trial (:data:`UNTRUSTED_WARNINGS`: bad qpos / qvel /
+  qacc / ctrl, singular inertia, contact or constraint buffer full) or a MuJoCo error means the
+  physics cannot be trusted: ``simulation_unstable`` names them and the trial is a failure.
 
 Hand poses are in :mod:`tactile_envs.sim.hand`; the record layout and its encoding in
 :mod:`tactile_envs.grasp_records`; the scripted demonstrator that produces the training grasps is a
@@ -42,6 +57,7 @@ import numpy as np
 
 from tactile_envs.grasp_records import check_task, grasp_from_record, record_approach
 from tactile_envs.rotations import quat_to_mat
+from tactile_envs.sim.grasp_quality import ferrari_canny
 from tactile_envs.sim.grasp_scene import GraspScene
 from tactile_envs.sim.hand import PROX_MAX
 
@@ -50,7 +66,9 @@ __all__ = [
     "DISTURBANCE_DIRECTIONS",
     "GraspConfig",
     "GraspOutcome",
+    "UNTRUSTED_WARNINGS",
     "execute_grasp",
+    "simulation_warnings",
     "with_config",
 ]
 
@@ -74,7 +92,9 @@ class GraspConfig:
     ``top_tolerance_deg`` (palm normal vs horizontal / vertical), ``thumb_tolerance_deg`` (thumb vs
     minus the handle), ``lip_band`` (top of the wall counted as the lip); ``finger_brake_torque``
     (worm-drive lock after closing); ``contact_every``: contacts are classified every this many
-    physics steps (10 ms at 5).
+    physics steps (10 ms at 5); ``transportation_tilt_limit_deg`` / ``delivery_tilt_limit_deg``:
+    largest tilt of the mug's axis from vertical during the hold (module docstring: why 15 and
+    20 deg).
     """
 
     approach_distance: float = 0.08
@@ -95,6 +115,8 @@ class GraspConfig:
     lip_band: float = 0.008
     finger_brake_torque: float = 10.0
     contact_every: int = 5
+    transportation_tilt_limit_deg: float = 15.0
+    delivery_tilt_limit_deg: float = 20.0
 
     def __post_init__(self) -> None:
         for name, val in asdict(self).items():
@@ -107,6 +129,13 @@ class GraspConfig:
         for name in ("approach_time", "lift_time", "close_time_max"):
             if getattr(self, name) <= 0:
                 raise ValueError(f"GraspConfig.{name} must be > 0")
+        for name in ("transportation_tilt_limit_deg", "delivery_tilt_limit_deg"):
+            if getattr(self, name) > 180:
+                raise ValueError(f"GraspConfig.{name} must be in [0, 180] deg")
+
+    def tilt_limit_deg(self, task: str) -> float:
+        """The task's tilt limit (deg)."""
+        return float(getattr(self, f"{check_task(task)}_tilt_limit_deg"))
 
 
 DEFAULT_GRASP_CONFIG = GraspConfig()
@@ -132,6 +161,18 @@ class GraspOutcome:
     task: str
     sim_time: float
     info: dict[str, Any] = field(default_factory=dict)
+    #: Tilt of the mug's axis from vertical, largest during the hold (deg), and within the limit.
+    max_tilt_deg: float = 0.0
+    upright_ok: bool = True
+    #: Held-state grasp quality (module docstring); 0 / False when nothing is held.
+    force_closure: bool = False
+    epsilon: float = 0.0
+    n_contacts: int = 0
+    #: Sliding friction of the hand-mug contacts and mug mass (kg) during the trial.
+    friction: float = 1.0
+    mass: float = 0.0
+    #: MuJoCo warnings or error that make the trial untrustworthy ('' when none).
+    simulation_unstable: str = ""
 
     @property
     def disturbance_fraction(self) -> float:
@@ -190,6 +231,44 @@ class _ContactMonitor:
                     self.lip = True
 
 
+#: MuJoCo warnings after which a trial's physics cannot be trusted: all of ``mjtWarning``
+#: (singular inertia, contact or constraint buffer full so contacts were dropped, bad qpos / qvel
+#: / qacc, i.e. the state diverged and MuJoCo reset it, and bad (non-finite) controls).
+UNTRUSTED_WARNINGS = tuple(
+    w for name, w in mujoco.mjtWarning.__members__.items() if name != "mjNWARNING"
+)
+
+
+def simulation_warnings(data: mujoco.MjData) -> str:
+    """The :data:`UNTRUSTED_WARNINGS` raised since ``data`` was last reset, e.g.
+    ``"mjWARN_BADQACC x3"`` ('' if none)."""
+    hits = [
+        f"{w.name} x{int(data.warning[int(w)].number)}"
+        for w in UNTRUSTED_WARNINGS
+        if data.warning[int(w)].number > 0
+    ]
+    return ", ".join(hits)
+
+
+def _tilt_deg(scene: GraspScene) -> float:
+    """Angle (deg) between the mug's axis and the vertical."""
+    _, r = scene.object_pose()
+    return float(np.degrees(np.arccos(np.clip(r[2, 2], -1.0, 1.0))))
+
+
+def _step(m: mujoco.MjModel, d: mujoco.MjData, fatal: list[str], fn: Any = mujoco.mj_step) -> bool:
+    """One physics step (or ``fn``, e.g. ``mj_forward``); a MuJoCo error is recorded in ``fatal``
+    and no further steps run."""
+    if fatal:
+        return False
+    try:
+        fn(m, d)
+    except mujoco.FatalError as exc:
+        fatal.append(f"MuJoCo error: {str(exc).strip().splitlines()[0]}")
+        return False
+    return True
+
+
 def _relative_pose(scene: GraspScene) -> tuple[np.ndarray, np.ndarray]:
     p, r = scene.object_pose()
     pp, pr = scene.palm_pose()
@@ -220,9 +299,10 @@ def execute_grasp(
     m, d = scene.model, scene.data
     dt = m.opt.timestep
     mujoco.mj_resetData(m, d)
+    fatal: list[str] = []
     scene.place_object(float(yaw))
     rot = quat_to_mat(g["hand_quaternion"])
-    mujoco.mj_forward(m, d)
+    _step(m, d, fatal, mujoco.mj_forward)
     centre0 = scene.object_centre()
     target = centre0 + g["hand_position"]
     pre = target - config.approach_distance * rot[:, 2]
@@ -231,7 +311,7 @@ def execute_grasp(
     vel = np.asarray(g["finger_velocity"], dtype=float)
     scene.set_hand_joints(spread, tuple(prox0))
     scene.set_palm_pose(pre, rot, teleport=True)
-    mujoco.mj_forward(m, d)
+    _step(m, d, fatal, mujoco.mj_forward)
     prox_dofs = [scene.hand_dof_adr[f"f{k}_prox"] for k in (1, 2, 3)]
     m.dof_frictionloss[prox_dofs] = 0.0
     mon = _ContactMonitor(scene, config.lip_band)
@@ -241,7 +321,8 @@ def execute_grasp(
     def advance(n: int) -> None:
         nonlocal t, step
         for _ in range(n):
-            mujoco.mj_step(m, d)
+            if not _step(m, d, fatal):
+                return
             t += dt
             step += 1
             if step % config.contact_every == 0:
@@ -279,14 +360,26 @@ def execute_grasp(
     # hold
     z0 = centre0[2]
     min_h = np.inf
+    max_tilt = _tilt_deg(scene)
     n_hold = max(1, round(config.hold_time / dt))
     for _ in range(n_hold):
         advance(1)
         if step % config.contact_every == 0:
             min_h = min(min_h, scene.object_centre()[2] - z0)
+            max_tilt = max(max_tilt, _tilt_deg(scene))
+    # the held state: poses, contacts and forces of the current positions (after mj_step they
+    # are those of the positions one step earlier)
+    _step(m, d, fatal, mujoco.mj_forward)
     height = float(scene.object_centre()[2] - z0)
     min_h = float(min(min_h, height))
+    max_tilt = max(max_tilt, _tilt_deg(scene))
     lifted = bool(min_h > config.lift_threshold)
+    upright_ok = bool(max_tilt <= config.tilt_limit_deg(task))
+    # grasp quality of the held state, with the friction in force on each contact
+    c_pos, c_nrm, c_mu = scene.hand_object_contacts()
+    quality = ferrari_canny(
+        c_pos, c_nrm, c_mu, scene.object_com(), torque_length=max(scene.object_radius, 1e-3)
+    )
     if frames is not None:
         frames.append(scene.render(*frame_size))
     # disturbances, each from the held state
@@ -308,7 +401,8 @@ def execute_grasp(
             d.mocap_pos[:], d.mocap_quat[:] = mocap
             d.xfrc_applied[b, :3] = force * u
             for _ in range(n_dist):
-                mujoco.mj_step(m, d)
+                if not _step(m, d, fatal):
+                    break
             d.xfrc_applied[b, :] = 0.0
             p_now, r_now = _relative_pose(scene)
             rot_err = np.degrees(
@@ -320,7 +414,7 @@ def execute_grasp(
                 and rot_err < config.disturbance_max_rotation_deg
             )
         mujoco.mj_setState(m, d, saved, spec)
-        mujoco.mj_forward(m, d)
+        _step(m, d, fatal, mujoco.mj_forward)
     m.dof_frictionloss[prox_dofs] = 0.0
     # task constraint
     z_palm = rot[:, 2]
@@ -338,7 +432,8 @@ def execute_grasp(
     else:
         task_ok = approach_ok and not mon.handle and not mon.lip and thumb_ok
     disturbed_ok = bool(config.disturbance_scale <= 0 or resisted.all())
-    success = bool(lifted and task_ok and disturbed_ok)
+    unstable = ", ".join([w for w in (simulation_warnings(d),) if w] + fatal)
+    success = bool(lifted and task_ok and disturbed_ok and upright_ok and not unstable)
     return GraspOutcome(
         lifted=lifted,
         lift_height=height,
@@ -356,6 +451,14 @@ def execute_grasp(
         task=task,
         sim_time=t,
         info={"first_touch": mon.first_touch, "disturbance_motion": motion},
+        max_tilt_deg=float(max_tilt),
+        upright_ok=upright_ok,
+        force_closure=bool(quality.force_closure),
+        epsilon=float(quality.epsilon),
+        n_contacts=int(quality.n_contacts),
+        friction=float(scene.contact_friction),
+        mass=float(scene.mass),
+        simulation_unstable=unstable,
     )
 
 

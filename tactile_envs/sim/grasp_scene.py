@@ -173,7 +173,10 @@ class GraspScene(RendererOwner):
 
     Attributes:
         model, data: MuJoCo model and state; ``obj`` the object (a MugObject for the grasp tasks).
-        mass: object mass (kg); ``rest_position`` the world position of the object's resting-frame
+        mass: object mass (kg; :meth:`set_object_mass` changes it, ``nominal_mass`` is the
+            built one); ``object_radius``: largest distance (m) from the object's centre of mass
+            to its surface (the torque length of the grasp quality); ``rest_position`` the world
+            position of the object's resting-frame
             origin on the table; ``part_of_geom`` maps a collision geom id to its part name
             (``"wall"``, ``"bottom"``, ``"handle"`` or ``"hull"``).
     """
@@ -195,9 +198,85 @@ class GraspScene(RendererOwner):
     hand_qpos_adr: dict[str, int]
     hand_dof_adr: dict[str, int]
     hand_geom_finger: dict[int, str] = field(default_factory=dict)
+    object_radius: float = 0.0
     _strain_adr: np.ndarray = field(default_factory=lambda: np.zeros(3, dtype=int))
     _pad_adr: dict[str, np.ndarray] = field(default_factory=dict)
     _renderer: mujoco.Renderer | None = field(default=None, repr=False)
+
+    def __post_init__(self) -> None:
+        b = self.object_body_id
+        self.nominal_mass = float(self.mass)
+        self._nominal_inertia = self.model.body_inertia[b].copy()
+        # the friction-carrying geoms of the hand-object contacts: MuJoCo mixes a contact's
+        # friction as the larger of its two geoms', so both sides get the same value
+        self._friction_geoms = np.array(sorted(self.part_of_geom) + sorted(self.hand_geom_finger))
+        self.contact_friction = float(self.model.geom_friction[self._friction_geoms, 0].max())
+
+    # ---------------------------------------------------------------- physical parameters
+    def set_contact_friction(self, mu: float) -> None:
+        """Sliding friction ``mu`` of the hand-object contacts, on the compiled model.
+
+        Sets the sliding coefficient of every hand geom and object collision geom (torsional and
+        rolling coefficients unchanged); contacts with the table mix in the table's 0.9 (the larger
+        of the two is used), so the mug never slides more easily on the table than 0.9 allows.
+        """
+        mu = float(mu)
+        if not (math.isfinite(mu) and 0.0 < mu <= 5.0):
+            raise ValueError(f"contact friction must be in (0, 5], got {mu!r}")
+        self.model.geom_friction[self._friction_geoms, 0] = mu
+        self.contact_friction = mu
+
+    def set_object_mass(self, mass: float) -> None:
+        """Give the object ``mass`` (kg), the inertia scaled alike (same shape, uniform density).
+
+        Changes the compiled model in place (``body_mass``, ``body_inertia``, then
+        ``mj_setConst`` for the derived quantities) and :attr:`mass`; the centre of mass and the
+        principal axes stay. The data is left in an arbitrary state: reset it afterwards.
+        """
+        mass = float(mass)
+        if not (math.isfinite(mass) and mass > 0):
+            raise ValueError(f"object mass must be a positive number of kg, got {mass!r}")
+        b = self.object_body_id
+        self.model.body_mass[b] = mass
+        self.model.body_inertia[b] = self._nominal_inertia * (mass / self.nominal_mass)
+        mujoco.mj_setConst(self.model, self.data)
+        self.mass = mass
+
+    # ---------------------------------------------------------------- contacts
+    def hand_object_contacts(
+        self, data: mujoco.MjData | None = None
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The hand-object contacts pressing now: world positions (N, 3), inward normals (N, 3)
+        (the direction the hand pushes the object) and their sliding friction (N,).
+
+        Only contacts carrying a normal force (> 1e-6 N) count.
+        """
+        d = self.data if data is None else data
+        pos, nrm, mu = [], [], []
+        f6 = np.zeros(6)
+        for k in range(d.ncon):
+            c = d.contact[k]
+            a, b = int(c.geom1), int(c.geom2)
+            if a in self.hand_geom_finger and b in self.part_of_geom:
+                sign = 1.0  # the frame's normal points from geom1 (the hand) to geom2
+            elif b in self.hand_geom_finger and a in self.part_of_geom:
+                sign = -1.0
+            else:
+                continue
+            mujoco.mj_contactForce(self.model, d, k, f6)
+            if f6[0] <= 1e-6:
+                continue
+            pos.append(c.pos.copy())
+            nrm.append(sign * c.frame[:3])
+            mu.append(float(c.friction[0]))
+        if not pos:
+            return np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0)
+        return np.array(pos), np.array(nrm), np.array(mu)
+
+    def object_com(self, data: mujoco.MjData | None = None) -> np.ndarray:
+        """World position of the object's centre of mass."""
+        d = self.data if data is None else data
+        return d.xipos[self.object_body_id].copy()
 
     # ---------------------------------------------------------------- object state
     def place_object(self, yaw: float, data: mujoco.MjData | None = None) -> None:
@@ -345,6 +424,7 @@ def build_grasp_scene(
     density: float = CERAMIC_DENSITY,
     n_wall: int = 24,
     timestep: float = 0.002,
+    memory: str = "64M",
 ) -> GraspScene:
     """Compose table + free object + mocap BarrettHand and compile (module docstring).
 
@@ -356,6 +436,9 @@ def build_grasp_scene(
         density: kg/m^3 for the mass and inertia from the mesh.
         n_wall: wall boxes of a mug (>= 8).
         timestep: physics step (s), in (0, 0.005].
+        memory: MuJoCo's arena for contacts, constraints and scratch (``<size memory>``, e.g.
+            ``"64M"``); too small a one makes MuJoCo drop contacts (a warning the grasp trial
+            reports as an untrustworthy simulation).
     """
     if isinstance(obj, str):
         from tactile_envs.objects import make_object
@@ -384,7 +467,11 @@ def build_grasp_scene(
     root.option.timestep = timestep
     root.option.cone = "elliptic"
     root.option.impratio = 10
-    root.size.memory = "64M"
+    if not (isinstance(memory, str) and memory[:-1].isdigit() and memory[-1] in "KMG"):
+        raise ValueError(
+            f"memory must be a size such as '64M' (digits then K, M or G), got {memory!r}"
+        )
+    root.size.memory = memory
     table_site = root.find("site", "table_mount")
     if table_site is not None and (adir / "table.xml").is_file():  # the table as its own asset
         table_site.attach(mjcf.from_path(str(adir / "table.xml")))
@@ -505,6 +592,9 @@ def build_grasp_scene(
         hand_qpos_adr=qadr,
         hand_dof_adr=dadr,
         hand_geom_finger=finger_of_geom,
+        object_radius=float(
+            np.max(np.linalg.norm(mesh.vertices - np.asarray(mesh.center_mass), axis=1))
+        ),
         _strain_adr=strain,
         _pad_adr=pads,
     )
