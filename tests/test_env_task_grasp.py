@@ -111,7 +111,12 @@ def test_reset_options_and_mug_pools():
     L, W, H = obs["object_dims"]
     assert 0.078 <= L <= 0.110 and 0.9 * L - 1e-3 <= W <= L + 1e-3 and 0.088 <= H <= 0.155
     obs, info = e.reset(seed=2, options={"mug": "Sushi", "task": "delivery", "yaw": 0.5})
-    assert info == {"mug": "mug_sushi", "task": "delivery", "yaw": 0.5}
+    assert {k: info[k] for k in ("mug", "task", "yaw")} == {
+        "mug": "mug_sushi",
+        "task": "delivery",
+        "yaw": 0.5,
+    }
+    assert set(info) == {"mug", "task", "yaw", "friction", "mass"}
     np.testing.assert_allclose(obs["handle_direction"], [np.cos(0.5), np.sin(0.5), 0.0], atol=1e-6)
     with pytest.raises(ValueError, match="unknown reset options"):
         e.reset(options={"colour": "red"})
@@ -285,3 +290,48 @@ def test_scene_and_object_caches_are_bounded(monkeypatch):
     e.close()
     with pytest.raises(ValueError, match="scene_cache_size must be an integer >= 1"):
         _env(scene_cache_size=0)
+
+
+def test_friction_and_mass_are_drawn_per_episode_and_reported():
+    a, b = _env(), _env()
+    seen = []
+    for seed in (0, 1, 2):
+        _, ia = a.reset(seed=seed)
+        _, ib = b.reset(seed=seed)
+        assert (ia["friction"], ia["mass"]) == (ib["friction"], ib["mass"])  # from np_random
+        scene = a._scene(a._episode["mug"])
+        assert 0.5 <= ia["friction"] <= 1.0
+        assert 0.8 * scene.nominal_mass <= ia["mass"] <= 1.25 * scene.nominal_mass
+        # set on the compiled model: the hand and mug collision geoms, and the mug body
+        hand = sorted(scene.hand_geom_finger)
+        np.testing.assert_allclose(scene.model.geom_friction[hand, 0], ia["friction"])
+        assert scene.model.body_mass[scene.object_body_id] == pytest.approx(ia["mass"])
+        seen.append(ia["friction"])
+    assert len(set(seen)) == 3
+    _, _, _, _, info = a.step(0)
+    assert info["friction"] == ia["friction"] and info["mass"] == ia["mass"]
+    assert type(info["force_closure"]) is bool and type(info["upright_ok"]) is bool
+    assert type(info["epsilon"]) is float and type(info["max_tilt_deg"]) is float
+    assert info["epsilon"] >= 0.0 and (info["epsilon"] > 0) == info["force_closure"]
+    # a fixed value is a range with equal ends
+    e = _env(friction_range=(0.7, 0.7), mass_range=(1.0, 1.0))
+    _, info = e.reset(seed=4)
+    scene = e._scene(e._episode["mug"])
+    assert info["friction"] == 0.7 and info["mass"] == scene.nominal_mass
+    for env in (a, b, e):
+        env.close()
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "exc", "match"),
+    [
+        ({"friction_range": (1.0, 0.5)}, ValueError, r"friction_range must be a \(low, high\)"),
+        ({"friction_range": (0.0, 0.5)}, ValueError, "0 < low <= high <= 5"),
+        ({"friction_range": 0.5}, TypeError, "friction_range must be a"),
+        ({"mass_range": (0.5, float("nan"))}, ValueError, "mass_range must be finite"),
+        ({"mass_range": (0.5, 20.0)}, ValueError, "0 < low <= high <= 10"),
+    ],
+)
+def test_bad_friction_and_mass_ranges_are_refused(kwargs, exc, match):
+    with pytest.raises(exc, match=match):
+        TaskGraspEnv(**kwargs)

@@ -24,15 +24,22 @@ from tactile_envs.grasp_records import (
 )
 from tactile_envs.io import GRASP_CODEBOOK_KIND, GRASP_CODEBOOK_VERSION, load_versioned_npz
 from tactile_envs.objects import NOVEL_MUGS, TRAINING_MUGS, make_mug, make_object, mug_name
-from tactile_envs.sim.grasp import DEFAULT_GRASP_CONFIG, GraspConfig, execute_grasp
+from tactile_envs.sim.grasp import (
+    DEFAULT_GRASP_CONFIG,
+    GraspConfig,
+    execute_grasp,
+    simulation_warnings,
+)
 from tactile_envs.sim.grasp_scene import GraspScene, build_grasp_scene
-from tactile_envs.validation import positive_int
+from tactile_envs.validation import positive_int, value_range
 
 from .arguments import can_render
 
 __all__ = [
     "CODEBOOK_KIND",
     "DEFAULT_CODEBOOK_PATH",
+    "DEFAULT_FRICTION_RANGE",
+    "DEFAULT_MASS_RANGE",
     "MAX_DISTURBANCE_SCALE",
     "PROCEDURAL_DIM_RANGES",
     "TaskGraspEnv",
@@ -46,6 +53,13 @@ CODEBOOK_KIND = GRASP_CODEBOOK_KIND
 _CODEBOOK_VERSION = GRASP_CODEBOOK_VERSION
 #: Largest ``disturbance_scale`` (disturbance force / mug weight) accepted.
 MAX_DISTURBANCE_SCALE = 100.0
+
+#: Sliding friction of the hand-mug contacts, drawn per episode: glazed ceramic against the
+#: BarrettHand's rubber pads, dry to slightly greasy (about 0.5-1.0).
+DEFAULT_FRICTION_RANGE = (0.5, 1.0)
+#: Mug mass as a multiple of the nominal one (the mesh volume at 2000 kg/m^3), drawn per episode:
+#: stoneware and porcelain are 1.8-2.5 g/cm^3 and glaze and wall thickness vary, so 0.8-1.25.
+DEFAULT_MASS_RANGE = (0.8, 1.25)
 
 #: Ranges (m) of a procedural mug's length, width / length and height.
 PROCEDURAL_DIM_RANGES = {"length": (0.078, 0.110), "aspect": (0.9, 1.0), "height": (0.088, 0.155)}
@@ -119,21 +133,10 @@ def _check_codebook_records(records: Any, where: str) -> np.ndarray:
     return r
 
 
-_UNSTABLE_WARNINGS = (
-    mujoco.mjtWarning.mjWARN_BADQACC,
-    mujoco.mjtWarning.mjWARN_BADQVEL,
-    mujoco.mjtWarning.mjWARN_BADQPOS,
-)
-
-
-def _instability(scene: GraspScene) -> str:
-    """MuJoCo's instability warnings since the scene's data was last reset ('' if none)."""
-    hits = [
-        f"{w.name} x{int(scene.data.warning[int(w)].number)}"
-        for w in _UNSTABLE_WARNINGS
-        if scene.data.warning[int(w)].number > 0
-    ]
-    return ", ".join(hits)
+def _set_physics(scene: GraspScene, friction: float, mass_scale: float) -> None:
+    """The episode's hand-mug friction and mug mass (``mass_scale`` x the nominal mass)."""
+    scene.set_contact_friction(friction)
+    scene.set_object_mass(scene.nominal_mass * mass_scale)
 
 
 def _rest_state(scene: GraspScene, yaw: float) -> None:
@@ -224,9 +227,11 @@ class TaskGraspEnv(gym.Env):
     ## Rewards
     ``reward = reward_lift + reward_task + reward_disturbance``: ``reward_lift = 0.5`` if the mug
     was lifted more than 4 cm and held for 2 s (robosuite's lift test); ``reward_task = 0.25`` if
-    lifted and the task constraint was kept; ``reward_disturbance = 0.25 x`` the share of the six
-    disturbance forces (``disturbance_scale`` x the mug's weight along +-x, +-y, +-z, DexGraspBench)
-    the held grasp resisted. ``info["is_success"]``: lifted, task kept and all six resisted (1.0
+    lifted, the task constraint was kept and the mug stayed upright (its tilt within the task's
+    limit during the hold: 15 deg transportation, 20 deg delivery, ``GraspConfig``);
+    ``reward_disturbance = 0.25 x`` the share of the six disturbance forces
+    (``disturbance_scale`` x the mug's weight along +-x, +-y, +-z, DexGraspBench) the held grasp
+    resisted. ``info["is_success"]``: lifted, task kept, upright and all six resisted (1.0
     reward). The parts are in ``info`` as ``reward_*``.
 
     ## Starting State
@@ -251,10 +256,27 @@ class TaskGraspEnv(gym.Env):
     | render_mode | None | "rgb_array" |
     | render_size | (480, 360) | width, height of rendered frames |
     | scene_cache_size | 8 | mugs (MuJoCo scene + object) kept per env, least recently used go |
+    | friction_range | (0.5, 1.0) | sliding friction of the hand-mug contacts, drawn per reset |
+    | mass_range | (0.8, 1.25) | mug mass / nominal (2000 kg/m^3 ceramic), drawn per reset |
+
+    Friction and mass are drawn uniformly from ``self.np_random`` at every reset (after the mug,
+    task and yaw) and set on the compiled model (no recompilation); a fixed value is a range with
+    equal ends, e.g. ``friction_range=(1.0, 1.0)``. They are in the reset and step ``info``
+    (``friction``, ``mass`` in kg).
+
+    ## Info (step)
+    Besides the reward parts: ``is_success``, ``lifted``, ``lift_height``, ``task_ok``,
+    ``approach_ok``, ``handle_contact``, ``lip_contact``, ``thumb_ok``, ``disturbance_resisted``,
+    ``contact_fingers``, ``executed_record``; ``max_tilt_deg`` (largest tilt of the mug's axis from
+    vertical during the hold) and ``upright_ok`` (within the task's limit, part of success);
+    ``force_closure`` and ``epsilon`` (Ferrari-Canny L1 quality of the held grasp's contacts,
+    :mod:`tactile_envs.sim.grasp_quality`); ``simulation_unstable`` ('' or the MuJoCo warnings /
+    error that make the trial a failure).
 
     ## Version History
     * v0: initial version (free-floating wrist, primitive mug collision, codebook from 576 scripted
-      demonstrations).
+      demonstrations); then per-episode friction and mass, the upright test and the analytic grasp
+      quality.
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 4}
@@ -270,6 +292,8 @@ class TaskGraspEnv(gym.Env):
         render_mode: str | None = None,
         render_size: tuple[int, int] = (480, 360),
         scene_cache_size: int = 8,
+        friction_range: tuple[float, float] = DEFAULT_FRICTION_RANGE,
+        mass_range: tuple[float, float] = DEFAULT_MASS_RANGE,
     ) -> None:
         self._kwargs = {
             "mugs": mugs,
@@ -281,7 +305,11 @@ class TaskGraspEnv(gym.Env):
             "render_mode": render_mode,
             "render_size": render_size,
             "scene_cache_size": scene_cache_size,
+            "friction_range": friction_range,
+            "mass_range": mass_range,
         }
+        self.friction_range = value_range(friction_range, "friction_range", 0.0, 5.0)
+        self.mass_range = value_range(mass_range, "mass_range", 0.0, 10.0)
         self.scene_cache_size = positive_int(scene_cache_size, "scene_cache_size")
         self.mug_pool = _resolve_mugs(mugs)
         if isinstance(tasks, str):
@@ -424,9 +452,21 @@ class TaskGraspEnv(gym.Env):
         yaw = float(options.get("yaw", drawn_yaw))
         if not math.isfinite(yaw):
             raise ValueError(f"options['yaw'] must be finite, got {yaw!r}")
-        _rest_state(self._scene(mug), yaw)
+        friction = float(self.np_random.uniform(*self.friction_range))
+        mass_scale = float(self.np_random.uniform(*self.mass_range))
+        scene = self._scene(mug)
+        _set_physics(scene, friction, mass_scale)
+        _rest_state(scene, yaw)
         obj = self._mug_object(mug)
-        self._episode = {"mug": mug, "task": task, "yaw": yaw, "done": False, "obj": obj}
+        self._episode = {
+            "mug": mug,
+            "task": task,
+            "yaw": yaw,
+            "done": False,
+            "obj": obj,
+            "friction": friction,
+            "mass_scale": mass_scale,
+        }
         return self._obs(), self._reset_info()
 
     def _obs(self) -> dict[str, np.ndarray]:
@@ -447,7 +487,14 @@ class TaskGraspEnv(gym.Env):
         ep = self._episode
         assert ep is not None
         name = ep["mug"] if isinstance(ep["mug"], str) else "procedural"
-        return {"mug": name, "task": ep["task"], "yaw": ep["yaw"]}
+        scene = self._scene(ep["mug"])
+        return {
+            "mug": name,
+            "task": ep["task"],
+            "yaw": ep["yaw"],
+            "friction": float(scene.contact_friction),
+            "mass": float(scene.mass),
+        }
 
     def _action_grasp(self, action: Any) -> np.ndarray:
         if self.action_type == "codebook":
@@ -492,7 +539,7 @@ class TaskGraspEnv(gym.Env):
         scene = self._scene(ep["mug"])
         out = execute_grasp(scene, grasp, ep["task"], yaw=ep["yaw"], config=self.grasp_config)
         ep["done"] = True
-        unstable = _instability(scene)
+        unstable = out.simulation_unstable or simulation_warnings(scene.data)
         reward, parts = self._get_rew(out)
         if unstable:
             # The physics blew up: the outcome means nothing, so it is a failure, and says so.
@@ -516,6 +563,10 @@ class TaskGraspEnv(gym.Env):
                 "thumb_ok": bool(out.thumb_ok),
                 "disturbance_resisted": out.disturbance_resisted.copy(),
                 "contact_fingers": out.contact_fingers,
+                "max_tilt_deg": float(out.max_tilt_deg),
+                "upright_ok": bool(out.upright_ok),
+                "force_closure": bool(out.force_closure),
+                "epsilon": float(out.epsilon),
                 "executed_record": grasp_record(
                     ep["task"], ep["obj"].dims, grasp, out.strain_gauge
                 ),
@@ -525,7 +576,7 @@ class TaskGraspEnv(gym.Env):
 
     def _get_rew(self, out: Any) -> tuple[float, dict[str, float]]:
         lift = 0.5 * float(out.lifted)
-        task = 0.25 * float(out.lifted and out.task_ok)
+        task = 0.25 * float(out.lifted and out.task_ok and out.upright_ok)
         dist = (
             0.25 * out.disturbance_fraction
             if self.grasp_config.disturbance_scale > 0
@@ -554,4 +605,6 @@ class TaskGraspEnv(gym.Env):
         self.__dict__.update(state)
         ep = self._episode
         if ep is not None:  # rebuild the scene in its state after reset
-            _rest_state(self._scene(ep["mug"]), ep["yaw"])
+            scene = self._scene(ep["mug"])
+            _set_physics(scene, ep["friction"], ep["mass_scale"])
+            _rest_state(scene, ep["yaw"])
