@@ -335,3 +335,18 @@ def test_friction_and_mass_are_drawn_per_episode_and_reported():
 def test_bad_friction_and_mass_ranges_are_refused(kwargs, exc, match):
     with pytest.raises(exc, match=match):
         TaskGraspEnv(**kwargs)
+
+
+def test_wam_arm_option_reports_reachability():
+    e = _env(arm="wam", tasks=("transportation",))
+    _, info = e.reset(seed=0)
+    assert e._scene(e._episode["mug"]).arm == "wam"
+    _, reward, _, _, info = e.step(0)
+    assert type(info["reachable"]) is bool and type(info["ik_error"]) is float
+    if info["reachable"]:
+        assert info["ik_error"] < 2e-3 and info["joint_limit_margin"] > 0.0
+    else:
+        assert reward == 0.0 and not info["is_success"]
+    e.close()
+    with pytest.raises(ValueError, match="arm must be one of"):
+        _env(arm="ur5")

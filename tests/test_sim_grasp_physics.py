@@ -139,3 +139,42 @@ def test_untrustworthy_simulations_fail_and_say_why(demo):
     scene.close()
     with pytest.raises(ValueError, match="memory must be a size such as '64M'"):
         build_grasp_scene(mug, memory="lots")
+
+
+@pytest.fixture(scope="module")
+def wam_scene(demo):
+    scene = build_grasp_scene(demo[0], arm="wam")
+    yield scene
+    scene.close()
+
+
+def test_the_wam_executes_a_reachable_grasp_along_its_ik_path(demo, wam_scene):
+    _, floating, grasps = demo
+    rec, yaw = grasps["transportation"]
+    out = execute_grasp(wam_scene, rec, "transportation", yaw=yaw, config=FAST)
+    info = out.info
+    assert info["reachable"] and info["reach_message"] == ""
+    assert info["ik_error"] < 2e-3 and 0.0 < info["joint_limit_margin"] < 3.0
+    assert out.success and out.lifted and out.force_closure
+    # the arm really carries the hand: its joints moved from the pre-grasp posture to the lift
+    q_lift = wam_scene.arm_q
+    res = wam_scene.solve_palm_ik(*wam_scene.palm_pose(), q0=q_lift)
+    assert res.success and np.max(np.abs(res.q - q_lift)) < 0.05
+    # the floating wrist has no arm: no joints, infinite joint-limit margin
+    out_f = execute_grasp(floating, rec, "transportation", yaw=yaw, config=FAST)
+    assert out_f.info["reachable"] and np.isinf(out_f.info["joint_limit_margin"])
+    with pytest.raises(ValueError, match="has no arm"):
+        floating.arm_q  # noqa: B018
+
+
+def test_an_unreachable_grasp_fails_and_says_why(demo, wam_scene):
+    _, _, grasps = demo
+    rec, yaw = grasps["transportation"]
+    far = np.array(rec, dtype=float)
+    far[15:18] = [0.3, 0.3, 0.3]  # 52 cm beside and above the mug: beyond the arm
+    out = execute_grasp(wam_scene, far, "transportation", yaw=yaw, config=FAST)
+    assert not out.info["reachable"] and not out.success and out.sim_time == 0.0
+    assert "out of the WAM's reach" in out.info["reach_message"]
+    assert out.info["ik_error"] > 2e-3 or "table" in out.info["reach_message"]
+    with pytest.raises(ValueError, match=r"arm must be one of \('wam', 'floating'\)"):
+        build_grasp_scene(demo[0], arm="ur5")

@@ -30,7 +30,8 @@ from tactile_envs.sim.grasp import (
     execute_grasp,
     simulation_warnings,
 )
-from tactile_envs.sim.grasp_scene import GraspScene, build_grasp_scene
+from tactile_envs.sim.grasp_scene import ARMS, GraspScene, build_grasp_scene
+from tactile_envs.sim.scene import HOME_ARM_Q
 from tactile_envs.validation import positive_int, value_range
 
 from .arguments import can_render
@@ -140,15 +141,19 @@ def _set_physics(scene: GraspScene, friction: float, mass_scale: float) -> None:
 
 
 def _rest_state(scene: GraspScene, yaw: float) -> None:
-    """Mug at rest at ``yaw``; the open hand parked 30 cm above and 25 cm behind it."""
+    """Mug at rest at ``yaw``; the open hand parked 30 cm above and 25 cm behind it (the WAM in
+    its home posture)."""
     mujoco.mj_resetData(scene.model, scene.data)
     scene.place_object(yaw)
     mujoco.mj_forward(scene.model, scene.data)
-    scene.set_palm_pose(
-        scene.object_centre() + np.array([-0.25, 0.0, 0.30]),
-        np.diag([1.0, -1.0, -1.0]),
-        teleport=True,
-    )
+    if scene.arm == "wam":
+        scene.set_arm_joints(HOME_ARM_Q, teleport=True)
+    else:
+        scene.set_palm_pose(
+            scene.object_centre() + np.array([-0.25, 0.0, 0.30]),
+            np.diag([1.0, -1.0, -1.0]),
+            teleport=True,
+        )
     scene.set_hand_joints(0.0, (0.0, 0.0, 0.0))
     mujoco.mj_forward(scene.model, scene.data)
 
@@ -258,6 +263,13 @@ class TaskGraspEnv(gym.Env):
     | scene_cache_size | 8 | mugs (MuJoCo scene + object) kept per env, least recently used go |
     | friction_range | (0.5, 1.0) | sliding friction of the hand-mug contacts, drawn per reset |
     | mass_range | (0.8, 1.25) | mug mass / nominal (2000 kg/m^3 ceramic), drawn per reset |
+    | arm | "floating" | "floating" (mocap-welded wrist) or "wam" (the hand on the 7-DOF WAM) |
+
+    With ``arm="wam"`` the grasp is executed by the WAM arm (IK along the palm path, servoed
+    joints, :mod:`tactile_envs.sim.grasp_scene`); a grasp the arm cannot reach (or only through
+    the table) fails with ``info["reachable"] = False``. It is not the default yet: many of the
+    side (delivery) grasps of the shipped codebook, demonstrated with the floating wrist, are out of
+    the arm's reach at the mug's table position.
 
     Friction and mass are drawn uniformly from ``self.np_random`` at every reset (after the mug,
     task and yaw) and set on the compiled model (no recompilation); a fixed value is a range with
@@ -271,7 +283,9 @@ class TaskGraspEnv(gym.Env):
     vertical during the hold) and ``upright_ok`` (within the task's limit, part of success);
     ``force_closure`` and ``epsilon`` (Ferrari-Canny L1 quality of the held grasp's contacts,
     :mod:`tactile_envs.sim.grasp_quality`); ``simulation_unstable`` ('' or the MuJoCo warnings /
-    error that make the trial a failure).
+    error that make the trial a failure); ``reachable``, ``ik_error`` (largest palm position
+    error of the IK along the path, m) and ``joint_limit_margin`` (smallest distance of the WAM's
+    joints to their limits along the path, rad; infinite with the floating wrist).
 
     ## Version History
     * v0: initial version (free-floating wrist, primitive mug collision, codebook from 576 scripted
@@ -294,6 +308,7 @@ class TaskGraspEnv(gym.Env):
         scene_cache_size: int = 8,
         friction_range: tuple[float, float] = DEFAULT_FRICTION_RANGE,
         mass_range: tuple[float, float] = DEFAULT_MASS_RANGE,
+        arm: str = "floating",
     ) -> None:
         self._kwargs = {
             "mugs": mugs,
@@ -307,7 +322,11 @@ class TaskGraspEnv(gym.Env):
             "scene_cache_size": scene_cache_size,
             "friction_range": friction_range,
             "mass_range": mass_range,
+            "arm": arm,
         }
+        if arm not in ARMS:
+            raise ValueError(f"arm must be one of {ARMS}, got {arm!r}")
+        self.arm = arm
         self.friction_range = value_range(friction_range, "friction_range", 0.0, 5.0)
         self.mass_range = value_range(mass_range, "mass_range", 0.0, 10.0)
         self.scene_cache_size = positive_int(scene_cache_size, "scene_cache_size")
@@ -406,7 +425,7 @@ class TaskGraspEnv(gym.Env):
         if key in self._scenes:
             self._scenes.move_to_end(key)
             return self._scenes[key]
-        scene = build_grasp_scene(self._mug_object(key))
+        scene = build_grasp_scene(self._mug_object(key), arm=self.arm)
         self._scenes[key] = scene
         while len(self._scenes) > self.scene_cache_size:
             _, old = self._scenes.popitem(last=False)
@@ -567,6 +586,9 @@ class TaskGraspEnv(gym.Env):
                 "upright_ok": bool(out.upright_ok),
                 "force_closure": bool(out.force_closure),
                 "epsilon": float(out.epsilon),
+                "reachable": bool(out.info["reachable"]),
+                "ik_error": float(out.info["ik_error"]),
+                "joint_limit_margin": float(out.info["joint_limit_margin"]),
                 "executed_record": grasp_record(
                     ep["task"], ep["obj"].dims, grasp, out.strain_gauge
                 ),

@@ -269,6 +269,118 @@ def _step(m: mujoco.MjModel, d: mujoco.MjData, fatal: list[str], fn: Any = mujoc
     return True
 
 
+class _PalmPath:
+    """The palm's path: pre-grasp -> grasp (approach), grasp -> lifted (lift), each at ``s`` in
+    [0, 1]. Floating wrist: the mocap target on the straight line. WAM: joint targets
+    interpolated in joint space between IK solutions at a few waypoints of the line (warm started
+    along it); :attr:`reachable` and the IK residuals say whether the arm can follow."""
+
+    def __init__(
+        self,
+        scene: GraspScene,
+        pre: np.ndarray,
+        target: np.ndarray,
+        up: np.ndarray,
+        rot: np.ndarray,
+    ) -> None:
+        self.scene, self.pre, self.target, self.up, self.rot = scene, pre, target, up, rot
+        self.reachable, self.ik_error, self.ik_frame_error_deg = True, 0.0, 0.0
+        self.joint_limit_margin, self.message = math.inf, ""
+        if scene.arm != "wam":
+            return
+        from tactile_envs.sim.scene import HOME_ARM_Q
+
+        knots = [(pre, 0.0), (pre + 0.5 * (target - pre), 0.5), (target, 1.0)]
+        knots += [(target + 0.5 * up, 1.5), (target + up, 2.0)]
+        q = HOME_ARM_Q
+        self.s, self.q = [], []
+        errs, frames, margins = [], [], []
+        for pos, s in knots:
+            res = scene.solve_palm_ik(pos, rot, q)
+            q = res.q
+            self.s.append(s)
+            self.q.append(q)
+            errs.append(res.position_error)
+            frames.append(math.degrees(res.orientation_error))
+            margins.append(scene.joint_limit_margin(q))
+            if not res.success:
+                self.reachable = False
+                stage = "pre-grasp" if s == 0 else "approach" if s <= 1 else "lift"
+                self.message = f"{stage} pose out of the WAM's reach: {res.message}"
+                break
+        self.ik_error, self.ik_frame_error_deg = float(max(errs)), float(max(frames))
+        self.joint_limit_margin = float(min(margins))
+        self.s, self.q = np.array(self.s), np.array(self.q)
+
+    def _joints(self, s: float) -> np.ndarray:
+        return np.array([np.interp(s, self.s, self.q[:, j]) for j in range(7)])
+
+    def start(self) -> None:
+        """The hand at the pre-grasp pose, at rest."""
+        if self.scene.arm == "wam":
+            self.scene.set_arm_joints(self.q[0], teleport=True)
+        else:
+            self.scene.set_palm_pose(self.pre, self.rot, teleport=True)
+
+    def approach(self, s: float) -> None:
+        if self.scene.arm == "wam":
+            self.scene.set_arm_joints(self._joints(s))
+        else:
+            self.scene.set_palm_pose(self.pre + s * (self.target - self.pre), self.rot)
+
+    def lift(self, s: float) -> None:
+        if self.scene.arm == "wam":
+            self.scene.set_arm_joints(self._joints(1.0 + s))
+        else:
+            self.scene.set_palm_pose(self.target + s * self.up, self.rot)
+
+
+def _approach_rules(
+    scene: GraspScene, rot: np.ndarray, task: str, config: GraspConfig
+) -> tuple[bool, bool]:
+    """The task's approach direction rule and (transportation) the thumb opposite the handle."""
+    z_palm = rot[:, 2]
+    if task == "delivery":
+        approach_ok = bool(abs(z_palm[2]) < math.sin(math.radians(config.side_tolerance_deg)))
+    else:
+        approach_ok = bool(z_palm[2] < -math.cos(math.radians(config.top_tolerance_deg)))
+    h = _handle_dir_world(scene) if hasattr(scene.obj, "handle_direction") else None
+    thumb_ok = True
+    if task == "transportation" and h is not None:
+        thumb = record_approach("transportation", rot)
+        thumb_ok = bool(thumb @ h < -math.cos(math.radians(config.thumb_tolerance_deg)))
+    return approach_ok, thumb_ok
+
+
+def _unreachable_outcome(
+    scene: GraspScene, rot: np.ndarray, task: str, config: GraspConfig, reach: dict[str, Any]
+) -> GraspOutcome:
+    """A failed, unexecuted trial: the arm cannot reach the grasp's palm path."""
+    approach_ok, thumb_ok = _approach_rules(scene, rot, task, config)
+    return GraspOutcome(
+        lifted=False,
+        lift_height=0.0,
+        min_hold_height=0.0,
+        disturbance_resisted=np.zeros(6, dtype=bool),
+        approach_ok=approach_ok,
+        handle_contact=False,
+        lip_contact=False,
+        thumb_ok=thumb_ok,
+        task_ok=False,
+        contact_fingers=(),
+        strain_gauge=np.zeros(3),
+        final_joints=scene.hand_joint_positions(),
+        success=False,
+        task=task,
+        sim_time=0.0,
+        info={"first_touch": None, "disturbance_motion": [], **reach},
+        max_tilt_deg=0.0,
+        upright_ok=False,
+        friction=float(scene.contact_friction),
+        mass=float(scene.mass),
+    )
+
+
 def _relative_pose(scene: GraspScene) -> tuple[np.ndarray, np.ndarray]:
     p, r = scene.object_pose()
     pp, pr = scene.palm_pose()
@@ -310,7 +422,18 @@ def execute_grasp(
     prox0 = np.asarray(g["joint_init"][1:4], dtype=float)
     vel = np.asarray(g["finger_velocity"], dtype=float)
     scene.set_hand_joints(spread, tuple(prox0))
-    scene.set_palm_pose(pre, rot, teleport=True)
+    up = np.array([0.0, 0.0, config.lift_height])
+    path = _PalmPath(scene, pre, target, up, rot)
+    reach = {
+        "reachable": path.reachable,
+        "ik_error": path.ik_error,
+        "ik_frame_error_deg": path.ik_frame_error_deg,
+        "joint_limit_margin": path.joint_limit_margin,
+        "reach_message": path.message,
+    }
+    if not path.reachable:
+        return _unreachable_outcome(scene, rot, task, config, reach)
+    path.start()
     _step(m, d, fatal, mujoco.mj_forward)
     prox_dofs = [scene.hand_dof_adr[f"f{k}_prox"] for k in (1, 2, 3)]
     m.dof_frictionloss[prox_dofs] = 0.0
@@ -331,8 +454,7 @@ def execute_grasp(
     # approach
     n_app = max(1, round(config.approach_time / dt))
     for i in range(n_app):
-        s = _smoothstep((i + 1) / n_app)
-        scene.set_palm_pose(pre + s * (target - pre), rot)
+        path.approach(_smoothstep((i + 1) / n_app))
         advance(1)
     # close: servo targets ramp at the finger velocities up to the joint limit
     act = [scene.hand_actuator_ids[f"f{k}"] for k in (1, 2, 3)]
@@ -353,9 +475,8 @@ def execute_grasp(
     m.dof_frictionloss[prox_dofs] = config.finger_brake_torque
     # lift
     n_lift = max(1, round(config.lift_time / dt))
-    up = np.array([0.0, 0.0, config.lift_height])
     for i in range(n_lift):
-        scene.set_palm_pose(target + _smoothstep((i + 1) / n_lift) * up, rot)
+        path.lift(_smoothstep((i + 1) / n_lift))
         advance(1)
     # hold
     z0 = centre0[2]
@@ -417,16 +538,7 @@ def execute_grasp(
         _step(m, d, fatal, mujoco.mj_forward)
     m.dof_frictionloss[prox_dofs] = 0.0
     # task constraint
-    z_palm = rot[:, 2]
-    if task == "delivery":
-        approach_ok = bool(abs(z_palm[2]) < math.sin(math.radians(config.side_tolerance_deg)))
-    else:
-        approach_ok = bool(z_palm[2] < -math.cos(math.radians(config.top_tolerance_deg)))
-    h = _handle_dir_world(scene) if hasattr(scene.obj, "handle_direction") else None
-    thumb_ok = True
-    if task == "transportation" and h is not None:
-        thumb = record_approach("transportation", rot)
-        thumb_ok = bool(thumb @ h < -math.cos(math.radians(config.thumb_tolerance_deg)))
+    approach_ok, thumb_ok = _approach_rules(scene, rot, task, config)
     if task == "delivery":
         task_ok = approach_ok and not mon.handle
     else:
@@ -450,7 +562,7 @@ def execute_grasp(
         success=success,
         task=task,
         sim_time=t,
-        info={"first_touch": mon.first_touch, "disturbance_motion": motion},
+        info={"first_touch": mon.first_touch, "disturbance_motion": motion, **reach},
         max_tilt_deg=float(max_tilt),
         upright_ok=upright_ok,
         force_closure=bool(quality.force_closure),

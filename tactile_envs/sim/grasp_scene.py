@@ -1,4 +1,5 @@
-"""Grasp workcell: a free-floating BarrettHand, the table and a FREE (dynamic) mug.
+"""Grasp workcell: a BarrettHand (on a free-floating wrist or on the WAM), the table and a FREE
+(dynamic) mug.
 
 Why a separate builder
     :func:`tactile_envs.sim.scene.build_scene` composes the WAM + BarrettHand with a *fixed* object
@@ -17,6 +18,18 @@ Why a separate builder
       and strain gauges) is the unchanged model. What is lost is the arm's own compliance and reach
       limits; approach directions, positions and orientations are still expressed in the WAM base
       frame (the world axes: the WAM is mounted upright at ``robot_mount``), as Table 4.6 asks.
+    * **Or the WAM** (``arm="wam"``): the hand on the 7-DOF WAM's flange at ``robot_mount``, as
+      in the exploration scene (``assets/wam7.xml``: position-servoed joints, gravity-compensated
+      links). :func:`tactile_envs.sim.grasp.execute_grasp` then plans the palm path (pre-grasp,
+      approach, lift) as joint targets from the IK (:meth:`GraspScene.solve_palm_ik`: the full
+      palm frame, warm started along the path, solutions that put an arm link into the table
+      rejected) interpolated in joint space, and reports reachability, IK residuals and
+      joint-limit margins; a grasp the arm cannot reach fails and says so. The arm's reach, its
+      joint limits and its links' collisions with the table and the mug are then part of the
+      trial. ``TaskGraspEnv(arm="wam")`` selects it; the floating wrist stays the default (of
+      this builder and of the env), because many side grasps of the shipped codebook, all
+      demonstrated with the floating wrist, are out of the arm's reach at the mug's table
+      position.
     * **Mug collision from primitives.** A mug is concave; MuJoCo would collide its mesh through the
       convex hull (closing the cup mouth and the handle opening) and SDF collision is too slow for
       a 5 s grasp trial with a dozen contacts. For a :class:`~tactile_envs.objects.MugObject` the
@@ -60,6 +73,7 @@ from tactile_envs.sim.scene import (
 )
 
 __all__ = [
+    "ARMS",
     "CERAMIC_DENSITY",
     "GRASP_OBJECT_POSITION",
     "HAND_JOINTS",
@@ -82,6 +96,8 @@ HAND_JOINTS = (
     "f3_prox",
     "f3_dist",
 )
+#: What carries the hand in a grasp scene (module docstring).
+ARMS = ("wam", "floating")
 _MUG_CONTYPE = 3
 _HAND_BODY_PREFIX = "bhand/"
 
@@ -199,6 +215,8 @@ class GraspScene(RendererOwner):
     hand_dof_adr: dict[str, int]
     hand_geom_finger: dict[int, str] = field(default_factory=dict)
     object_radius: float = 0.0
+    arm: str = "floating"
+    hand_prefix: str = _HAND_BODY_PREFIX
     _strain_adr: np.ndarray = field(default_factory=lambda: np.zeros(3, dtype=int))
     _pad_adr: dict[str, np.ndarray] = field(default_factory=dict)
     _renderer: mujoco.Renderer | None = field(default=None, repr=False)
@@ -211,6 +229,147 @@ class GraspScene(RendererOwner):
         # friction as the larger of its two geoms', so both sides get the same value
         self._friction_geoms = np.array(sorted(self.part_of_geom) + sorted(self.hand_geom_finger))
         self.contact_friction = float(self.model.geom_friction[self._friction_geoms, 0].max())
+        if self.arm == "wam":  # what the IK (tactile_envs.sim.ik.solve_ik) reads of a scene
+            m = self.model
+            jids = [
+                mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, f"wam/j{i}") for i in range(1, 8)
+            ]
+            self.arm_qpos_adr = np.array([m.jnt_qposadr[j] for j in jids])
+            self.arm_dof_adr = np.array([m.jnt_dofadr[j] for j in jids])
+            self.joint_range = np.array([m.jnt_range[j] for j in jids])
+            self.arm_actuator_ids = np.array(
+                [
+                    mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_ACTUATOR, f"wam/a{i}")
+                    for i in range(1, 8)
+                ]
+            )
+            self.kin_data = mujoco.MjData(m)
+            names = [
+                mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_GEOM, g) or "" for g in range(m.ngeom)
+            ]
+            bodies = [
+                mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_BODY, int(m.geom_bodyid[g])) or ""
+                for g in range(m.ngeom)
+            ]
+            self._arm_geoms = {
+                g
+                for g in range(m.ngeom)
+                if bodies[g].startswith("wam/") and not bodies[g].startswith(self.hand_prefix)
+            }
+            self._table_geoms = {g for g in range(m.ngeom) if names[g].startswith("table/")}
+
+    # ---------------------------------------------------------------- the WAM (arm="wam")
+    def site_id(self, site: str) -> int:
+        """Id of a hand site (``palm_centre``, ``f3_tip`` ...) or a full site name."""
+        full = site if "/" in site else self.hand_prefix + site
+        sid = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_SITE, full)
+        if sid < 0:
+            raise ValueError(f"unknown site {site!r}")
+        return int(sid)
+
+    @property
+    def arm_q(self) -> np.ndarray:
+        """Current WAM joint angles (7,) of :attr:`data` (``arm="wam"`` only)."""
+        self._need_arm()
+        return self.data.qpos[self.arm_qpos_adr].copy()
+
+    def _need_arm(self) -> None:
+        if self.arm != "wam":
+            raise ValueError(
+                f"this grasp scene has no arm (arm={self.arm!r}); build it with arm='wam'"
+            )
+
+    def set_arm_joints(
+        self, q: np.ndarray, data: mujoco.MjData | None = None, *, teleport: bool = False
+    ) -> None:
+        """Servo targets of the WAM joints to ``q`` (7,); ``teleport=True`` also puts the arm there
+        at rest."""
+        self._need_arm()
+        d = self.data if data is None else data
+        q = np.asarray(q, dtype=float).reshape(7)
+        d.ctrl[self.arm_actuator_ids] = q
+        if teleport:
+            d.qpos[self.arm_qpos_adr] = q
+            d.qvel[self.arm_dof_adr] = 0.0
+
+    def solve_palm_ik(
+        self, position: np.ndarray, rotation: np.ndarray, q0: np.ndarray | None = None
+    ) -> Any:
+        """WAM joints (an :class:`~tactile_envs.sim.ik.IKResult`) putting the palm frame at
+        ``position`` with ``rotation`` (full frame: palm normal and the fingers' roll).
+
+        ``q0``: warm start (default :data:`~tactile_envs.sim.scene.HOME_ARM_Q`). ``success`` is
+        False, with the reason in ``message``, unless both the position (2 mm) and the whole frame
+        (2 deg) are reached with no arm link in the table; ``orientation_error`` is the full
+        frame's angle. A few starts are tried (the warm start, its wrist turned a quarter turn
+        either way, the home posture, the home posture turned towards the target, two seeded
+        random postures).
+        """
+        from tactile_envs.sim.ik import IKResult, solve_ik
+        from tactile_envs.sim.scene import HOME_ARM_Q
+
+        self._need_arm()
+        r = np.asarray(rotation, dtype=float).reshape(3, 3)
+        start = HOME_ARM_Q if q0 is None else np.asarray(q0, dtype=float)
+        pos = np.asarray(position, dtype=float)
+        kd, sid = self.kin_data, self.site_id("palm_centre")
+        lo, hi = self.joint_range[:, 0], self.joint_range[:, 1]
+        aimed = HOME_ARM_Q.copy()
+        aimed[0] = np.clip(math.atan2(pos[1], pos[0]), lo[0], hi[0])
+        rng = np.random.default_rng(0)
+        # the frame error of the IK vanishes for a roll 180 deg off (a saddle): the warm start is
+        # also tried with the wrist (J7) turned a quarter turn either way; then other postures
+        seeds = [(start, 0.0), (start, 0.5 * np.pi), (start, -0.5 * np.pi), (HOME_ARM_Q, 0.0)]
+        seeds += [(aimed, 0.0)] + [(rng.uniform(0.7 * lo, 0.7 * hi), 0.0) for _ in range(2)]
+        best = None
+        for seed, roll in seeds:
+            q_start = np.array(seed, dtype=float)
+            q_start[6] = np.clip(q_start[6] + roll, lo[6], hi[6])
+            res = solve_ik(
+                self, "palm_centre", pos, r[:, 2], roll_dir=r[:, 0], q0=q_start, restarts=0
+            )
+            # solve_ik falls back to the approach axis alone when the full frame is out of
+            # reach: a grasp needs the roll too, so check the whole frame at the solution
+            kd.qpos[self.arm_qpos_adr] = res.q
+            mujoco.mj_fwdPosition(self.model, kd)
+            rs = kd.site_xmat[sid].reshape(3, 3)
+            ang = float(np.arccos(np.clip((np.trace(r.T @ rs) - 1.0) / 2.0, -1.0, 1.0)))
+            pos_err = float(np.linalg.norm(kd.site_xpos[sid] - pos))
+            reached = pos_err <= 2e-3 and ang <= math.radians(2.0)
+            hit = self._arm_table_contact(kd) if reached else ""
+            score = pos_err + 0.1 * ang + (1.0 if hit else 0.0)
+            if best is None or score < best[0]:
+                best = (score, res, pos_err, ang, hit)
+            if reached and not hit:
+                return IKResult(True, res.q, pos_err, ang, res.iterations, "converged")
+        _, res, pos_err, ang, hit = best
+        if hit:
+            msg = f"every joint solution found puts the arm into the table ({hit})"
+        else:
+            msg = res.message if not res.success else "palm frame out of reach"
+            msg += f" (palm: {pos_err * 1000:.1f} mm, frame {math.degrees(ang):.1f} deg off)"
+        return IKResult(False, res.q, pos_err, ang, res.iterations, msg)
+
+    def _arm_table_contact(self, data: mujoco.MjData) -> str:
+        """Names of an arm link and a table geom in contact in ``data`` (after collision), or ''."""
+        m = self.model
+        for k in range(data.ncon):
+            c = data.contact[k]
+            if c.dist > 0:
+                continue
+            a, b = int(c.geom1), int(c.geom2)
+            for x, y in ((a, b), (b, a)):
+                if x in self._arm_geoms and y in self._table_geoms:
+                    gx = mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_GEOM, x)
+                    gy = mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_GEOM, y)
+                    return f"{gx} - {gy}"
+        return ""
+
+    def joint_limit_margin(self, q: np.ndarray) -> float:
+        """Smallest distance (rad) of the WAM joints ``q`` to their limits."""
+        self._need_arm()
+        q = np.asarray(q, dtype=float)
+        return float(np.min(np.minimum(q - self.joint_range[:, 0], self.joint_range[:, 1] - q)))
 
     # ---------------------------------------------------------------- physical parameters
     def set_contact_friction(self, mu: float) -> None:
@@ -324,9 +483,18 @@ class GraspScene(RendererOwner):
         """Move the wrist target so that the palm frame goes to ``position`` with ``rotation``.
 
         The hand follows through the weld; ``teleport=True`` also puts the hand there at rest.
+        With ``arm="wam"`` the arm's servo targets are set from the IK (:meth:`solve_palm_ik`;
+        ValueError when out of reach); execute_grasp plans its whole path instead.
         """
         d = self.data if data is None else data
         r = np.asarray(rotation, dtype=float).reshape(3, 3)
+        if self.arm == "wam":
+            q0 = d.qpos[self.arm_qpos_adr] if np.any(d.qpos[self.arm_qpos_adr]) else None
+            res = self.solve_palm_ik(position, r, q0)
+            if not res.success:
+                raise ValueError(f"palm pose out of the WAM's reach: {res.message}")
+            self.set_arm_joints(res.q, d, teleport=teleport)
+            return
         q = np.empty(4)
         mujoco.mju_mat2Quat(q, r.ravel())
         wrist = np.asarray(position, dtype=float) - r[:, 2] * PALM_HEIGHT
@@ -376,7 +544,7 @@ class GraspScene(RendererOwner):
     def site_position(self, name: str, data: mujoco.MjData | None = None) -> np.ndarray:
         """World position of a hand site (``f1_tip`` ... or a full name)."""
         d = self.data if data is None else data
-        full = name if "/" in name else _HAND_BODY_PREFIX + name
+        full = name if "/" in name else self.hand_prefix + name
         sid = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_SITE, full)
         if sid < 0:
             raise ValueError(f"unknown hand site {name!r}")
@@ -425,6 +593,7 @@ def build_grasp_scene(
     n_wall: int = 24,
     timestep: float = 0.002,
     memory: str = "64M",
+    arm: str = "floating",
 ) -> GraspScene:
     """Compose table + free object + mocap BarrettHand and compile (module docstring).
 
@@ -436,6 +605,9 @@ def build_grasp_scene(
         density: kg/m^3 for the mass and inertia from the mesh.
         n_wall: wall boxes of a mug (>= 8).
         timestep: physics step (s), in (0, 0.005].
+        arm: ``"floating"`` (the hand on a mocap-welded free wrist) or ``"wam"`` (the hand on the
+            7-DOF WAM's flange, position-servoed joints with gravity compensation; module
+            docstring).
         memory: MuJoCo's arena for contacts, constraints and scratch (``<size memory>``, e.g.
             ``"64M"``); too small a one makes MuJoCo drop contacts (a warning the grasp trial
             reports as an untrustworthy simulation).
@@ -451,6 +623,8 @@ def build_grasp_scene(
         raise ValueError(f"density must be a positive number of kg/m^3, got {density!r}")
     if not (0 < timestep <= 0.005):
         raise ValueError(f"timestep must be in (0, 0.005] s, got {timestep!r}")
+    if arm not in ARMS:
+        raise ValueError(f"arm must be one of {ARMS}, got {arm!r}")
     is_mug = all(hasattr(obj, k) for k in ("field", "body_center", "dims", "handle_direction"))
     if position is None:
         pos = GRASP_OBJECT_POSITION.copy()
@@ -476,21 +650,28 @@ def build_grasp_scene(
     if table_site is not None and (adir / "table.xml").is_file():  # the table as its own asset
         table_site.attach(mjcf.from_path(str(adir / "table.xml")))
     hand = mjcf.from_path(str(adir / "bhand.xml"))
-    # the wrist: a free body welded to a mocap target (a mocap body itself has no velocity, so
-    # fingers riding on it would not drag the mug by friction)
-    root.worldbody.add("body", name="hand_target", mocap=True, pos=(0.5, 0.0, 1.2))
-    mount = root.worldbody.add("body", name="hand_mount", pos=(0.5, 0.0, 1.2), gravcomp=1)
-    mount.add("freejoint", name="hand_free")
-    mount.add("inertial", pos=(0, 0, 0), mass=0.05, diaginertia=(1e-4, 1e-4, 1e-4))
-    mount.add("site", name="hand_site", size=(0.001,), group=4).attach(hand)
-    root.equality.add(
-        "weld",
-        name="wrist_weld",
-        body1="hand_target",
-        body2="hand_mount",
-        relpose=(0, 0, 0, 1, 0, 0, 0),
-        solref=(0.01, 1.0),
-    )
+    if arm == "wam":  # the hand on the arm's flange, the arm at robot_mount (the exploration scene)
+        wam = mjcf.from_path(str(adir / "wam7.xml"))
+        wam.find("site", "flange").attach(hand)
+        root.find("site", "robot_mount").attach(wam)
+        hp = "wam/" + _HAND_BODY_PREFIX
+    else:
+        # the wrist: a free body welded to a mocap target (a mocap body itself has no velocity, so
+        # fingers riding on it would not drag the mug by friction)
+        root.worldbody.add("body", name="hand_target", mocap=True, pos=(0.5, 0.0, 1.2))
+        mount = root.worldbody.add("body", name="hand_mount", pos=(0.5, 0.0, 1.2), gravcomp=1)
+        mount.add("freejoint", name="hand_free")
+        mount.add("inertial", pos=(0, 0, 0), mass=0.05, diaginertia=(1e-4, 1e-4, 1e-4))
+        mount.add("site", name="hand_site", size=(0.001,), group=4).attach(hand)
+        root.equality.add(
+            "weld",
+            name="wrist_weld",
+            body1="hand_target",
+            body2="hand_mount",
+            relpose=(0, 0, 0, 1, 0, 0, 0),
+            solref=(0.01, 1.0),
+        )
+        hp = _HAND_BODY_PREFIX
 
     body = root.worldbody.add("body", name="object", pos=pos)
     body.add("freejoint", name="object_free")
@@ -537,32 +718,37 @@ def build_grasp_scene(
     part_of_geom = {gid(g): part for part, gs in parts.items() for g in gs}
     bid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "object")
     jid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, "object_free")
-    mocap_body = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "hand_target")
-    hand_body = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "hand_mount")
-    hjid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, "hand_free")
+    if arm == "wam":
+        mocap_id, hjid = -1, -1
+        hand_body = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, hp + "palm")
+    else:
+        mocap_body = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "hand_target")
+        mocap_id = int(model.body_mocapid[mocap_body])
+        hand_body = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "hand_mount")
+        hjid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, "hand_free")
     act = {
-        k: mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, f"bhand/{k}")
+        k: mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, f"{hp}{k}")
         for k in ("spread", "f1", "f2", "f3")
     }
     qadr = {
-        j: int(model.jnt_qposadr[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, f"bhand/{j}")])
+        j: int(model.jnt_qposadr[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, f"{hp}{j}")])
         for j in HAND_JOINTS
     }
     dadr = {
-        j: int(model.jnt_dofadr[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, f"bhand/{j}")])
+        j: int(model.jnt_dofadr[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, f"{hp}{j}")])
         for j in HAND_JOINTS
     }
     finger_of_geom: dict[int, str] = {}
     for g in range(model.ngeom):
         bname = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, model.geom_bodyid[g]) or ""
-        if not bname.startswith(_HAND_BODY_PREFIX):
+        if not bname.startswith(hp):
             continue
-        short = bname[len(_HAND_BODY_PREFIX) :]
+        short = bname[len(hp) :]
         finger_of_geom[g] = short.split("_")[0] if short[:1] == "f" else "palm"
     strain = np.array(
         [
             model.sensor_adr[
-                mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SENSOR, f"bhand/f{k}_strain")
+                mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SENSOR, f"{hp}f{k}_strain")
             ]
             for k in (1, 2, 3)
         ]
@@ -570,7 +756,7 @@ def build_grasp_scene(
     pads = {}
     for pad in PADS:
         ids = [
-            mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SENSOR, f"bhand/{pad}_pad_{c:02d}")
+            mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SENSOR, f"{hp}{pad}_pad_{c:02d}")
             for c in range(24)
         ]
         pads[pad] = np.array([model.sensor_adr[i] for i in ids])
@@ -584,10 +770,12 @@ def build_grasp_scene(
         object_body_id=bid,
         object_qpos_adr=int(model.jnt_qposadr[jid]),
         object_dof_adr=int(model.jnt_dofadr[jid]),
-        mocap_id=int(model.body_mocapid[mocap_body]),
+        mocap_id=mocap_id,
         hand_body_id=int(hand_body),
-        hand_free_qpos_adr=int(model.jnt_qposadr[hjid]),
-        hand_free_dof_adr=int(model.jnt_dofadr[hjid]),
+        hand_free_qpos_adr=int(model.jnt_qposadr[hjid]) if hjid >= 0 else -1,
+        hand_free_dof_adr=int(model.jnt_dofadr[hjid]) if hjid >= 0 else -1,
+        arm=arm,
+        hand_prefix=hp,
         hand_actuator_ids=act,
         hand_qpos_adr=qadr,
         hand_dof_adr=dadr,
