@@ -197,11 +197,11 @@ class TaskGraspEnv(gym.Env):
     4.7.3. The agent chooses one grasp: an entry of a codebook of representative grasps (the
     multi-step SOM of Sections 4.5-4.6, :class:`policies.som.GraspCodebook`) or raw grasp
     parameters. The grasp is executed in MuJoCo by a BarrettHand BH8-282 (position-servoed fingers,
-    1/3 distal coupling, tactile pads, strain gauges) on a free-floating wrist
-    (:mod:`tactile_envs.sim.grasp_scene`: the WAM is replaced by a welded mocap wrist for speed and
-    reliability): approach along the palm normal, close the fingers at their velocities, lift 10 cm,
-    hold 2 s, then disturbance pushes (:func:`tactile_envs.sim.grasp.execute_grasp`). One grasp per
-    episode.
+    1/3 distal coupling, tactile pads, strain gauges) on a free-floating wrist (default; a welded
+    mocap wrist) or on the 7-DOF WAM (``arm="wam"``: IK along the palm path, reach and joint
+    limits enforced), :mod:`tactile_envs.sim.grasp_scene`: approach along the palm normal, close the
+    fingers at their velocities, lift 10 cm, hold 2 s (the mug must stay upright), then disturbance
+    pushes (:func:`tactile_envs.sim.grasp.execute_grasp`). One grasp per episode.
 
     Grasp parameters are those of the grasp record psi (Eq. 4.5, Table 4.6): initial joints (spread,
     F1, F2, F3), finger closing velocities, palm position relative to the centre of the mug's main
