@@ -49,6 +49,7 @@ import argparse
 import math
 import os
 import time
+import zlib
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -154,10 +155,16 @@ def _init_worker(env_kwargs: dict[str, Any]) -> None:
 _KINEMATICS = field_columns(KINEMATICS_FIELDS)
 
 
+def trial_seed(trial: dict[str, Any]) -> int:
+    """The env seed of a trial: from the trial alone (mug, task, yaw), so every planner meets the
+    same per-episode friction and mass on it, and different trials meet different ones."""
+    return zlib.crc32(f"{trial['mug']}|{trial['task']}|{float(trial['yaw'])!r}".encode())
+
+
 def _run_trial(job: tuple[dict[str, Any], np.ndarray]) -> dict[str, Any]:
     trial, record = job
     assert _ENV is not None
-    _ENV.reset(seed=0, options=trial)
+    _ENV.reset(seed=trial_seed(trial), options=trial)
     _, reward, _, _, info = _ENV.step(np.asarray(record[_KINEMATICS], dtype=np.float32))
     return {
         "success": bool(info["is_success"]),
@@ -513,6 +520,28 @@ def _parser() -> argparse.ArgumentParser:
         default=2.0,
         help="disturbance forces of the hold test, in mug weights",
     )
+    p.add_argument(
+        "--friction-range",
+        type=float,
+        nargs=2,
+        default=(0.5, 1.0),
+        metavar=("LOW", "HIGH"),
+        help="hand-mug sliding friction drawn per trial (1.0 1.0: the demonstrations' friction)",
+    )
+    p.add_argument(
+        "--mass-range",
+        type=float,
+        nargs=2,
+        default=(0.8, 1.25),
+        metavar=("LOW", "HIGH"),
+        help="mug mass drawn per trial, as a multiple of the nominal ceramic mug's",
+    )
+    p.add_argument(
+        "--arm",
+        choices=("floating", "wam"),
+        default="floating",
+        help="what carries the hand: the floating wrist or the WAM arm",
+    )
     p.add_argument("--curve-trials", type=int, default=0, help="0: no learning curve")
     p.add_argument("--figure", type=Path, default=None, help="PNG of the SOM's novel-mug grasps")
     p.add_argument(
@@ -525,7 +554,13 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def _run(a: argparse.Namespace) -> int:
-    env_kwargs = {"mugs": "novel", "disturbance_scale": a.disturbance_scale}
+    env_kwargs = {
+        "mugs": "novel",
+        "disturbance_scale": a.disturbance_scale,
+        "friction_range": tuple(a.friction_range),
+        "mass_range": tuple(a.mass_range),
+        "arm": a.arm,
+    }
     TaskGraspEnv(action_type="raw", **env_kwargs)  # bad settings fail here, before any trial
     dataset = load_grasp_dataset(a.dataset)
     codebook = GraspCodebook.load(a.codebook)

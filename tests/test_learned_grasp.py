@@ -71,7 +71,7 @@ def test_evaluate_grasp_scores_it_like_the_env_scores_the_index(untrained: Path)
     env = TaskGraspEnv(mugs="novel")
     try:
         for tr, r in zip(trials, res[name]):
-            env.reset(seed=0, options=tr)
+            env.reset(seed=evaluate_grasp.trial_seed(tr), options=tr)
             _, reward, _, _, info = env.step(planners[name].choose_index(tr))
             assert r["reward"] == pytest.approx(reward, abs=1e-9)
             assert r["success"] == info["is_success"]
@@ -112,7 +112,9 @@ def test_shipped_taskgrasp_agent_beats_random_codebook_grasps_on_novel_mugs() ->
     name = f"learned:{SHIPPED}"
     planners = evaluate_grasp.fit_planners(None, codebook, 0, (name, "random"))
     trials = evaluate_grasp.make_trials(NOVEL_MUGS, TASK_NAMES, 3, seed=1)
-    res = evaluate_grasp.evaluate(planners, trials, workers=1, env_kwargs={"mugs": "novel"})
+    # at the friction and mass the agent was trained with (the env's defaults then)
+    kw = {"mugs": "novel", "friction_range": (1.0, 1.0), "mass_range": (1.0, 1.0)}
+    res = evaluate_grasp.evaluate(planners, trials, workers=1, env_kwargs=kw)
     learned = np.array([r["success"] for r in res[name]])
     rnd = np.array([r["success"] for r in res["random"]])
     print(f"successes on 18 novel-mug trials: learned {learned.sum()}, random {rnd.sum()}")
