@@ -302,7 +302,7 @@ class GraspScene(RendererOwner):
         False, with the reason in ``message``, unless both the position (2 mm) and the whole frame
         (2 deg) are reached with no arm link in the table; ``orientation_error`` is the full
         frame's angle. A few starts are tried (the warm start, its wrist turned a quarter turn
-        either way, the home posture, the home posture turned towards the target, two seeded
+        either way, the home posture, the home posture turned towards the target, eight seeded
         random postures).
         """
         from tactile_envs.sim.ik import IKResult, solve_ik
@@ -320,7 +320,7 @@ class GraspScene(RendererOwner):
         # the frame error of the IK vanishes for a roll 180 deg off (a saddle): the warm start is
         # also tried with the wrist (J7) turned a quarter turn either way; then other postures
         seeds = [(start, 0.0), (start, 0.5 * np.pi), (start, -0.5 * np.pi), (HOME_ARM_Q, 0.0)]
-        seeds += [(aimed, 0.0)] + [(rng.uniform(0.7 * lo, 0.7 * hi), 0.0) for _ in range(2)]
+        seeds += [(aimed, 0.0)] + [(rng.uniform(0.9 * lo, 0.9 * hi), 0.0) for _ in range(8)]
         best = None
         for seed, roll in seeds:
             q_start = np.array(seed, dtype=float)
