@@ -26,7 +26,9 @@ Why a separate builder
       rejected) interpolated in joint space, and reports reachability, IK residuals and
       joint-limit margins; a grasp the arm cannot reach fails and says so. The arm's reach, its
       joint limits and its links' collisions with the table and the mug are then part of the
-      trial. ``TaskGraspEnv(arm="wam")`` selects it; the floating wrist stays the default (of
+      trial, and so is the arm's compliance: its wrist servos (the PD gains of ``wam7.xml``) give
+      under the disturbance pushes, and marginal top grasps that the welded wrist holds slip
+      out. ``TaskGraspEnv(arm="wam")`` selects it; the floating wrist stays the default (of
       this builder and of the env), because many side grasps of the shipped codebook, all
       demonstrated with the floating wrist, are out of the arm's reach at the mug's table
       position.
