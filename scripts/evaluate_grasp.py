@@ -760,14 +760,6 @@ def _parser() -> argparse.ArgumentParser:
         default=[20],
         help="with --perception tactile: the touch budgets to evaluate (each trial at each)",
     )
-    p.add_argument(
-        "--friction",
-        nargs=2,
-        type=float,
-        default=None,
-        metavar=("LOW", "HIGH"),
-        help="range of the hand-mug friction drawn per trial (default: the env's)",
-    )
     add_backend_flags(p, "trial", max(1, os.cpu_count() or 1))
     p.add_argument("--seed", type=int, default=0, help="seed of the trials' yaws and the planners")
     p.add_argument(
@@ -794,6 +786,28 @@ def _parser() -> argparse.ArgumentParser:
         type=float,
         default=2.0,
         help="disturbance forces of the hold test, in mug weights",
+    )
+    p.add_argument(
+        "--friction-range",
+        type=float,
+        nargs=2,
+        default=(0.5, 1.0),
+        metavar=("LOW", "HIGH"),
+        help="hand-mug sliding friction drawn per trial (1.0 1.0: the demonstrations' friction)",
+    )
+    p.add_argument(
+        "--mass-range",
+        type=float,
+        nargs=2,
+        default=(0.8, 1.25),
+        metavar=("LOW", "HIGH"),
+        help="mug mass drawn per trial, as a multiple of the nominal ceramic mug's",
+    )
+    p.add_argument(
+        "--arm",
+        choices=("floating", "wam"),
+        default="floating",
+        help="what carries the hand: the floating wrist or the WAM arm",
     )
     p.add_argument("--curve-trials", type=int, default=0, help="0: no learning curve")
     p.add_argument("--figure", type=Path, default=None, help="PNG of the SOM's novel-mug grasps")
@@ -831,9 +845,13 @@ def trial_mugs(spec: str) -> tuple[Any, ...]:
 
 
 def _run(a: argparse.Namespace) -> int:
-    env_kwargs: dict[str, Any] = {"mugs": a.mugs, "disturbance_scale": a.disturbance_scale}
-    if a.friction is not None:
-        env_kwargs["friction_range"] = tuple(a.friction)
+    env_kwargs: dict[str, Any] = {
+        "mugs": a.mugs,
+        "disturbance_scale": a.disturbance_scale,
+        "friction_range": tuple(a.friction_range),
+        "mass_range": tuple(a.mass_range),
+        "arm": a.arm,
+    }
     TaskGraspEnv(action_type="raw", **env_kwargs)  # bad settings fail here, before any trial
     dataset = load_grasp_dataset(a.dataset)
     codebook = GraspCodebook.load(a.codebook)
@@ -848,7 +866,9 @@ def _run(a: argparse.Namespace) -> int:
             "seed": a.seed,
             "mugs": a.mugs,
             "perception": a.perception,
-            "friction": a.friction,
+            "friction_range": list(a.friction_range),
+            "mass_range": list(a.mass_range),
+            "arm": a.arm,
             "disturbance_scale": a.disturbance_scale,
             "dataset": str(a.dataset),
             "codebook": str(a.codebook),

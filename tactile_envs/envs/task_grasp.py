@@ -33,15 +33,23 @@ from tactile_envs.objects import (
 )
 from tactile_envs.objects.mug_families import family_mug, mug_suite_ids, parse_mug_suite_spec
 from tactile_envs.objects.mug_mesh import load_mug_mesh
-from tactile_envs.sim.grasp import DEFAULT_GRASP_CONFIG, GraspConfig, execute_grasp
-from tactile_envs.sim.grasp_scene import GraspScene, build_grasp_scene
-from tactile_envs.validation import positive_int
+from tactile_envs.sim.grasp import (
+    DEFAULT_GRASP_CONFIG,
+    GraspConfig,
+    execute_grasp,
+    simulation_warnings,
+)
+from tactile_envs.sim.grasp_scene import ARMS, GraspScene, build_grasp_scene
+from tactile_envs.sim.scene import HOME_ARM_Q
+from tactile_envs.validation import positive_int, value_range
 
 from .arguments import can_render
 
 __all__ = [
     "CODEBOOK_KIND",
     "DEFAULT_CODEBOOK_PATH",
+    "DEFAULT_FRICTION_RANGE",
+    "DEFAULT_MASS_RANGE",
     "MAX_DISTURBANCE_SCALE",
     "PROCEDURAL_DIM_RANGES",
     "TaskGraspEnv",
@@ -55,6 +63,13 @@ CODEBOOK_KIND = GRASP_CODEBOOK_KIND
 _CODEBOOK_VERSION = GRASP_CODEBOOK_VERSION
 #: Largest ``disturbance_scale`` (disturbance force / mug weight) accepted.
 MAX_DISTURBANCE_SCALE = 100.0
+
+#: Sliding friction of the hand-mug contacts, drawn per episode: glazed ceramic against the
+#: BarrettHand's rubber pads, dry to slightly greasy (about 0.5-1.0).
+DEFAULT_FRICTION_RANGE = (0.5, 1.0)
+#: Mug mass as a multiple of the nominal one (the mesh volume at 2000 kg/m^3), drawn per episode:
+#: stoneware and porcelain are 1.8-2.5 g/cm^3 and glaze and wall thickness vary, so 0.8-1.25.
+DEFAULT_MASS_RANGE = (0.8, 1.25)
 
 #: Ranges (m) of a procedural mug's length, width / length and height.
 PROCEDURAL_DIM_RANGES = {"length": (0.078, 0.110), "aspect": (0.9, 1.0), "height": (0.088, 0.155)}
@@ -128,33 +143,26 @@ def _check_codebook_records(records: Any, where: str) -> np.ndarray:
     return r
 
 
-_UNSTABLE_WARNINGS = (
-    mujoco.mjtWarning.mjWARN_BADQACC,
-    mujoco.mjtWarning.mjWARN_BADQVEL,
-    mujoco.mjtWarning.mjWARN_BADQPOS,
-)
-
-
-def _instability(scene: GraspScene) -> str:
-    """MuJoCo's instability warnings since the scene's data was last reset ('' if none)."""
-    hits = [
-        f"{w.name} x{int(scene.data.warning[int(w)].number)}"
-        for w in _UNSTABLE_WARNINGS
-        if scene.data.warning[int(w)].number > 0
-    ]
-    return ", ".join(hits)
+def _set_physics(scene: GraspScene, friction: float, mass_scale: float) -> None:
+    """The episode's hand-mug friction and mug mass (``mass_scale`` x the nominal mass)."""
+    scene.set_contact_friction(friction)
+    scene.set_object_mass(scene.nominal_mass * mass_scale)
 
 
 def _rest_state(scene: GraspScene, yaw: float) -> None:
-    """Mug at rest at ``yaw``; the open hand parked 30 cm above and 25 cm behind it."""
+    """Mug at rest at ``yaw``; the open hand parked 30 cm above and 25 cm behind it (the WAM in
+    its home posture)."""
     mujoco.mj_resetData(scene.model, scene.data)
     scene.place_object(yaw)
     mujoco.mj_forward(scene.model, scene.data)
-    scene.set_palm_pose(
-        scene.object_centre() + np.array([-0.25, 0.0, 0.30]),
-        np.diag([1.0, -1.0, -1.0]),
-        teleport=True,
-    )
+    if scene.arm == "wam":
+        scene.set_arm_joints(HOME_ARM_Q, teleport=True)
+    else:
+        scene.set_palm_pose(
+            scene.object_centre() + np.array([-0.25, 0.0, 0.30]),
+            np.diag([1.0, -1.0, -1.0]),
+            teleport=True,
+        )
     scene.set_hand_joints(0.0, (0.0, 0.0, 0.0))
     mujoco.mj_forward(scene.model, scene.data)
 
@@ -231,11 +239,11 @@ class TaskGraspEnv(gym.Env):
     4.7.3. The agent chooses one grasp: an entry of a codebook of representative grasps (the
     multi-step SOM of Sections 4.5-4.6, :class:`policies.som.GraspCodebook`) or raw grasp
     parameters. The grasp is executed in MuJoCo by a BarrettHand BH8-282 (position-servoed fingers,
-    1/3 distal coupling, tactile pads, strain gauges) on a free-floating wrist
-    (:mod:`tactile_envs.sim.grasp_scene`: the WAM is replaced by a welded mocap wrist for speed and
-    reliability): approach along the palm normal, close the fingers at their velocities, lift 10 cm,
-    hold 2 s, then disturbance pushes (:func:`tactile_envs.sim.grasp.execute_grasp`). One grasp per
-    episode.
+    1/3 distal coupling, tactile pads, strain gauges) on a free-floating wrist (default; a welded
+    mocap wrist) or on the 7-DOF WAM (``arm="wam"``: IK along the palm path, reach and joint
+    limits enforced), :mod:`tactile_envs.sim.grasp_scene`: approach along the palm normal, close the
+    fingers at their velocities, lift 10 cm, hold 2 s (the mug must stay upright), then disturbance
+    pushes (:func:`tactile_envs.sim.grasp.execute_grasp`). One grasp per episode.
 
     Grasp parameters are those of the grasp record psi (Eq. 4.5, Table 4.6): initial joints (spread,
     F1, F2, F3), finger closing velocities, palm position relative to the centre of the mug's main
@@ -266,9 +274,11 @@ class TaskGraspEnv(gym.Env):
     ## Rewards
     ``reward = reward_lift + reward_task + reward_disturbance``: ``reward_lift = 0.5`` if the mug
     was lifted more than 4 cm and held for 2 s (robosuite's lift test); ``reward_task = 0.25`` if
-    lifted and the task constraint was kept; ``reward_disturbance = 0.25 x`` the share of the six
-    disturbance forces (``disturbance_scale`` x the mug's weight along +-x, +-y, +-z, DexGraspBench)
-    the held grasp resisted. ``info["is_success"]``: lifted, task kept and all six resisted (1.0
+    lifted, the task constraint was kept and the mug stayed upright (its tilt within the task's
+    limit during the hold: 15 deg transportation, 20 deg delivery, ``GraspConfig``);
+    ``reward_disturbance = 0.25 x`` the share of the six disturbance forces
+    (``disturbance_scale`` x the mug's weight along +-x, +-y, +-z, DexGraspBench) the held grasp
+    resisted. ``info["is_success"]``: lifted, task kept, upright and all six resisted (1.0
     reward). The parts are in ``info`` as ``reward_*``.
 
     ## Starting State
@@ -304,10 +314,36 @@ class TaskGraspEnv(gym.Env):
     | render_mode | None | "rgb_array" |
     | render_size | (480, 360) | width, height of rendered frames |
     | scene_cache_size | 8 | mugs (MuJoCo scene + object) kept per env, least recently used go |
+    | friction_range | (0.5, 1.0) | sliding friction of the hand-mug contacts, drawn per reset |
+    | mass_range | (0.8, 1.25) | mug mass / nominal (2000 kg/m^3 ceramic), drawn per reset |
+    | arm | "floating" | "floating" (mocap-welded wrist) or "wam" (the hand on the 7-DOF WAM) |
+
+    With ``arm="wam"`` the grasp is executed by the WAM arm (IK along the palm path, servoed
+    joints, :mod:`tactile_envs.sim.grasp_scene`); a grasp the arm cannot reach (or only through
+    the table) fails with ``info["reachable"] = False``. It is not the default yet: many of the
+    side (delivery) grasps of the shipped codebook, demonstrated with the floating wrist, are out of
+    the arm's reach at the mug's table position.
+
+    Friction and mass are drawn uniformly from ``self.np_random`` at every reset (after the mug,
+    task and yaw) and set on the compiled model (no recompilation); a fixed value is a range with
+    equal ends, e.g. ``friction_range=(1.0, 1.0)``. They are in the reset and step ``info``
+    (``friction``, ``mass`` in kg).
+
+    ## Info (step)
+    Besides the reward parts: ``is_success``, ``lifted``, ``lift_height``, ``task_ok``,
+    ``approach_ok``, ``handle_contact``, ``lip_contact``, ``thumb_ok``, ``disturbance_resisted``,
+    ``contact_fingers``, ``executed_record``; ``max_tilt_deg`` (largest tilt of the mug's axis from
+    vertical during the hold) and ``upright_ok`` (within the task's limit, part of success);
+    ``force_closure`` and ``epsilon`` (Ferrari-Canny L1 quality of the held grasp's contacts,
+    :mod:`tactile_envs.sim.grasp_quality`); ``simulation_unstable`` ('' or the MuJoCo warnings /
+    error that make the trial a failure); ``reachable``, ``ik_error`` (largest palm position
+    error of the IK along the path, m) and ``joint_limit_margin`` (smallest distance of the WAM's
+    joints to their limits along the path, rad; infinite with the floating wrist).
 
     ## Version History
     * v0: initial version (free-floating wrist, primitive mug collision, codebook from 576 scripted
-      demonstrations).
+      demonstrations); then per-episode friction and mass, the upright test and the analytic grasp
+      quality.
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 4}
@@ -323,6 +359,9 @@ class TaskGraspEnv(gym.Env):
         render_mode: str | None = None,
         render_size: tuple[int, int] = (480, 360),
         scene_cache_size: int = 8,
+        friction_range: tuple[float, float] = DEFAULT_FRICTION_RANGE,
+        mass_range: tuple[float, float] = DEFAULT_MASS_RANGE,
+        arm: str = "floating",
     ) -> None:
         self._kwargs = {
             "mugs": mugs,
@@ -334,7 +373,15 @@ class TaskGraspEnv(gym.Env):
             "render_mode": render_mode,
             "render_size": render_size,
             "scene_cache_size": scene_cache_size,
+            "friction_range": friction_range,
+            "mass_range": mass_range,
+            "arm": arm,
         }
+        if arm not in ARMS:
+            raise ValueError(f"arm must be one of {ARMS}, got {arm!r}")
+        self.arm = arm
+        self.friction_range = value_range(friction_range, "friction_range", 0.0, 5.0)
+        self.mass_range = value_range(mass_range, "mass_range", 0.0, 10.0)
         self.scene_cache_size = positive_int(scene_cache_size, "scene_cache_size")
         self.mug_pool = _resolve_mugs(mugs)
         if isinstance(tasks, str):
@@ -435,7 +482,7 @@ class TaskGraspEnv(gym.Env):
         if key in self._scenes:
             self._scenes.move_to_end(key)
             return self._scenes[key]
-        scene = build_grasp_scene(self._mug_object(key))
+        scene = build_grasp_scene(self._mug_object(key), arm=self.arm)
         self._scenes[key] = scene
         while len(self._scenes) > self.scene_cache_size:
             _, old = self._scenes.popitem(last=False)
@@ -488,9 +535,21 @@ class TaskGraspEnv(gym.Env):
         yaw = float(options.get("yaw", drawn_yaw))
         if not math.isfinite(yaw):
             raise ValueError(f"options['yaw'] must be finite, got {yaw!r}")
-        _rest_state(self._scene(mug), yaw)
+        friction = float(self.np_random.uniform(*self.friction_range))
+        mass_scale = float(self.np_random.uniform(*self.mass_range))
+        scene = self._scene(mug)
+        _set_physics(scene, friction, mass_scale)
+        _rest_state(scene, yaw)
         obj = self._mug_object(mug)
-        self._episode = {"mug": mug, "task": task, "yaw": yaw, "done": False, "obj": obj}
+        self._episode = {
+            "mug": mug,
+            "task": task,
+            "yaw": yaw,
+            "done": False,
+            "obj": obj,
+            "friction": friction,
+            "mass_scale": mass_scale,
+        }
         return self._obs(), self._reset_info()
 
     def _obs(self) -> dict[str, np.ndarray]:
@@ -510,7 +569,14 @@ class TaskGraspEnv(gym.Env):
     def _reset_info(self) -> dict[str, Any]:
         ep = self._episode
         assert ep is not None
-        return {"mug": _mug_label(ep["mug"]), "task": ep["task"], "yaw": ep["yaw"]}
+        scene = self._scene(ep["mug"])
+        return {
+            "mug": _mug_label(ep["mug"]),
+            "task": ep["task"],
+            "yaw": ep["yaw"],
+            "friction": float(scene.contact_friction),
+            "mass": float(scene.mass),
+        }
 
     def _action_grasp(self, action: Any) -> np.ndarray:
         if self.action_type == "codebook":
@@ -555,7 +621,7 @@ class TaskGraspEnv(gym.Env):
         scene = self._scene(ep["mug"])
         out = execute_grasp(scene, grasp, ep["task"], yaw=ep["yaw"], config=self.grasp_config)
         ep["done"] = True
-        unstable = _instability(scene)
+        unstable = out.simulation_unstable or simulation_warnings(scene.data)
         reward, parts = self._get_rew(out)
         if unstable:
             # The physics blew up: the outcome means nothing, so it is a failure, and says so.
@@ -579,6 +645,13 @@ class TaskGraspEnv(gym.Env):
                 "thumb_ok": bool(out.thumb_ok),
                 "disturbance_resisted": out.disturbance_resisted.copy(),
                 "contact_fingers": out.contact_fingers,
+                "max_tilt_deg": float(out.max_tilt_deg),
+                "upright_ok": bool(out.upright_ok),
+                "force_closure": bool(out.force_closure),
+                "epsilon": float(out.epsilon),
+                "reachable": bool(out.info["reachable"]),
+                "ik_error": float(out.info["ik_error"]),
+                "joint_limit_margin": float(out.info["joint_limit_margin"]),
                 "executed_record": grasp_record(
                     ep["task"], ep["obj"].dims, grasp, out.strain_gauge
                 ),
@@ -588,7 +661,7 @@ class TaskGraspEnv(gym.Env):
 
     def _get_rew(self, out: Any) -> tuple[float, dict[str, float]]:
         lift = 0.5 * float(out.lifted)
-        task = 0.25 * float(out.lifted and out.task_ok)
+        task = 0.25 * float(out.lifted and out.task_ok and out.upright_ok)
         dist = (
             0.25 * out.disturbance_fraction
             if self.grasp_config.disturbance_scale > 0
@@ -617,4 +690,6 @@ class TaskGraspEnv(gym.Env):
         self.__dict__.update(state)
         ep = self._episode
         if ep is not None:  # rebuild the scene in its state after reset
-            _rest_state(self._scene(ep["mug"]), ep["yaw"])
+            scene = self._scene(ep["mug"])
+            _set_physics(scene, ep["friction"], ep["mass_scale"])
+            _rest_state(scene, ep["yaw"])
