@@ -249,18 +249,23 @@ def collect_demonstrations(
     *,
     config: GraspConfig = DEFAULT_GRASP_CONFIG,
     max_attempts: int | None = None,
+    friction: float | None = None,
 ) -> tuple[np.ndarray, dict[str, Any]]:
     """``n`` successful demonstrations on one mug and task: records ``(n, 25)`` and statistics.
 
     Trials are drawn from ``np.random.default_rng(seed)`` until ``n`` succeed or ``max_attempts``
-    (default ``8 n``) trials were run (then fewer rows are returned). Statistics: ``trials``,
-    ``successes``, ``lifted``, ``task_ok``, ``yaws`` of the kept grasps.
+    (default ``8 n``) trials were run (then fewer rows are returned). ``friction``: the hand-mug
+    sliding friction of the trials (None: the scene's, 1.0); a grasp kept at the lowest friction
+    ``TaskGrasp-v0`` draws holds over its whole range. Statistics: ``trials``, ``successes``,
+    ``lifted``, ``task_ok``, ``yaws`` of the kept grasps.
     """
     task = check_task(task)
     if not (isinstance(n, int | np.integer) and n >= 0):
         raise ValueError(f"n must be an int >= 0, got {n!r}")
     rng = np.random.default_rng(seed)
     scene = build_grasp_scene(obj)
+    if friction is not None:
+        scene.set_contact_friction(float(friction))
     limit = 8 * int(n) if max_attempts is None else int(max_attempts)
     recs, yaws = [], []
     stats = {"trials": 0, "successes": 0, "lifted": 0, "task_ok": 0}
