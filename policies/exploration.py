@@ -24,8 +24,9 @@ from gymnasium import spaces
 
 from tactile_envs.estimation import ShapeEstimator, farthest_point_sampling
 from tactile_envs.exploration import FEATURE_INDEX, feature_column
-from tactile_envs.gpis import multi_fidelity_weight, normalise_criterion
+from tactile_envs.gpis import fantasy_predict, multi_fidelity_weight, normalise_criterion
 from tactile_envs.threads import blas_limit
+from tactile_envs.validation import positive_int
 
 __all__ = [
     "GreedyOracle",
@@ -37,6 +38,8 @@ __all__ = [
     "thesis_candidates",
 ]
 
+# An empty block of rows: fantasy_predict's current posterior.
+_NO_ROWS = (np.zeros((0, 3)), np.zeros(0), np.zeros(0), np.zeros(0, dtype=np.int8))
 _POSITION = slice(FEATURE_INDEX["x"], FEATURE_INDEX["z"] + 1)
 
 
@@ -246,6 +249,25 @@ class GreedyOracle(Policy):
     the env (``env.unwrapped`` of a :class:`~tactile_envs.envs.TactileExplorationEnv`), and
     costs one posterior copy + surface extraction per evaluated candidate. ``max_evaluations``
     thins the candidates by taking every j-th one.
+
+    ``shortlist=s`` (fast look-ahead) first screens every candidate without any grid work: the
+    evidence each touch would add (the same :meth:`~tactile_envs.exploration.ExplorationTask.apply`
+    rule, queued on an O(1) copy) conditions all fantasised posteriors at once at a few hundred
+    points only (:func:`~tactile_envs.gpis.fantasy_predict`, the current prior mean kept), and a
+    proxy of the Chamfer distance ranks them (:meth:`screen`):
+
+    * reference -> estimate: ``|mu_b(x)| / |grad mu_b(x)|``, the first-order distance of each of
+      ``screen_points`` fixed reference points to the fantasised zero level set;
+    * estimate -> reference: ``screen_points`` current estimated-surface points moved by one
+      Newton step for the change of the mean (``-(mu_b - mu) grad mu_b / |grad mu_b|^2``), their
+      distance to the nearest of the 8 reference points nearest them before the move (measured:
+      this term ranks the candidates far better than the distance to the one point nearest
+      before the move).
+
+    Only the ``s`` best by that proxy are evaluated exactly (the slow path above), so the choice
+    is the exact one whenever the true best candidate makes the shortlist (measured on the duck
+    and other built-in objects: see ``scripts/bench_env.py --oracle-decisions``). ``None`` (the
+    default) evaluates every candidate exactly.
     """
 
     name = "greedy_oracle"
@@ -257,12 +279,17 @@ class GreedyOracle(Policy):
         *,
         metric: str = "chamfer_norm",
         max_evaluations: int | None = 32,
+        shortlist: int | None = None,
+        screen_points: int = 256,
     ) -> None:
         base = env.unwrapped
         super().__init__(env.action_space, seed)
         self.env = base
         self.metric = metric
         self.max_evaluations = max_evaluations
+        self.shortlist = None if shortlist is None else positive_int(shortlist, "shortlist")
+        self.screen_points = positive_int(screen_points, "screen_points", minimum=4)
+        self._screen_reference: tuple[int, np.ndarray] | None = None
 
     @classmethod
     def for_env(cls, env: Any, seed: int | None = None, **kwargs: Any) -> GreedyOracle:
@@ -276,15 +303,73 @@ class GreedyOracle(Policy):
         after.apply(line, self.env.simulate_touch(line))
         return float(after.metrics[self.metric])
 
-    def act(self, obs: dict[str, np.ndarray]) -> Any:
+    def screen(self, candidates: np.ndarray) -> np.ndarray:
+        """The proxy Chamfer distance (normalised units) after touching each of ``candidates``.
+
+        Lower is better; only its order is used. See the class docstring for the two terms.
+        """
+        task = self.env.task
+        est = task.estimator
+        region = task.region
+        blocks = []
+        for k in candidates:
+            line = task.line_for_candidate(int(k))
+            queued = task.copy(queue_only=True)
+            queued.apply(line, self.env.simulate_touch(line))
+            blocks.append(queued.estimator.posterior.pending_observations())
+        ref = region.to_normalised(self._reference_sample(task))
+        surf = est.surface_points
+        if len(surf) > self.screen_points:
+            surf = surf[np.linspace(0, len(surf) - 1, self.screen_points).round().astype(int)]
+        _, idx = task.reference.tree.query(surf, k=min(8, len(task.reference.points)))
+        near = region.to_normalised(task.reference.points[np.asarray(idx).reshape(len(surf), -1)])
+        surf = region.to_normalised(surf)
+        mean, grad = fantasy_predict(
+            est.posterior, [*blocks, _NO_ROWS], np.concatenate([ref, surf]), refit=False
+        )
+        change = mean[:-1] - mean[-1]  # the last block is the current posterior
+        mean, grad = mean[:-1], grad[:-1]
+        m = len(ref)
+        g2 = np.maximum(np.einsum("bpc,bpc->bp", grad, grad), 1e-12)
+        # reference -> estimate; where the mean is flat, at most the region's half-side
+        to_est = np.minimum(np.abs(mean[:, :m]) / np.sqrt(g2[:, :m]), 1.0)
+        # estimate -> reference: one Newton step for the change of the mean, at most 1 long
+        step = (-change[:, m:] / g2[:, m:])[:, :, None] * grad[:, m:]
+        length = np.linalg.norm(step, axis=2, keepdims=True)
+        step *= np.minimum(1.0, 1.0 / np.maximum(length, 1e-12))
+        moved = surf[None] + step  # (B, S, 3); nearest among the 8 reference points nearest
+        d2 = np.sum((moved[:, :, None, :] - near[None]) ** 2, axis=3)  # before the move
+        to_ref = np.sqrt(d2.min(axis=2))
+        return 0.5 * (to_est.mean(axis=1) + to_ref.mean(axis=1))
+
+    def _reference_sample(self, task: Any) -> np.ndarray:
+        """``screen_points`` reference points spread by farthest-point sampling (per episode)."""
+        ref = task.reference.points
+        key = id(task.reference)
+        if self._screen_reference is None or self._screen_reference[0] != key:
+            idx = farthest_point_sampling(ref, min(self.screen_points, len(ref)))
+            self._screen_reference = (key, ref[idx])
+        return self._screen_reference[1]
+
+    def evaluated_candidates(self) -> np.ndarray:
+        """Indices of the candidates a decision considers: the valid ones, every j-th of them
+        when there are more than ``max_evaluations``."""
         valid = np.flatnonzero(self.env.task.candidates.mask.astype(bool))
         if len(valid) == 0:
             valid = np.arange(len(self.env.task.candidates))
         if self.max_evaluations is not None and len(valid) > self.max_evaluations:
             valid = valid[:: int(np.ceil(len(valid) / self.max_evaluations))]
+        return valid
+
+    def act(self, obs: dict[str, np.ndarray]) -> Any:
+        valid = self.evaluated_candidates()
         # The env's BLAS thread limit holds for the look-ahead too: it makes many small
         # factorisations, which a threaded BLAS slows down ~10x on a busy machine.
         with blas_limit(getattr(self.env, "blas_threads", None)):
+            if self.shortlist is not None and self.shortlist < len(valid):
+                proxy = self.screen(valid)
+                keep = np.sort(np.argsort(proxy, kind="stable")[: self.shortlist])
+                valid = valid[keep]
             errors = [self.lookahead(int(k)) for k in valid]
         return self._action(obs, int(valid[int(np.argmin(errors))]))
 

@@ -23,6 +23,9 @@ ms per decision; with ``--compare-with``, the other checkout's figure and whethe
 candidates).
 
     python scripts/bench_env.py --quick --oracle-decisions 4 --compare-with ../old-checkout
+    python scripts/bench_env.py --quick --steps 0 --oracle-decisions 8 --oracle-shortlist 3 \\
+        --compare-with ../old-checkout      # fast look-ahead vs the exact one, same choices?
+    python scripts/bench_env.py --quick --steps 0 --oracle-agreement 6   # shortlist agreement
 """
 
 from __future__ import annotations
@@ -33,6 +36,8 @@ import subprocess
 import sys
 import time
 from pathlib import Path
+
+import numpy as np
 
 from tactile_scripts.cli import script_parser
 
@@ -134,16 +139,19 @@ def compare(other: Path, args: tuple, repeats: int) -> tuple[float, float]:
     return max(here), max(there)
 
 
-def bench_oracle(r: int, k: int, decisions: int) -> tuple[float, list[int]]:
+def bench_oracle(
+    r: int, k: int, decisions: int, shortlist: int | None = None
+) -> tuple[float, list[int]]:
     """Median ms per :class:`policies.GreedyOracle` decision over ``decisions`` steps on the duck
-    (seed 0), and the chosen candidates."""
+    (seed 0), and the chosen candidates; ``shortlist`` is passed on only when set (a checkout
+    from before the fast look-ahead has no such argument)."""
     import gymnasium as gym
 
     import tactile_envs  # noqa: F401
     from policies import GreedyOracle
 
     env = gym.make("TactileExploration-v0", object="duck", R=r, K=k)
-    oracle = GreedyOracle(env)
+    oracle = GreedyOracle(env, **({} if shortlist is None else {"shortlist": shortlist}))
     obs, _ = env.reset(seed=0)
     times, choices = [], []
     for _ in range(decisions):
@@ -156,9 +164,54 @@ def bench_oracle(r: int, k: int, decisions: int) -> tuple[float, list[int]]:
     return 1000.0 * float(sorted(times)[len(times) // 2]), choices
 
 
+def oracle_agreement(
+    objects: list[str], seeds: list[int], steps: int, r: int, k: int
+) -> dict[str, object]:
+    """Where the exact best candidate ranks in :meth:`policies.GreedyOracle.screen`'s order.
+
+    For each object and seed, ``steps`` states (alternately after the exact oracle's touch and a
+    random one); at each the exact look-ahead error of every evaluated candidate and the screen's
+    proxy. A shortlist of ``s`` makes the exact choice whenever that rank is below ``s``.
+    """
+    import gymnasium as gym
+
+    import tactile_envs  # noqa: F401
+    from policies import GreedyOracle
+    from tactile_envs.threads import blas_limit
+
+    ranks, screen_s, exact_s = [], [], []
+    for name in objects:
+        for seed in seeds:
+            env = gym.make("TactileExploration-v0", object=name, R=r, K=k)
+            oracle = GreedyOracle(env, shortlist=1)
+            env.reset(seed=seed)
+            env.action_space.seed(seed)
+            for step in range(steps):
+                valid = oracle.evaluated_candidates()
+                with blas_limit(1):
+                    t0 = time.perf_counter()
+                    proxy = oracle.screen(valid)
+                    t1 = time.perf_counter()
+                    exact = np.array([oracle.lookahead(int(c)) for c in valid])
+                    exact_s.append((time.perf_counter() - t1) / len(valid))
+                screen_s.append(t1 - t0)
+                best = int(np.argmin(exact))
+                ranks.append(int(np.flatnonzero(np.argsort(proxy, kind="stable") == best)[0]))
+                action = int(valid[best]) if step % 2 == 0 else env.action_space.sample()
+                env.step(action)
+            env.close()
+    return {
+        "ranks": ranks,
+        "screen_ms": 1000.0 * float(np.median(screen_s)),
+        "exact_ms": 1000.0 * float(np.median(exact_s)),
+    }
+
+
 def main(argv: list[str] | None = None) -> int:
     p = script_parser(__doc__)
-    p.add_argument("--steps", type=int, default=100, help="env steps timed per ray setting")
+    p.add_argument(
+        "--steps", type=int, default=100, help="env steps timed per ray setting (0: none)"
+    )
     p.add_argument(
         "--physics-steps", type=int, default=5, help="env steps timed per physics setting"
     )
@@ -181,6 +234,20 @@ def main(argv: list[str] | None = None) -> int:
         default=0,
         help="also time this many GreedyOracle decisions on the duck at R=32 (ms per decision)",
     )
+    p.add_argument(
+        "--oracle-shortlist",
+        type=int,
+        default=None,
+        help="GreedyOracle(shortlist=S) on this checkout for --oracle-decisions (default exact)",
+    )
+    p.add_argument(
+        "--oracle-agreement",
+        type=int,
+        default=0,
+        metavar="STEPS",
+        help="also measure how often a shortlist keeps the exact best candidate: STEPS states "
+        "per object and seed (duck, sphere, teapot; seeds 0-2)",
+    )
     args = p.parse_args(argv)
     if args.compare_with is not None and not (args.compare_with / "tactile_envs").is_dir():
         p.error(f"--compare-with {str(args.compare_with)!r} is not a tactile-envs checkout")
@@ -191,7 +258,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.compare_with is not None:
         head += f" {'this':>8s} {'other':>8s} {'ratio':>6s}"
     print(head)
-    for touch_model in models:
+    for touch_model in models if args.steps > 0 else ():
         for action_type in ("candidate", "point"):
             for r in rs if touch_model == "ray" else (32,):
                 n = args.steps if touch_model == "ray" else args.physics_steps
@@ -203,8 +270,11 @@ def main(argv: list[str] | None = None) -> int:
                     row += f" {here:>8.1f} {there:>8.1f} {here / there:>6.2f}"
                 print(row, flush=True)
     if args.oracle_decisions > 0:
-        ms, choices = bench_oracle(32, args.K, args.oracle_decisions)
-        row = f"GreedyOracle, R=32, K={args.K}: {ms:.0f} ms per decision"
+        ms, choices = bench_oracle(32, args.K, args.oracle_decisions, args.oracle_shortlist)
+        row = (
+            f"GreedyOracle(shortlist={args.oracle_shortlist}), R=32, K={args.K}: {ms:.1f} ms per "
+            "decision"
+        )
         if args.compare_with is not None:
             there, their_choices = run_in(
                 args.compare_with.resolve(), "bench_oracle", 32, args.K, args.oracle_decisions
@@ -212,6 +282,16 @@ def main(argv: list[str] | None = None) -> int:
             same = "same choices" if their_choices == choices else "other choices"
             row += f"; other checkout {there:.0f} ms ({there / ms:.1f}x this), {same}"
         print(row, flush=True)
+    if args.oracle_agreement > 0:
+        res = oracle_agreement(
+            ["duck", "sphere", "teapot"], [0, 1, 2], args.oracle_agreement, 32, args.K
+        )
+        ranks = np.asarray(res["ranks"])
+        print(
+            f"GreedyOracle.screen over {len(ranks)} states: {res['screen_ms']:.1f} ms per screen, "
+            f"{res['exact_ms']:.1f} ms per exact look-ahead; the exact best is kept by"
+        )
+        print("  " + ", ".join(f"shortlist {s}: {np.mean(ranks < s):.1%}" for s in (1, 2, 3, 4, 8)))
     if not args.quick:
         out = subprocess.run(
             [sys.executable, "-c", _MEMORY_CHILD, str(args.memory_touches)],

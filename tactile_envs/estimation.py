@@ -336,13 +336,18 @@ class ShapeEstimator:
             k=self.config.k_neighbours,
         )
 
-    def copy(self) -> ShapeEstimator:
-        """An independent copy (cheap: the posterior shares its immutable grid blocks)."""
+    def copy(self, *, queue_only: bool = False) -> ShapeEstimator:
+        """An independent copy (cheap: the posterior shares its immutable grid blocks).
+
+        ``queue_only=True``: a look-ahead copy whose posterior is a
+        :meth:`~tactile_envs.gpis.GPISPosterior.queue_view` (O(1)): touches added to it are
+        queued, never applied, and only ``posterior.pending_observations()`` may be read.
+        """
         new = object.__new__(ShapeEstimator)
         new.region = self.region
         new.config = self.config
         new.kernel = self.kernel
-        new.posterior = self.posterior.copy()
+        new.posterior = self.posterior.queue_view() if queue_only else self.posterior.copy()
         new._touches = list(self._touches)
         new._normals = list(getattr(self, "_normals", []))
         new._cache = _Cache()

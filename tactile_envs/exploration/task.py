@@ -475,11 +475,16 @@ class ExplorationTask:
         return out
 
     # ------------------------------------------------------------------ look-ahead
-    def copy(self) -> ExplorationTask:
-        """An independent episode: the estimate copied, the object and ground truth shared."""
+    def copy(self, *, queue_only: bool = False) -> ExplorationTask:
+        """An independent episode: the estimate copied, the object and ground truth shared.
+
+        ``queue_only=True`` copies the estimate as a queue (:meth:`ShapeEstimator.copy`): O(1),
+        for reading the evidence a touch would add (``copy.apply(line, result)`` then
+        ``copy.estimator.posterior.pending_observations()``), not its metrics.
+        """
         new = object.__new__(ExplorationTask)
         new.__dict__.update(self.__dict__)
-        new.estimator = self.estimator.copy()
+        new.estimator = self.estimator.copy(queue_only=queue_only)
         new._excluded = list(self._excluded)
         new._clear_cache()
         return new

@@ -19,6 +19,7 @@ thesis hyperparameters carry over; map back with ``region.to_world`` / ``surf.to
 
 from __future__ import annotations
 
+from .fantasy import fantasy_predict
 from .information import (
     mi_denominators,
     multi_fidelity_weight,
@@ -60,6 +61,7 @@ __all__ = [
     "bounding_box_diagonal",
     "chamfer",
     "directed_hausdorff",
+    "fantasy_predict",
     "estimate_surface",
     "featured_hausdorff",
     "featured_mask",

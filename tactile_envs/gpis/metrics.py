@@ -221,6 +221,29 @@ class ReferenceSurface:
             else positive_float(fscore_threshold, "fscore_threshold")
         )
 
+    def subsample(self, n_points: int, seed: int = 0) -> ReferenceSurface:
+        """The same surface scored on ``n_points`` of its points, drawn without replacement by
+        ``numpy.random.default_rng(seed)`` (all of them if there are no more).
+
+        The bounding-box diagonal (every ``*_norm`` metric's unit) and the F-score threshold are
+        the full surface's; each kept point keeps its surface variation, and the featured points
+        are the top ``featured_share`` of the kept ones by it. Chamfer, Hausdorff and F-score then
+        estimate the full surface's values from a sample: the reference -> estimate terms average
+        (or take the maximum) over the sample instead of every point, the estimate -> reference
+        distances grow by at most the sample's covering radius.
+        """
+        n_points = positive_int(n_points, "n_points")
+        if n_points >= len(self.points):
+            return self
+        idx = np.sort(np.random.default_rng(seed).choice(len(self.points), n_points, replace=False))
+        new = object.__new__(ReferenceSurface)
+        new.__dict__.update(self.__dict__)
+        new.points = self.points[idx]
+        new.tree = cKDTree(new.points)
+        new.gamma = self.gamma[idx]
+        new.featured = featured_mask(new.points, share=self.featured_share, gamma=new.gamma)
+        return new
+
     def metrics(
         self, estimate: np.ndarray, occupancy: tuple[np.ndarray, np.ndarray] | None = None
     ) -> dict[str, float]:

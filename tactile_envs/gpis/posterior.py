@@ -511,28 +511,54 @@ class GPISPosterior:
     def _apply(
         self, pts: np.ndarray, vals: np.ndarray, noise: np.ndarray, kinds: np.ndarray
     ) -> None:
-        new_prior = None
-        is_surf = (vals == 0.0) & (kinds == VALUE)
-        if self._auto_sphere and np.any(is_surf):
-            n = self._n
-            old_surf = self._x[:n][(self._y[:n] == 0.0) & (self._kind[:n] == VALUE)]
-            surf = np.concatenate([old_surf, pts[is_surf]])
-            # Touches that are all at one point do not determine a sphere: keep the mean.
-            if len(surf) >= 4 and np.ptp(surf, axis=0).max() > 0.0:
-                fitted = fit_sphere(surf, radius_scale=self.sphere_radius_scale)
-                old = self._prior
-                if (
-                    not isinstance(old, SphereMean)
-                    or np.linalg.norm(fitted.centre - old.centre) + abs(fitted.radius - old.radius)
-                    > self.sphere_refit_tol
-                ):
-                    new_prior = fitted
+        new_prior = self._refitted_prior(pts, vals, kinds)
         # Chunks bound the (k, G) temporaries of a large batch (e.g. many queued anchors).
         for lo in range(0, len(pts), _MAX_BATCH):
             sl = slice(lo, lo + _MAX_BATCH)
             self._append(
                 pts[sl], vals[sl], noise[sl], new_prior if lo == 0 else None, kinds=kinds[sl]
             )
+
+    def _refitted_prior(
+        self, pts: np.ndarray, vals: np.ndarray, kinds: np.ndarray
+    ) -> PriorMean | None:
+        """The sphere prior refitted for a batch of rows (``None``: keep the current prior)."""
+        is_surf = (vals == 0.0) & (kinds == VALUE)
+        if not (self._auto_sphere and np.any(is_surf)):
+            return None
+        n = self._n
+        old_surf = self._x[:n][(self._y[:n] == 0.0) & (self._kind[:n] == VALUE)]
+        surf = np.concatenate([old_surf, pts[is_surf]])
+        # Touches that are all at one point do not determine a sphere: keep the mean.
+        if len(surf) < 4 or not np.ptp(surf, axis=0).max() > 0.0:
+            return None
+        fitted = fit_sphere(surf, radius_scale=self.sphere_radius_scale)
+        old = self._prior
+        if (
+            not isinstance(old, SphereMean)
+            or np.linalg.norm(fitted.centre - old.centre) + abs(fitted.radius - old.radius)
+            > self.sphere_refit_tol
+        ):
+            return fitted
+        return None
+
+    def pending_observations(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """The queued (not yet applied) rows: points (k, 3), values, noise variances, kinds."""
+        if not self._pending:
+            z = np.zeros(0)
+            return np.zeros((0, 3)), z, z.copy(), np.zeros(0, dtype=np.int8)
+        return tuple(np.concatenate([p[i] for p in self._pending]) for i in range(4))
+
+    def queue_view(self) -> GPISPosterior:
+        """A look-ahead view: it shares this posterior's state (O(1), nothing copied) and only
+        queues adds; any query on it raises ``RuntimeError``. Read what was queued with
+        :meth:`pending_observations` (e.g. :func:`~tactile_envs.gpis.fantasy_predict`)."""
+        self._flush()
+        view = object.__new__(_QueueView)
+        view.__dict__.update(self.__dict__)
+        view._pending = []
+        view._n_pending = 0
+        return view
 
     def set_prior_mean(self, prior_mean: PriorMean | float) -> None:
         """Replace ``m(x)``: recomputes ``w`` (O(n^2)) and the grid mean (O(nG))."""
@@ -905,3 +931,13 @@ class GPISPosterior:
             f"GPISPosterior(n_observations={self.n_observations}, kernel={self.kernel!r}, "
             f"grid={self.grid!r}, prior_mean={self._prior!r})"
         )
+
+
+class _QueueView(GPISPosterior):
+    """:meth:`GPISPosterior.queue_view`: shares the state, so it must never apply an update."""
+
+    def _flush(self) -> None:
+        if self._pending:
+            raise RuntimeError(
+                "a queue_view() of a posterior cannot be queried; read pending_observations()"
+            )
