@@ -26,6 +26,7 @@ candidates).
     python scripts/bench_env.py --quick --steps 0 --oracle-decisions 8 --oracle-shortlist 3 \\
         --compare-with ../old-checkout      # fast look-ahead vs the exact one, same choices?
     python scripts/bench_env.py --quick --steps 0 --oracle-agreement 6   # shortlist agreement
+    python scripts/bench_env.py --quick --R 24 --K 64 --metric-points 1000 --compare-with DIR
 """
 
 from __future__ import annotations
@@ -69,7 +70,12 @@ print(rss_mb() - base, rss_mb("VmHWM"))
 
 
 def bench_steps(
-    action_type: str, touch_model: str, r: int, k: int, steps: int
+    action_type: str,
+    touch_model: str,
+    r: int,
+    k: int,
+    steps: int,
+    metric_points: int | None = None,
 ) -> tuple[float, float]:
     import gymnasium as gym
 
@@ -85,6 +91,8 @@ def bench_steps(
         touch_model=touch_model,
         touch_budget=budget,
         max_episode_steps=budget,
+        # passed only when set: a checkout from before metric_points has no such argument
+        **({} if metric_points is None else {"metric_points": metric_points}),
     )
     env.reset(seed=0)  # warm-up: builds the mesh and scene caches
     env.action_space.seed(0)
@@ -130,11 +138,12 @@ def run_in(root: Path, name: str, *args: object) -> object:
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
-def compare(other: Path, args: tuple, repeats: int) -> tuple[float, float]:
-    """Best steps/s of this checkout and of ``other``, measured alternately ``repeats`` times."""
+def compare(other: Path, args: tuple, repeats: int, here_args: tuple = ()) -> tuple[float, float]:
+    """Best steps/s of this checkout and of ``other``, measured alternately ``repeats`` times;
+    ``here_args`` are passed to this checkout's runs only (e.g. ``metric_points``)."""
     here, there = [], []
     for _ in range(repeats):
-        here.append(run_in(_ROOT, "bench_steps", *args)[0])
+        here.append(run_in(_ROOT, "bench_steps", *args, *here_args)[0])
         there.append(run_in(other, "bench_steps", *args)[0])
     return max(here), max(there)
 
@@ -221,6 +230,15 @@ def main(argv: list[str] | None = None) -> int:
     )
     p.add_argument("--quick", action="store_true", help="ray touches only, R in {16, 32}")
     p.add_argument(
+        "--R", type=int, nargs="+", default=None, help="grid resolutions of the ray rows"
+    )
+    p.add_argument(
+        "--metric-points",
+        type=int,
+        default=None,
+        help="metric_points of this checkout's envs (the --compare-with side keeps its default)",
+    )
+    p.add_argument(
         "--compare-with",
         type=Path,
         default=None,
@@ -252,8 +270,13 @@ def main(argv: list[str] | None = None) -> int:
     if args.compare_with is not None and not (args.compare_with / "tactile_envs").is_dir():
         p.error(f"--compare-with {str(args.compare_with)!r} is not a tactile-envs checkout")
     rs = (16, 32) if args.quick else (16, 32, 41)
+    if args.R is not None:
+        rs = tuple(args.R)
     models = ("ray",) if args.quick else ("ray", "physics")
-    print(f"TactileExploration-v0 on 'duck', K={args.K}, random actions")
+    print(
+        f"TactileExploration-v0 on 'duck', K={args.K}, random actions, "
+        f"metric_points={args.metric_points}"
+    )
     head = f"{'action':>10s} {'touch':>8s} {'R':>4s} {'steps/s':>9s} {'reset s':>8s}"
     if args.compare_with is not None:
         head += f" {'this':>8s} {'other':>8s} {'ratio':>6s}"
@@ -262,11 +285,15 @@ def main(argv: list[str] | None = None) -> int:
         for action_type in ("candidate", "point"):
             for r in rs if touch_model == "ray" else (32,):
                 n = args.steps if touch_model == "ray" else args.physics_steps
-                sps, t_reset = bench_steps(action_type, touch_model, r, args.K, n)
+                sps, t_reset = bench_steps(
+                    action_type, touch_model, r, args.K, n, args.metric_points
+                )
                 row = f"{action_type:>10s} {touch_model:>8s} {r:>4d} {sps:>9.1f} {t_reset:>8.2f}"
                 if args.compare_with is not None:
                     job = (action_type, touch_model, r, args.K, n)
-                    here, there = compare(args.compare_with.resolve(), job, args.repeats)
+                    here, there = compare(
+                        args.compare_with.resolve(), job, args.repeats, (args.metric_points,)
+                    )
                     row += f" {here:>8.1f} {there:>8.1f} {here / there:>6.2f}"
                 print(row, flush=True)
     if args.oracle_decisions > 0:

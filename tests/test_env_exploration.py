@@ -288,6 +288,7 @@ def test_step_after_termination_raises() -> None:
         ({"object_size": 0.00015}, "object_size must be between"),
         ({"R": 1000}, r"R=1000 needs about .* GiB .*limit is 8 GiB"),
         ({"exclusion_radius": -1.0}, "exclusion_radius"),
+        ({"metric_points": 8}, "metric_points must be an integer >= 16"),
     ],
 )
 def test_bad_constructor_arguments_name_the_value(kwargs, match) -> None:
@@ -308,3 +309,24 @@ def test_bad_reset_options_name_the_value(options, match) -> None:
     env = TactileExplorationEnv(**SMALL)
     with pytest.raises(ValueError, match=match):
         env.reset(seed=0, options=options)
+
+
+def test_metric_points_reward_estimates_the_full_metric() -> None:
+    """Measured (duck, teapot, torus; 25 random touches at R = 24): with 1000 of the 4000
+    reference points the Chamfer distance is within 2.1% of the full one, the reward's
+    correlation with the full reward 0.999; here the duck, within 5%."""
+    env = make(object="duck", R=20, K=24, touch_budget=6, metric_points=1000)
+    twin = make(object="duck", R=20, K=24, touch_budget=6, metric_points=1000)
+    _, info = env.reset(seed=0)
+    twin.reset(seed=0)
+    task = env.unwrapped.task
+    assert len(task.metric_reference.points) == 1000 and len(task.reference.points) == 4000
+    for step in range(6):
+        full = task.evaluate(task.estimator)
+        assert info["chamfer_norm"] == pytest.approx(full["chamfer_norm"], rel=0.05)
+        # the estimate -> reference side is exact, the reference side a subset
+        assert info["precision"] == full["precision"]
+        assert info["hausdorff"] <= full["hausdorff"]
+        assert info["bbox_diagonal"] == full["bbox_diagonal"]
+        _, reward, _, _, info = env.step(step)
+        assert twin.step(step)[1] == reward  # the sample is fixed: deterministic

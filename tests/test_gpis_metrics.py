@@ -101,3 +101,27 @@ def test_shape_metrics_equal_the_separate_functions_exactly():
     assert again.metrics(est) == m and again.metrics(est) == m  # reusable, no state kept
     with pytest.raises(ValueError, match="N > 16"):
         ReferenceSurface(ref[:10])
+
+
+def test_reference_subsample_is_seeded_and_scores_on_its_points():
+    rng = np.random.default_rng(0)
+    ref_pts = rng.normal(size=(600, 3))
+    ref_pts /= np.linalg.norm(ref_pts, axis=1)[:, None]
+    est = 1.05 * ref_pts[:300] + 0.01 * rng.normal(size=(300, 3))
+    full = gp.ReferenceSurface(ref_pts)
+    sub = full.subsample(200, seed=3)
+    again = full.subsample(200, seed=3)
+    np.testing.assert_array_equal(sub.points, again.points)
+    assert not np.array_equal(sub.points, full.subsample(200, seed=4).points)
+    assert full.subsample(600) is full
+    m, f = sub.metrics(est), full.metrics(est)
+    # direct formula: reference -> estimate over the sample, estimate -> reference over all
+    d_ref = np.min(np.linalg.norm(sub.points[:, None] - est[None], axis=2), axis=1)
+    d_est = np.min(np.linalg.norm(est[:, None] - ref_pts[None], axis=2), axis=1)
+    assert m["chamfer"] == pytest.approx(0.5 * (d_ref.mean() + d_est.mean()), rel=1e-12)
+    assert m["bbox_diagonal"] == f["bbox_diagonal"] and m["precision"] == f["precision"]
+    assert m["hausdorff"] <= f["hausdorff"]
+    assert m["chamfer_norm"] == pytest.approx(f["chamfer_norm"], rel=0.1)
+    assert sub.featured.sum() == 40  # the top 20% of the sample
+    with pytest.raises(ValueError, match="n_points"):
+        full.subsample(0)

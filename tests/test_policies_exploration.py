@@ -123,3 +123,71 @@ def test_thesis_samplers_beat_random_on_the_duck() -> None:
         final[cls.__name__] = float(np.mean(errs))
     assert final["MutualInformation"] < final["RandomTouch"], final
     assert final["MultiFidelity"] < final["RandomTouch"], final
+
+
+def _oracle_states(obj: str, seed: int, steps: int):
+    """A fixed sequence of states: the env after 0, 1, ... random touches (seeded)."""
+    env = gym.make("TactileExploration-v0", object=obj, R=20, K=24, touch_budget=8)
+    obs, _ = env.reset(seed=seed)
+    env.action_space.seed(seed)
+    for _ in range(steps):
+        yield env, obs
+        obs, *_ = env.step(env.action_space.sample())
+    env.close()
+
+
+def test_fast_oracle_makes_the_exact_oracles_choices() -> None:
+    """Measured on 12 states (duck seeds 0, 1 and teapot, 4 touches each): the exact best ranked
+    0 or 1 by the screen at every one; here 4 of them with a shortlist of 3 (3 of 24 evaluated)."""
+    calls = []
+    for obj in ("duck", "teapot"):
+        for env, obs in _oracle_states(obj, 0, 2):
+            exact = GreedyOracle(env, max_evaluations=None)
+            fast = GreedyOracle(env, max_evaluations=None, shortlist=3)
+            valid = exact.evaluated_candidates()
+            errors = np.array([exact.lookahead(int(k)) for k in valid])  # what exact.act does
+            evaluated: list[int] = []
+
+            def counted(k, seen=evaluated, exact_lookahead=fast.lookahead):
+                seen.append(k)
+                return exact_lookahead(k)
+
+            fast.lookahead = counted
+            assert fast.act(obs) == valid[int(np.argmin(errors))]
+            calls.append(len(evaluated))
+            # the screen orders the candidates like the exact errors (measured Spearman >= 0.56)
+            proxy = fast.screen(valid)
+            rank = np.argsort(np.argsort(proxy)), np.argsort(np.argsort(errors))
+            assert np.corrcoef(*rank)[0, 1] > 0.4
+            np.testing.assert_array_equal(proxy, fast.screen(valid))  # deterministic
+    assert calls == [3] * 4
+
+
+def test_fast_oracle_arguments_are_checked() -> None:
+    env = gym.make("TactileExploration-v0", **SMALL)
+    with pytest.raises(ValueError, match="shortlist"):
+        GreedyOracle(env, shortlist=0)
+    with pytest.raises(TypeError, match="shortlist"):
+        GreedyOracle(env, shortlist=2.5)
+    with pytest.raises(ValueError, match="screen_points"):
+        GreedyOracle(env, shortlist=2, screen_points=2)
+
+
+def test_queue_only_copy_queues_the_rows_a_real_copy_applies() -> None:
+    for env, _ in _oracle_states("duck", 1, 1):
+        task = env.unwrapped.task
+        for k in range(4):
+            line = task.line_for_candidate(k)
+            result = env.unwrapped.simulate_touch(line)
+            queued = task.copy(queue_only=True)
+            queued.apply(line, result)
+            pts, vals, _, kinds = queued.estimator.posterior.pending_observations()
+            real = task.copy()
+            real.apply(line, result)
+            x, y = real.estimator.posterior.observations
+            n = len(x) - len(pts)
+            np.testing.assert_array_equal(pts, x[n:])
+            np.testing.assert_array_equal(vals, y[n:])
+            assert kinds.tolist() == [0] * len(pts)
+        # the episode itself is untouched by either copy
+        assert task.estimator.posterior.n_observations == n

@@ -111,7 +111,11 @@ class TactileExplorationEnv(gym.Env):
     ``reward = reward_error + reward_travel`` with ``reward_error`` the decrease of the
     reconstruction error caused by the touch (``reward_metric``, default the Chamfer distance
     normalised by the object's bounding-box diagonal) and ``reward_travel = -travel_cost *
-    travel`` (metres of fingertip travel). Both parts are in ``info``.
+    travel`` (metres of fingertip travel). Both parts are in ``info``. ``metric_points=n`` scores
+    the reward and the metrics in ``info`` on a fixed sample of ``n`` of the object's reference
+    points (seed 0, the same every episode; ``ReferenceSurface.subsample``) instead of all of
+    them (4000 for the built-in objects): cheaper steps, and metrics that estimate the full ones
+    (``env.unwrapped.task.evaluate`` still scores on every point).
 
     ## Starting State
     ``reset`` picks the object (``object``: a name, a mesh path, or a list sampled with the env's
@@ -150,6 +154,7 @@ class TactileExplorationEnv(gym.Env):
     | normal_noise_deg | 0.0 | angular noise (deg, [0, 90)) of the measured normal |
     | approach_evidence | "miss" | "miss" or "segment": free space along every approach too |
     | reward_metric | "chamfer_norm" | metric whose decrease is rewarded |
+    | metric_points | None | score reward and info metrics on this many reference points |
     | travel_cost | 0.0 | reward per metre of fingertip travel (subtracted) |
     | success_threshold | 0.05 | normalised Hausdorff for ``is_success`` |
     | randomize_pose | False | random yaw and +-2 cm position on the table |
@@ -195,6 +200,7 @@ class TactileExplorationEnv(gym.Env):
         normal_noise_deg: float = 0.0,
         approach_evidence: Literal["miss", "segment"] = "miss",
         reward_metric: str = "chamfer_norm",
+        metric_points: int | None = None,
         travel_cost: float = 0.0,
         success_threshold: float = 0.05,
         randomize_pose: bool = False,
@@ -246,6 +252,7 @@ class TactileExplorationEnv(gym.Env):
             contact_normals=contact_normals,
             normal_noise_deg=normal_noise_deg,
             approach_evidence=approach_evidence,
+            metric_points=metric_points,
         )
         self.render_mode = render_mode
         self.render_size = (int(render_size[0]), int(render_size[1]))

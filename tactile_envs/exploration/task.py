@@ -153,6 +153,12 @@ class TaskSettings:
     segment_spacing:
         Spacing (normalised units) of the ``"segment"`` points. ``None``: ``2 sigma_l`` (measured
         better than ``sigma_l``).
+    metric_points:
+        Score :attr:`ExplorationTask.metrics` on this many of the reference points, a fixed
+        sample (:meth:`ReferenceSurface.subsample`, seed 0, the same for every episode of an
+        object) instead of all of them: cheaper metrics (an env's reward and ``info``), which
+        then estimate the full ones (``ExplorationTask.evaluate`` and :attr:`reference` stay
+        full). ``None``: every reference point.
     """
 
     n_candidates: int = 128
@@ -165,6 +171,7 @@ class TaskSettings:
     normal_noise_var: float | None = None
     approach_evidence: Literal["miss", "segment"] = "miss"
     segment_spacing: float | None = None
+    metric_points: int | None = None
 
     def __post_init__(self) -> None:
         positive_int(self.n_candidates, "K", minimum=2)
@@ -179,6 +186,8 @@ class TaskSettings:
             if getattr(self, name) is not None:
                 positive_float(getattr(self, name), name)
         check_choice(self.approach_evidence, "approach_evidence", APPROACH_EVIDENCE)
+        if self.metric_points is not None:
+            positive_int(self.metric_points, "metric_points", minimum=16)
 
 
 class ExplorationTask:
@@ -236,6 +245,9 @@ class ExplorationTask:
             sin2 = float(np.sin(np.deg2rad(self.normal_noise_deg))) ** 2
             self.normal_noise_var = self.gradient_scale**2 * (0.01 + sin2)
         self.reference = ReferenceSurface(transform_points(obj.reference_points, self.pose))
+        self.metric_reference = self.reference
+        if settings.metric_points is not None:
+            self.metric_reference = self.reference.subsample(settings.metric_points, seed=0)
         grid = self.estimator.grid_points()
         self.occupancy = obj.contains(_inverse_transform(grid, self.pose)).reshape(
             self.estimator.grid_shape
@@ -278,10 +290,12 @@ class ExplorationTask:
 
     @property
     def metrics(self) -> dict[str, float]:
-        """Reconstruction errors of the current estimate against the ground truth."""
+        """Reconstruction errors of the current estimate against the ground truth (on
+        ``metric_points`` of the reference points when :class:`TaskSettings` gives them)."""
         if self._metrics is None:
             occupancy = (self.occupancy, self.mean_grid() < 0.0)
-            self._metrics = self.reference.metrics(self.estimator.surface_points, occupancy)
+            reference = getattr(self, "metric_reference", self.reference)
+            self._metrics = reference.metrics(self.estimator.surface_points, occupancy)
         return self._metrics
 
     def evaluate(self, estimator: ShapeEstimator) -> dict[str, float]:

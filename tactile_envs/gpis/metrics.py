@@ -222,15 +222,16 @@ class ReferenceSurface:
         )
 
     def subsample(self, n_points: int, seed: int = 0) -> ReferenceSurface:
-        """The same surface scored on ``n_points`` of its points, drawn without replacement by
-        ``numpy.random.default_rng(seed)`` (all of them if there are no more).
+        """The same surface scored on a sample of ``n_points`` of its points (cheaper metrics).
 
-        The bounding-box diagonal (every ``*_norm`` metric's unit) and the F-score threshold are
-        the full surface's; each kept point keeps its surface variation, and the featured points
-        are the top ``featured_share`` of the kept ones by it. Chamfer, Hausdorff and F-score then
-        estimate the full surface's values from a sample: the reference -> estimate terms average
-        (or take the maximum) over the sample instead of every point, the estimate -> reference
-        distances grow by at most the sample's covering radius.
+        The sample is drawn without replacement by ``numpy.random.default_rng(seed)`` (all points
+        if there are no more). Only the reference -> estimate terms use it: the Chamfer's mean and
+        the recall over the sample are unbiased estimates of the full ones, the Hausdorff and
+        featured-area maxima over it are lower bounds (the featured points are the top
+        ``featured_share`` of the sample by its points' surface variation). The estimate ->
+        reference distances still go to every point (:attr:`tree` is the full surface's), and the
+        bounding-box diagonal (every ``*_norm`` metric's unit) and the F-score threshold are the
+        full surface's.
         """
         n_points = positive_int(n_points, "n_points")
         if n_points >= len(self.points):
@@ -239,7 +240,6 @@ class ReferenceSurface:
         new = object.__new__(ReferenceSurface)
         new.__dict__.update(self.__dict__)
         new.points = self.points[idx]
-        new.tree = cKDTree(new.points)
         new.gamma = self.gamma[idx]
         new.featured = featured_mask(new.points, share=self.featured_share, gamma=new.gamma)
         return new
