@@ -301,6 +301,9 @@ class GreedyOracle(Policy):
         line = task.line_for_candidate(k)
         after = task.copy()
         after.apply(line, self.env.simulate_touch(line))
+        # The metrics read only the surface's vertices: skip the analytic normals.
+        est = after.estimator
+        est.config = est.config.replace(surface_normals="marching_cubes")
         return float(after.metrics[self.metric])
 
     def screen(self, candidates: np.ndarray) -> np.ndarray:

@@ -62,6 +62,10 @@ class EstimatorConfig:
         exterior observation ``y = +1``.
     grid_dtype:
         ``"float32"`` (default; within 1e-5 of float64) or ``"float64"`` storage of the grid state.
+    surface_normals:
+        Normals of the estimated surface: ``"gradient"`` (default, the posterior mean's analytic
+        gradient) or ``"marching_cubes"`` (skimage's, cheaper; the vertices are the same, so the
+        metrics are too: what a look-ahead that reads only the metrics uses).
     """
 
     resolution: int = 32
@@ -73,6 +77,7 @@ class EstimatorConfig:
     k_neighbours: int = 16
     free_space: bool = True
     grid_dtype: Literal["float32", "float64"] = "float32"
+    surface_normals: Literal["gradient", "marching_cubes"] = "gradient"
 
     def kernel(self) -> SquaredExponentialKernel:
         """The SE kernel of Eq. (3.4) with these hyperparameters."""
@@ -124,6 +129,14 @@ class ShapeEstimator:
         if self.config.grid_dtype not in ("float32", "float64"):
             raise ValueError(
                 f"grid_dtype must be 'float32' or 'float64', got {self.config.grid_dtype!r}"
+            )
+        if getattr(self.config, "surface_normals", "gradient") not in (
+            "gradient",
+            "marching_cubes",
+        ):
+            raise ValueError(
+                "surface_normals must be 'gradient' or 'marching_cubes', got "
+                f"{self.config.surface_normals!r}"
             )
         self.kernel = self.config.kernel()
         anchor = None if interior_anchor is None else region.to_normalised(interior_anchor)
@@ -233,7 +246,11 @@ class ShapeEstimator:
     def surface(self) -> EstimatedSurface:
         """Estimated surface (Eq. 3.9) in normalised coordinates, cached until the next touch."""
         if self._cache.surface is None:
-            self._cache.surface = estimate_surface(self.posterior, keep=self.config.surface_keep)
+            self._cache.surface = estimate_surface(
+                self.posterior,
+                keep=self.config.surface_keep,
+                normals=getattr(self.config, "surface_normals", "gradient"),
+            )
         return self._cache.surface
 
     @property

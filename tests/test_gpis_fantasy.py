@@ -130,3 +130,17 @@ def test_fantasy_rejects_bad_blocks() -> None:
     bad = (np.zeros((2, 3)), np.zeros(3), np.zeros(2), np.zeros(2, np.int8))
     with pytest.raises(ValueError, match="block 0"):
         fantasy_predict(post, [bad], np.zeros((1, 3)))
+
+
+def test_marching_cubes_normals_keep_the_vertices_and_point_outward() -> None:
+    from tactile_envs.gpis import estimate_surface
+
+    rng = np.random.default_rng(4)
+    post = posterior("sphere", rng, n_touches=12)
+    grad = estimate_surface(post)
+    mc = estimate_surface(post, normals="marching_cubes")
+    np.testing.assert_array_equal(mc.vertices, grad.vertices)
+    np.testing.assert_allclose(np.linalg.norm(mc.normals, axis=1), 1.0)
+    assert np.mean(np.einsum("ij,ij->i", mc.normals, grad.normals)) > 0.9  # both outward
+    with pytest.raises(ValueError, match="normals must be"):
+        estimate_surface(post, normals="sobel")

@@ -128,6 +128,7 @@ def estimate_surface(
     interior_points: np.ndarray | None = None,
     contact_points: np.ndarray | None = None,
     step_size: int = 1,
+    normals: Literal["gradient", "marching_cubes"] = "gradient",
 ) -> EstimatedSurface:
     """Zero level set of the posterior mean (Eq. 3.9) by ``skimage.measure.marching_cubes``.
 
@@ -150,6 +151,10 @@ def estimate_surface(
         distance). ``"largest"``: the largest inside region. ``"all"``: everything.
     step_size:
         Marching-cubes step in voxels (1 = full resolution).
+    normals:
+        ``"gradient"`` (default): see below. ``"marching_cubes"``: skimage's per-vertex normals,
+        negated to point outward (the same vertices, no gradient evaluation: for callers that
+        read only the vertices, e.g. a metric).
 
     Normals are outward: the normalised gradient of the mean, analytic when ``source`` is a
     posterior, else by central differences interpolated trilinearly. (skimage's own normals point
@@ -207,7 +212,11 @@ def estimate_surface(
         field, level=level, spacing=tuple(grid.spacing), step_size=step_size, allow_degenerate=False
     )
     verts = verts + grid.lo
-    if posterior is not None:
+    if normals not in ("gradient", "marching_cubes"):
+        raise ValueError(f"normals must be 'gradient' or 'marching_cubes', got {normals!r}")
+    if normals == "marching_cubes":
+        grad = -mc_normals
+    elif posterior is not None:
         grad = posterior.predict_gradient(verts)
     else:
         coords = ((verts - grid.lo) / grid.spacing).T
