@@ -26,7 +26,7 @@ from tactile_envs.estimation import ShapeEstimator, farthest_point_sampling
 from tactile_envs.exploration import FEATURE_INDEX, feature_column
 from tactile_envs.gpis import fantasy_predict, multi_fidelity_weight, normalise_criterion
 from tactile_envs.threads import blas_limit
-from tactile_envs.validation import positive_int
+from tactile_envs.validation import positive_float, positive_int
 
 __all__ = [
     "GreedyOracle",
@@ -253,7 +253,7 @@ class GreedyOracle(Policy):
     ``shortlist=s`` (fast look-ahead) first screens every candidate without any grid work: the
     evidence each touch would add (the same :meth:`~tactile_envs.exploration.ExplorationTask.apply`
     rule, queued on an O(1) copy) conditions all fantasised posteriors at once at a few hundred
-    points only (:func:`~tactile_envs.gpis.fantasy_predict`, the current prior mean kept), and a
+    points only (:func:`~tactile_envs.gpis.fantasy_predict`, each with its sphere refit), and a
     proxy of the Chamfer distance ranks them (:meth:`screen`):
 
     * reference -> estimate: ``|mu_b(x)| / |grad mu_b(x)|``, the first-order distance of each of
@@ -265,9 +265,13 @@ class GreedyOracle(Policy):
       before the move).
 
     Only the ``s`` best by that proxy are evaluated exactly (the slow path above), so the choice
-    is the exact one whenever the true best candidate makes the shortlist (measured on the duck
-    and other built-in objects: see ``scripts/bench_env.py --oracle-decisions``). ``None`` (the
-    default) evaluates every candidate exactly.
+    is the exact one whenever the true best candidate makes the shortlist. ``shortlist_margin=t``
+    makes the shortlist adaptive: the candidates whose proxy is within ``t (median - best)`` of
+    the best one, at most ``shortlist`` (a clear winner is evaluated alone, a close race in full).
+    ``None`` (the default) evaluates every candidate exactly, the old behaviour. Measured
+    (``scripts/bench_env.py --oracle-agreement``, R = 32, K = 128, 32 evaluated candidates; 54
+    states of the duck, teapot and sphere, seeds 0-2): the exact best is kept by a fixed shortlist
+    of 1/2/3/4 in 63/93/98/100% of the states.
     """
 
     name = "greedy_oracle"
@@ -280,6 +284,7 @@ class GreedyOracle(Policy):
         metric: str = "chamfer_norm",
         max_evaluations: int | None = 32,
         shortlist: int | None = None,
+        shortlist_margin: float | None = None,
         screen_points: int = 256,
     ) -> None:
         base = env.unwrapped
@@ -288,6 +293,11 @@ class GreedyOracle(Policy):
         self.metric = metric
         self.max_evaluations = max_evaluations
         self.shortlist = None if shortlist is None else positive_int(shortlist, "shortlist")
+        if shortlist_margin is not None:
+            if self.shortlist is None:
+                raise ValueError("shortlist_margin needs a shortlist (its largest size)")
+            shortlist_margin = positive_float(shortlist_margin, "shortlist_margin")
+        self.shortlist_margin = shortlist_margin
         self.screen_points = positive_int(screen_points, "screen_points", minimum=4)
         self._screen_reference: tuple[int, np.ndarray] | None = None
 
@@ -328,7 +338,7 @@ class GreedyOracle(Policy):
         near = region.to_normalised(task.reference.points[np.asarray(idx).reshape(len(surf), -1)])
         surf = region.to_normalised(surf)
         mean, grad = fantasy_predict(
-            est.posterior, [*blocks, _NO_ROWS], np.concatenate([ref, surf]), refit=False
+            est.posterior, [*blocks, _NO_ROWS], np.concatenate([ref, surf]), refit=True
         )
         change = mean[:-1] - mean[-1]  # the last block is the current posterior
         mean, grad = mean[:-1], grad[:-1]
@@ -344,6 +354,17 @@ class GreedyOracle(Policy):
         d2 = np.sum((moved[:, :, None, :] - near[None]) ** 2, axis=3)  # before the move
         to_ref = np.sqrt(d2.min(axis=2))
         return 0.5 * (to_est.mean(axis=1) + to_ref.mean(axis=1))
+
+    def shortlist_size(self, proxy: np.ndarray) -> int:
+        """How many of the best-screened candidates to evaluate exactly: ``shortlist``, or with
+        ``shortlist_margin = t`` those whose proxy is within ``t (median - best)`` of the best
+        proxy (at least 1, at most ``shortlist``)."""
+        if self.shortlist_margin is None:
+            return int(self.shortlist)
+        p = np.sort(np.asarray(proxy, dtype=np.float64))
+        spread = p[len(p) // 2] - p[0]
+        within = int(np.count_nonzero(p - p[0] <= self.shortlist_margin * spread))
+        return int(np.clip(within, 1, self.shortlist))
 
     def _reference_sample(self, task: Any) -> np.ndarray:
         """``screen_points`` reference points spread by farthest-point sampling (per episode)."""
@@ -371,7 +392,7 @@ class GreedyOracle(Policy):
         with blas_limit(getattr(self.env, "blas_threads", None)):
             if self.shortlist is not None and self.shortlist < len(valid):
                 proxy = self.screen(valid)
-                keep = np.sort(np.argsort(proxy, kind="stable")[: self.shortlist])
+                keep = np.sort(np.argsort(proxy, kind="stable")[: self.shortlist_size(proxy)])
                 valid = valid[keep]
             errors = [self.lookahead(int(k)) for k in valid]
         return self._action(obs, int(valid[int(np.argmin(errors))]))

@@ -180,7 +180,8 @@ def oracle_agreement(
 
     For each object and seed, ``steps`` states (alternately after the exact oracle's touch and a
     random one); at each the exact look-ahead error of every evaluated candidate and the screen's
-    proxy. A shortlist of ``s`` makes the exact choice whenever that rank is below ``s``.
+    proxy. A shortlist of ``s`` makes the exact choice whenever that rank is below ``s`` (for
+    exactly tied candidates, one of equal error).
     """
     import gymnasium as gym
 
@@ -188,7 +189,7 @@ def oracle_agreement(
     from policies import GreedyOracle
     from tactile_envs.threads import blas_limit
 
-    ranks, screen_s, exact_s = [], [], []
+    ranks, names, screen_s, exact_s = [], [], [], []
     for name in objects:
         for seed in seeds:
             env = gym.make("TactileExploration-v0", object=name, R=r, K=k)
@@ -205,12 +206,16 @@ def oracle_agreement(
                     exact_s.append((time.perf_counter() - t1) / len(valid))
                 screen_s.append(t1 - t0)
                 best = int(np.argmin(exact))
-                ranks.append(int(np.flatnonzero(np.argsort(proxy, kind="stable") == best)[0]))
+                # a tie (the sphere's symmetric candidates) counts for its best-screened member
+                rank = np.argsort(np.argsort(proxy, kind="stable"))
+                ranks.append(int(rank[exact == exact[best]].min()))
+                names.append(name)
                 action = int(valid[best]) if step % 2 == 0 else env.action_space.sample()
                 env.step(action)
             env.close()
     return {
         "ranks": ranks,
+        "objects": names,
         "screen_ms": 1000.0 * float(np.median(screen_s)),
         "exact_ms": 1000.0 * float(np.median(exact_s)),
     }
@@ -264,7 +269,16 @@ def main(argv: list[str] | None = None) -> int:
         default=0,
         metavar="STEPS",
         help="also measure how often a shortlist keeps the exact best candidate: STEPS states "
-        "per object and seed (duck, sphere, teapot; seeds 0-2)",
+        "per object and seed",
+    )
+    p.add_argument(
+        "--oracle-objects",
+        nargs="+",
+        default=["duck", "sphere", "teapot"],
+        help="objects of --oracle-agreement",
+    )
+    p.add_argument(
+        "--oracle-seeds", type=int, nargs="+", default=[0, 1, 2], help="seeds of --oracle-agreement"
     )
     args = p.parse_args(argv)
     if args.compare_with is not None and not (args.compare_with / "tactile_envs").is_dir():
@@ -311,7 +325,7 @@ def main(argv: list[str] | None = None) -> int:
         print(row, flush=True)
     if args.oracle_agreement > 0:
         res = oracle_agreement(
-            ["duck", "sphere", "teapot"], [0, 1, 2], args.oracle_agreement, 32, args.K
+            args.oracle_objects, args.oracle_seeds, args.oracle_agreement, 32, args.K
         )
         ranks = np.asarray(res["ranks"])
         print(
@@ -319,6 +333,11 @@ def main(argv: list[str] | None = None) -> int:
             f"{res['exact_ms']:.1f} ms per exact look-ahead; the exact best is kept by"
         )
         print("  " + ", ".join(f"shortlist {s}: {np.mean(ranks < s):.1%}" for s in (1, 2, 3, 4, 8)))
+        names = np.asarray(res["objects"])
+        for name in args.oracle_objects:
+            r = ranks[names == name]
+            kept = ", ".join(f"{s}: {np.mean(r < s):.0%}" for s in (1, 2, 3, 4))
+            print(f"  {name} ({len(r)} states), shortlist {kept}; ranks {r.tolist()}")
     if not args.quick:
         out = subprocess.run(
             [sys.executable, "-c", _MEMORY_CHILD, str(args.memory_touches)],

@@ -31,6 +31,7 @@ import scipy.linalg
 from ..validation import points_array
 from .kernel import VALUE
 from .posterior import GPISPosterior, robust_cholesky
+from .prior import PriorMean, SphereMean
 
 __all__ = ["fantasy_predict"]
 
@@ -67,6 +68,60 @@ def _gradient_sums(
             m2 = (kd * (xd[:, c] * xd[:, d])) @ cd
             qc, qd = q[:, c : c + 1], q[:, d : d + 1]
             out[:, :, c] -= inv * inv * (qc * qd * m0 - qc * m1[d] - qd * m1[c] + m2).T
+    return out
+
+
+def _batched_refits(post: GPISPosterior, blocks: list) -> dict[int, PriorMean]:
+    """The sphere refit of each block by :meth:`GPISPosterior._refitted_prior`'s rule, batched.
+
+    Blocks adding the same number of surface points share one stacked SVD for
+    :func:`~tactile_envs.gpis.fit_sphere`'s least-squares (Kasa) fit; the fit's fallbacks and
+    the refit tolerance are the posterior's. Equal to the one-block rule to rounding.
+    """
+    if not post._auto_sphere:
+        return {}
+    n = post._n
+    old_surf = post._x[:n][(post._y[:n] == 0.0) & (post._kind[:n] == VALUE)]
+    new_surf = {}
+    for b, (pts, vals, _, kinds) in enumerate(blocks):
+        is_surf = (vals == 0.0) & (kinds == VALUE)
+        if np.any(is_surf):
+            new_surf.setdefault(int(is_surf.sum()), []).append((b, pts[is_surf]))
+    old = post._prior
+    out: dict[int, PriorMean] = {}
+    for group in new_surf.values():
+        surf = np.stack([np.concatenate([old_surf, p]) for _, p in group])  # (g, m, 3)
+        m = surf.shape[1]
+        if m < 4:
+            continue
+        ok = np.ptp(surf, axis=1).max(axis=1) > 0.0
+        centroid = surf.mean(axis=1)
+        rel = surf - centroid[:, None]
+        spread = np.sqrt(np.mean(np.sum(rel**2, axis=2), axis=1))
+        centre = centroid.copy()
+        radius = np.mean(np.linalg.norm(rel, axis=2), axis=1)
+        a = np.concatenate([2.0 * surf, np.ones((len(surf), m, 1))], axis=2)
+        rhs = np.einsum("gij,gij->gi", surf, surf)
+        u, sv, vt = np.linalg.svd(a, full_matrices=False)
+        rank = np.sum(sv > np.finfo(float).eps * max(m, 4) * sv[:, :1], axis=1)
+        with np.errstate(divide="ignore", invalid="ignore"):  # rank < 4: not used below
+            sol = np.einsum("gji,gj->gi", vt, np.einsum("gji,gj->gi", u, rhs) / sv)
+        c = sol[:, :3]
+        r2 = sol[:, 3] + np.einsum("gi,gi->g", c, c)
+        lsq = (rank == 4) & (sv[:, -1] > 1e-8 * sv[:, 0]) & (r2 > 0)
+        lsq &= np.sqrt(np.maximum(r2, 0.0)) < 10.0 * spread
+        centre[lsq] = c[lsq]
+        radius[lsq] = np.sqrt(r2[lsq])
+        radius *= post.sphere_radius_scale
+        for i, (b, _) in enumerate(group):
+            if not ok[i] or not spread[i] > 0.0:
+                continue
+            if (
+                not isinstance(old, SphereMean)
+                or np.linalg.norm(centre[i] - old.centre) + abs(radius[i] - old.radius)
+                > post.sphere_refit_tol
+            ):
+                out[b] = SphereMean(centre[i], float(radius[i]))
     return out
 
 
@@ -107,9 +162,9 @@ def fantasy_predict(
     gradient:
         Also return the gradient of each fantasised mean.
     refit:
-        Refit the sphere prior per block by the posterior's own rule (exact). ``False`` keeps the
-        current prior mean for every block: an approximation (the refit moves the prior by at
-        least ``sphere_refit_tol``), several times cheaper, meant for screening many candidates.
+        Refit the sphere prior per block by the posterior's own rule (exact, batched over the
+        blocks). ``False`` keeps the current prior mean for every block: an approximation (the
+        refit moves the prior by at least ``sphere_refit_tol``), a little cheaper.
 
     Returns
     -------
@@ -155,12 +210,7 @@ def fantasy_predict(
     k_pp = post._cov(p_x, p_kind, p_x, p_kind)
     # w_b: the stored w, or L^-1 (Y - m_b(X)) for a block that refits the sphere prior.
     w_all = np.repeat(post._w[:n, None], nb, axis=1)
-    with_rows = [b for b in range(nb) if sizes[b]]
-    refit_priors = {}
-    for b in with_rows if refit_prior else ():
-        new_prior = post._refitted_prior(checked[b][0], checked[b][1], checked[b][3])
-        if new_prior is not None:
-            refit_priors[b] = new_prior
+    refit_priors = _batched_refits(post, checked) if refit_prior else {}
     if refit_priors:
         cols = list(refit_priors)
         r = np.column_stack([ys - post._prior_values(refit_priors[b], xs, kinds) for b in cols])
