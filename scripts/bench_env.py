@@ -149,7 +149,7 @@ def compare(other: Path, args: tuple, repeats: int, here_args: tuple = ()) -> tu
 
 
 def bench_oracle(
-    r: int, k: int, decisions: int, shortlist: int | None = None
+    r: int, k: int, decisions: int, shortlist: int | None = None, margin: float | None = None
 ) -> tuple[float, list[int]]:
     """Median ms per :class:`policies.GreedyOracle` decision over ``decisions`` steps on the duck
     (seed 0), and the chosen candidates; ``shortlist`` is passed on only when set (a checkout
@@ -160,7 +160,10 @@ def bench_oracle(
     from policies import GreedyOracle
 
     env = gym.make("TactileExploration-v0", object="duck", R=r, K=k)
-    oracle = GreedyOracle(env, **({} if shortlist is None else {"shortlist": shortlist}))
+    kwargs = {} if shortlist is None else {"shortlist": shortlist}
+    if margin is not None:
+        kwargs["shortlist_margin"] = margin
+    oracle = GreedyOracle(env, **kwargs)
     obs, _ = env.reset(seed=0)
     times, choices = [], []
     for _ in range(decisions):
@@ -264,6 +267,12 @@ def main(argv: list[str] | None = None) -> int:
         help="GreedyOracle(shortlist=S) on this checkout for --oracle-decisions (default exact)",
     )
     p.add_argument(
+        "--oracle-margin",
+        type=float,
+        default=None,
+        help="GreedyOracle(shortlist_margin=M) with --oracle-shortlist (adaptive shortlist)",
+    )
+    p.add_argument(
         "--oracle-agreement",
         type=int,
         default=0,
@@ -311,16 +320,21 @@ def main(argv: list[str] | None = None) -> int:
                     row += f" {here:>8.1f} {there:>8.1f} {here / there:>6.2f}"
                 print(row, flush=True)
     if args.oracle_decisions > 0:
-        ms, choices = bench_oracle(32, args.K, args.oracle_decisions, args.oracle_shortlist)
+        ms, choices = bench_oracle(
+            32, args.K, args.oracle_decisions, args.oracle_shortlist, args.oracle_margin
+        )
         row = (
-            f"GreedyOracle(shortlist={args.oracle_shortlist}), R=32, K={args.K}: {ms:.1f} ms per "
-            "decision"
+            f"GreedyOracle(shortlist={args.oracle_shortlist}, shortlist_margin="
+            f"{args.oracle_margin}), R=32, K={args.K}: {ms:.1f} ms per decision"
         )
         if args.compare_with is not None:
             there, their_choices = run_in(
                 args.compare_with.resolve(), "bench_oracle", 32, args.K, args.oracle_decisions
             )
-            same = "same choices" if their_choices == choices else "other choices"
+            same = sum(a == b for a, b in zip(choices, their_choices))
+            same = f"same choice at {same} of {len(choices)} decisions" + (
+                "" if choices == their_choices else f" (this {choices}, other {their_choices})"
+            )
             row += f"; other checkout {there:.0f} ms ({there / ms:.1f}x this), {same}"
         print(row, flush=True)
     if args.oracle_agreement > 0:

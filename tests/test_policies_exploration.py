@@ -171,6 +171,17 @@ def test_fast_oracle_arguments_are_checked() -> None:
         GreedyOracle(env, shortlist=2.5)
     with pytest.raises(ValueError, match="screen_points"):
         GreedyOracle(env, shortlist=2, screen_points=2)
+    with pytest.raises(ValueError, match="shortlist_margin needs a shortlist"):
+        GreedyOracle(env, shortlist_margin=0.2)
+    with pytest.raises(ValueError, match="shortlist_margin"):
+        GreedyOracle(env, shortlist=4, shortlist_margin=-0.1)
+    # adaptive size: within 0.2 (median - best) of the best, between 1 and shortlist
+    adaptive = GreedyOracle(env, shortlist=4, shortlist_margin=0.2)
+    proxy = np.array([5.0, 1.0, 1.1, 3.0, 1.3, 9.0, 4.0])  # median 3, spread 2, bound 1.4
+    assert adaptive.shortlist_size(proxy) == 3
+    assert adaptive.shortlist_size(np.array([1.0, 2.0, 3.0, 4.0])) == 1
+    assert adaptive.shortlist_size(np.ones(6)) == 4
+    assert GreedyOracle(env, shortlist=2).shortlist_size(proxy) == 2
 
 
 def test_queue_only_copy_queues_the_rows_a_real_copy_applies() -> None:
