@@ -328,14 +328,23 @@ def main(argv: list[str] | None = None) -> int:
             f"{args.oracle_margin}), R=32, K={args.K}: {ms:.1f} ms per decision"
         )
         if args.compare_with is not None:
-            there, their_choices = run_in(
-                args.compare_with.resolve(), "bench_oracle", 32, args.K, args.oracle_decisions
-            )
+            # Alternating fresh processes, best median of each side (as the steps/s rows).
+            job = (32, args.K, args.oracle_decisions)
+            here_ms, there_ms = [], []
+            for _ in range(args.repeats):
+                mine = (args.oracle_shortlist, args.oracle_margin)
+                here_ms.append(run_in(_ROOT, "bench_oracle", *job, *mine)[0])
+                there, their_choices = run_in(args.compare_with.resolve(), "bench_oracle", *job)
+                there_ms.append(there)
+            ms, there = min(here_ms), min(there_ms)
             same = sum(a == b for a, b in zip(choices, their_choices))
             same = f"same choice at {same} of {len(choices)} decisions" + (
                 "" if choices == their_choices else f" (this {choices}, other {their_choices})"
             )
-            row += f"; other checkout {there:.0f} ms ({there / ms:.1f}x this), {same}"
+            row += (
+                f"; side by side (best of {args.repeats}): this {ms:.1f} ms, other checkout "
+                f"{there:.0f} ms ({there / ms:.1f}x this), {same}"
+            )
         print(row, flush=True)
     if args.oracle_agreement > 0:
         res = oracle_agreement(
