@@ -268,10 +268,14 @@ class GreedyOracle(Policy):
     is the exact one whenever the true best candidate makes the shortlist. ``shortlist_margin=t``
     makes the shortlist adaptive: the candidates whose proxy is within ``t (median - best)`` of
     the best one, at most ``shortlist`` (a clear winner is evaluated alone, a close race in full).
-    ``None`` (the default) evaluates every candidate exactly, the old behaviour. Measured
-    (``scripts/bench_env.py --oracle-agreement``, R = 32, K = 128, 32 evaluated candidates; 54
-    states of the duck, teapot and sphere, seeds 0-2): the exact best is kept by a fixed shortlist
-    of 1/2/3/4 in 63/93/98/100% of the states.
+    ``None`` (the default) evaluates every candidate exactly, the old behaviour.
+
+    Measured (``scripts/bench_env.py --oracle-agreement 5 --oracle-seeds 0 1 2 3``, R = 32,
+    K = 128, 32 evaluated candidates, 20 states per object): the exact best (or one of equal
+    error) is kept by a shortlist of 2 / 3 / 4 in 95 / 100 / 100% of the duck's states, 100% of
+    the teapot's from 2, 80 / 100% of the sphere's, but only 80 / 85 / 90% of the torus's (8:
+    100%). On a 2-core machine a screen costs about 1.5 exact look-aheads, so ``shortlist=2`` is
+    about 10x faster than the exact oracle and ``shortlist=3`` about 7.5x.
     """
 
     name = "greedy_oracle"
