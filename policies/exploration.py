@@ -335,11 +335,12 @@ class GreedyOracle(Policy):
             queued.apply(line, self.env.simulate_touch(line))
             blocks.append(queued.estimator.posterior.pending_observations())
         ref = region.to_normalised(self._reference_sample(task))
-        surf = est.surface_points
+        surf = est.surface_points  # no surface yet: the reference term alone ranks them
         if len(surf) > self.screen_points:
             surf = surf[np.linspace(0, len(surf) - 1, self.screen_points).round().astype(int)]
-        _, idx = task.reference.tree.query(surf, k=min(8, len(task.reference.points)))
-        near = region.to_normalised(task.reference.points[np.asarray(idx).reshape(len(surf), -1)])
+        n_near = min(8, len(task.reference.points))
+        _, idx = task.reference.tree.query(surf, k=n_near)
+        near = region.to_normalised(task.reference.points[np.reshape(idx, (len(surf), n_near))])
         surf = region.to_normalised(surf)
         mean, grad = fantasy_predict(
             est.posterior, [*blocks, _NO_ROWS], np.concatenate([ref, surf]), refit=True
@@ -356,7 +357,7 @@ class GreedyOracle(Policy):
         step *= np.minimum(1.0, 1.0 / np.maximum(length, 1e-12))
         moved = surf[None] + step  # (B, S, 3); nearest among the 8 reference points nearest
         d2 = np.sum((moved[:, :, None, :] - near[None]) ** 2, axis=3)  # before the move
-        to_ref = np.sqrt(d2.min(axis=2))
+        to_ref = np.sqrt(d2.min(axis=2)) if len(surf) else np.zeros((len(mean), 1))
         return 0.5 * (to_est.mean(axis=1) + to_ref.mean(axis=1))
 
     def shortlist_size(self, proxy: np.ndarray) -> int:
