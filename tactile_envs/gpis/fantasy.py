@@ -250,9 +250,20 @@ def fantasy_predict(
     if gradient:
         kse = kq if not np.any(all_kind) else kern.cross(q, all_x)
         grad = _gradient_sums(q, kse, all_x, all_kind, all_coef, kern.sigma_l**2)
-    # Each distinct prior mean is evaluated once (most blocks keep the current one).
+    # The refitted spheres in one batch, then each other distinct prior mean once.
+    refit_b = np.array(sorted(refit_priors), dtype=np.int64)
+    if len(refit_b):
+        centres = np.stack([refit_priors[b].centre for b in refit_b])
+        radii = np.array([refit_priors[b].radius for b in refit_b])
+        d = q[None, :, :] - centres[:, None, :]
+        r = np.sqrt(np.einsum("bpi,bpi->bp", d, d))
+        mean[refit_b] += r - radii[:, None]
+        if gradient:
+            grad[refit_b] += d / np.maximum(r, 1e-12)[:, :, None]
     seen: dict[int, tuple[np.ndarray, np.ndarray | None]] = {}
     for b, prior in enumerate(priors):
+        if b in refit_priors:
+            continue
         if id(prior) not in seen:
             seen[id(prior)] = (
                 np.asarray(prior(q), dtype=np.float64),
