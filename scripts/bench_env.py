@@ -184,7 +184,8 @@ def oracle_agreement(
     For each object and seed, ``steps`` states (alternately after the exact oracle's touch and a
     random one); at each the exact look-ahead error of every evaluated candidate and the screen's
     proxy. A shortlist of ``s`` makes the exact choice whenever that rank is below ``s`` (for
-    exactly tied candidates, one of equal error).
+    exactly tied candidates, one of equal error); also the size of the adaptive shortlist
+    (``shortlist=4, shortlist_margin=0.2``) at each state.
     """
     import gymnasium as gym
 
@@ -192,11 +193,12 @@ def oracle_agreement(
     from policies import GreedyOracle
     from tactile_envs.threads import blas_limit
 
-    ranks, names, screen_s, exact_s = [], [], [], []
+    ranks, names, adaptive, screen_s, exact_s = [], [], [], [], []
     for name in objects:
         for seed in seeds:
             env = gym.make("TactileExploration-v0", object=name, R=r, K=k)
             oracle = GreedyOracle(env, shortlist=1)
+            margin = GreedyOracle(env, shortlist=4, shortlist_margin=0.2)
             env.reset(seed=seed)
             env.action_space.seed(seed)
             for step in range(steps):
@@ -213,12 +215,14 @@ def oracle_agreement(
                 rank = np.argsort(np.argsort(proxy, kind="stable"))
                 ranks.append(int(rank[exact == exact[best]].min()))
                 names.append(name)
+                adaptive.append(margin.shortlist_size(proxy))
                 action = int(valid[best]) if step % 2 == 0 else env.action_space.sample()
                 env.step(action)
             env.close()
     return {
         "ranks": ranks,
         "objects": names,
+        "adaptive": adaptive,
         "screen_ms": 1000.0 * float(np.median(screen_s)),
         "exact_ms": 1000.0 * float(np.median(exact_s)),
     }
@@ -356,6 +360,11 @@ def main(argv: list[str] | None = None) -> int:
             f"{res['exact_ms']:.1f} ms per exact look-ahead; the exact best is kept by"
         )
         print("  " + ", ".join(f"shortlist {s}: {np.mean(ranks < s):.1%}" for s in (1, 2, 3, 4, 8)))
+        size = np.asarray(res["adaptive"])
+        print(
+            f"  shortlist 4, shortlist_margin 0.2: {np.mean(ranks < size):.1%}, "
+            f"{size.mean():.2f} exact look-aheads per decision"
+        )
         names = np.asarray(res["objects"])
         for name in args.oracle_objects:
             r = ranks[names == name]
