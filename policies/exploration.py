@@ -24,8 +24,9 @@ from gymnasium import spaces
 
 from tactile_envs.estimation import ShapeEstimator, farthest_point_sampling
 from tactile_envs.exploration import FEATURE_INDEX, feature_column
-from tactile_envs.gpis import multi_fidelity_weight, normalise_criterion
+from tactile_envs.gpis import fantasy_predict, multi_fidelity_weight, normalise_criterion
 from tactile_envs.threads import blas_limit
+from tactile_envs.validation import positive_float, positive_int
 
 __all__ = [
     "GreedyOracle",
@@ -37,6 +38,8 @@ __all__ = [
     "thesis_candidates",
 ]
 
+# An empty block of rows: fantasy_predict's current posterior.
+_NO_ROWS = (np.zeros((0, 3)), np.zeros(0), np.zeros(0), np.zeros(0, dtype=np.int8))
 _POSITION = slice(FEATURE_INDEX["x"], FEATURE_INDEX["z"] + 1)
 
 
@@ -246,6 +249,33 @@ class GreedyOracle(Policy):
     the env (``env.unwrapped`` of a :class:`~tactile_envs.envs.TactileExplorationEnv`), and
     costs one posterior copy + surface extraction per evaluated candidate. ``max_evaluations``
     thins the candidates by taking every j-th one.
+
+    ``shortlist=s`` (fast look-ahead) first screens every candidate without any grid work: the
+    evidence each touch would add (the same :meth:`~tactile_envs.exploration.ExplorationTask.apply`
+    rule, queued on an O(1) copy) conditions all fantasised posteriors at once at a few hundred
+    points only (:func:`~tactile_envs.gpis.fantasy_predict`, each with its sphere refit), and a
+    proxy of the Chamfer distance ranks them (:meth:`screen`):
+
+    * reference -> estimate: ``|mu_b(x)| / |grad mu_b(x)|``, the first-order distance of each of
+      ``screen_points`` fixed reference points to the fantasised zero level set;
+    * estimate -> reference: ``screen_points`` current estimated-surface points moved by one
+      Newton step for the change of the mean (``-(mu_b - mu) grad mu_b / |grad mu_b|^2``), their
+      distance to the nearest of the 8 reference points nearest them before the move (measured:
+      this term ranks the candidates far better than the distance to the one point nearest
+      before the move).
+
+    Only the ``s`` best by that proxy are evaluated exactly (the slow path above), so the choice
+    is the exact one whenever the true best candidate makes the shortlist. ``shortlist_margin=t``
+    makes the shortlist adaptive: the candidates whose proxy is within ``t (median - best)`` of
+    the best one, at most ``shortlist`` (a clear winner is evaluated alone, a close race in full).
+    ``None`` (the default) evaluates every candidate exactly, the old behaviour.
+
+    Measured (``scripts/bench_env.py --oracle-agreement 5 --oracle-seeds 0 1 2 3``, R = 32,
+    K = 128, 32 evaluated candidates, 20 states per object): the exact best (or one of equal
+    error) is kept by a shortlist of 2 / 3 / 4 in 95 / 100 / 100% of the duck's states, 100% of
+    the teapot's from 2, 80 / 100% of the sphere's, but only 80 / 85 / 90% of the torus's (8:
+    100%). On a 2-core machine a screen costs about 1.5 exact look-aheads, so ``shortlist=2`` is
+    about 10x faster than the exact oracle and ``shortlist=3`` about 7.5x.
     """
 
     name = "greedy_oracle"
@@ -257,12 +287,23 @@ class GreedyOracle(Policy):
         *,
         metric: str = "chamfer_norm",
         max_evaluations: int | None = 32,
+        shortlist: int | None = None,
+        shortlist_margin: float | None = None,
+        screen_points: int = 256,
     ) -> None:
         base = env.unwrapped
         super().__init__(env.action_space, seed)
         self.env = base
         self.metric = metric
         self.max_evaluations = max_evaluations
+        self.shortlist = None if shortlist is None else positive_int(shortlist, "shortlist")
+        if shortlist_margin is not None:
+            if self.shortlist is None:
+                raise ValueError("shortlist_margin needs a shortlist (its largest size)")
+            shortlist_margin = positive_float(shortlist_margin, "shortlist_margin")
+        self.shortlist_margin = shortlist_margin
+        self.screen_points = positive_int(screen_points, "screen_points", minimum=4)
+        self._screen_reference: tuple[int, np.ndarray] | None = None
 
     @classmethod
     def for_env(cls, env: Any, seed: int | None = None, **kwargs: Any) -> GreedyOracle:
@@ -274,17 +315,90 @@ class GreedyOracle(Policy):
         line = task.line_for_candidate(k)
         after = task.copy()
         after.apply(line, self.env.simulate_touch(line))
+        # The metrics read only the surface's vertices: skip the analytic normals.
+        est = after.estimator
+        est.config = est.config.replace(surface_normals="marching_cubes")
         return float(after.metrics[self.metric])
 
-    def act(self, obs: dict[str, np.ndarray]) -> Any:
+    def screen(self, candidates: np.ndarray) -> np.ndarray:
+        """The proxy Chamfer distance (normalised units) after touching each of ``candidates``.
+
+        Lower is better; only its order is used. See the class docstring for the two terms.
+        """
+        task = self.env.task
+        est = task.estimator
+        region = task.region
+        blocks = []
+        for k in candidates:
+            line = task.line_for_candidate(int(k))
+            queued = task.copy(queue_only=True)
+            queued.apply(line, self.env.simulate_touch(line))
+            blocks.append(queued.estimator.posterior.pending_observations())
+        ref = region.to_normalised(self._reference_sample(task))
+        surf = est.surface_points  # no surface yet: the reference term alone ranks them
+        if len(surf) > self.screen_points:
+            surf = surf[np.linspace(0, len(surf) - 1, self.screen_points).round().astype(int)]
+        n_near = min(8, len(task.reference.points))
+        _, idx = task.reference.tree.query(surf, k=n_near)
+        near = region.to_normalised(task.reference.points[np.reshape(idx, (len(surf), n_near))])
+        surf = region.to_normalised(surf)
+        mean, grad = fantasy_predict(
+            est.posterior, [*blocks, _NO_ROWS], np.concatenate([ref, surf]), refit=True
+        )
+        change = mean[:-1] - mean[-1]  # the last block is the current posterior
+        mean, grad = mean[:-1], grad[:-1]
+        m = len(ref)
+        g2 = np.maximum(np.einsum("bpc,bpc->bp", grad, grad), 1e-12)
+        # reference -> estimate; where the mean is flat, at most the region's half-side
+        to_est = np.minimum(np.abs(mean[:, :m]) / np.sqrt(g2[:, :m]), 1.0)
+        # estimate -> reference: one Newton step for the change of the mean, at most 1 long
+        step = (-change[:, m:] / g2[:, m:])[:, :, None] * grad[:, m:]
+        length = np.linalg.norm(step, axis=2, keepdims=True)
+        step *= np.minimum(1.0, 1.0 / np.maximum(length, 1e-12))
+        moved = surf[None] + step  # (B, S, 3); nearest among the 8 reference points nearest
+        d2 = np.sum((moved[:, :, None, :] - near[None]) ** 2, axis=3)  # before the move
+        to_ref = np.sqrt(d2.min(axis=2)) if len(surf) else np.zeros((len(mean), 1))
+        return 0.5 * (to_est.mean(axis=1) + to_ref.mean(axis=1))
+
+    def shortlist_size(self, proxy: np.ndarray) -> int:
+        """How many of the best-screened candidates to evaluate exactly: ``shortlist``, or with
+        ``shortlist_margin = t`` those whose proxy is within ``t (median - best)`` of the best
+        proxy (at least 1, at most ``shortlist``)."""
+        if self.shortlist_margin is None:
+            return int(self.shortlist)
+        p = np.sort(np.asarray(proxy, dtype=np.float64))
+        spread = p[len(p) // 2] - p[0]
+        within = int(np.count_nonzero(p - p[0] <= self.shortlist_margin * spread))
+        return int(np.clip(within, 1, self.shortlist))
+
+    def _reference_sample(self, task: Any) -> np.ndarray:
+        """``screen_points`` reference points spread by farthest-point sampling (per episode)."""
+        ref = task.reference.points
+        key = id(task.reference)
+        if self._screen_reference is None or self._screen_reference[0] != key:
+            idx = farthest_point_sampling(ref, min(self.screen_points, len(ref)))
+            self._screen_reference = (key, ref[idx])
+        return self._screen_reference[1]
+
+    def evaluated_candidates(self) -> np.ndarray:
+        """Indices of the candidates a decision considers: the valid ones, every j-th of them
+        when there are more than ``max_evaluations``."""
         valid = np.flatnonzero(self.env.task.candidates.mask.astype(bool))
         if len(valid) == 0:
             valid = np.arange(len(self.env.task.candidates))
         if self.max_evaluations is not None and len(valid) > self.max_evaluations:
             valid = valid[:: int(np.ceil(len(valid) / self.max_evaluations))]
+        return valid
+
+    def act(self, obs: dict[str, np.ndarray]) -> Any:
+        valid = self.evaluated_candidates()
         # The env's BLAS thread limit holds for the look-ahead too: it makes many small
         # factorisations, which a threaded BLAS slows down ~10x on a busy machine.
         with blas_limit(getattr(self.env, "blas_threads", None)):
+            if self.shortlist is not None and self.shortlist < len(valid):
+                proxy = self.screen(valid)
+                keep = np.sort(np.argsort(proxy, kind="stable")[: self.shortlist_size(proxy)])
+                valid = valid[keep]
             errors = [self.lookahead(int(k)) for k in valid]
         return self._action(obs, int(valid[int(np.argmin(errors))]))
 

@@ -23,6 +23,10 @@ ms per decision; with ``--compare-with``, the other checkout's figure and whethe
 candidates).
 
     python scripts/bench_env.py --quick --oracle-decisions 4 --compare-with ../old-checkout
+    python scripts/bench_env.py --quick --steps 0 --oracle-decisions 8 --oracle-shortlist 3 \\
+        --compare-with ../old-checkout      # fast look-ahead vs the exact one, same choices?
+    python scripts/bench_env.py --quick --steps 0 --oracle-agreement 6   # shortlist agreement
+    python scripts/bench_env.py --quick --R 24 --K 64 --metric-points 1000 --compare-with DIR
 """
 
 from __future__ import annotations
@@ -33,6 +37,8 @@ import subprocess
 import sys
 import time
 from pathlib import Path
+
+import numpy as np
 
 from tactile_scripts.cli import script_parser
 
@@ -64,7 +70,12 @@ print(rss_mb() - base, rss_mb("VmHWM"))
 
 
 def bench_steps(
-    action_type: str, touch_model: str, r: int, k: int, steps: int
+    action_type: str,
+    touch_model: str,
+    r: int,
+    k: int,
+    steps: int,
+    metric_points: int | None = None,
 ) -> tuple[float, float]:
     import gymnasium as gym
 
@@ -80,6 +91,8 @@ def bench_steps(
         touch_model=touch_model,
         touch_budget=budget,
         max_episode_steps=budget,
+        # passed only when set: a checkout from before metric_points has no such argument
+        **({} if metric_points is None else {"metric_points": metric_points}),
     )
     env.reset(seed=0)  # warm-up: builds the mesh and scene caches
     env.action_space.seed(0)
@@ -125,25 +138,32 @@ def run_in(root: Path, name: str, *args: object) -> object:
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
-def compare(other: Path, args: tuple, repeats: int) -> tuple[float, float]:
-    """Best steps/s of this checkout and of ``other``, measured alternately ``repeats`` times."""
+def compare(other: Path, args: tuple, repeats: int, here_args: tuple = ()) -> tuple[float, float]:
+    """Best steps/s of this checkout and of ``other``, measured alternately ``repeats`` times;
+    ``here_args`` are passed to this checkout's runs only (e.g. ``metric_points``)."""
     here, there = [], []
     for _ in range(repeats):
-        here.append(run_in(_ROOT, "bench_steps", *args)[0])
+        here.append(run_in(_ROOT, "bench_steps", *args, *here_args)[0])
         there.append(run_in(other, "bench_steps", *args)[0])
     return max(here), max(there)
 
 
-def bench_oracle(r: int, k: int, decisions: int) -> tuple[float, list[int]]:
+def bench_oracle(
+    r: int, k: int, decisions: int, shortlist: int | None = None, margin: float | None = None
+) -> tuple[float, list[int]]:
     """Median ms per :class:`policies.GreedyOracle` decision over ``decisions`` steps on the duck
-    (seed 0), and the chosen candidates."""
+    (seed 0), and the chosen candidates; ``shortlist`` is passed on only when set (a checkout
+    from before the fast look-ahead has no such argument)."""
     import gymnasium as gym
 
     import tactile_envs  # noqa: F401
     from policies import GreedyOracle
 
     env = gym.make("TactileExploration-v0", object="duck", R=r, K=k)
-    oracle = GreedyOracle(env)
+    kwargs = {} if shortlist is None else {"shortlist": shortlist}
+    if margin is not None:
+        kwargs["shortlist_margin"] = margin
+    oracle = GreedyOracle(env, **kwargs)
     obs, _ = env.reset(seed=0)
     times, choices = [], []
     for _ in range(decisions):
@@ -156,9 +176,63 @@ def bench_oracle(r: int, k: int, decisions: int) -> tuple[float, list[int]]:
     return 1000.0 * float(sorted(times)[len(times) // 2]), choices
 
 
+def oracle_agreement(
+    objects: list[str], seeds: list[int], steps: int, r: int, k: int
+) -> dict[str, object]:
+    """Where the exact best candidate ranks in :meth:`policies.GreedyOracle.screen`'s order.
+
+    For each object and seed, ``steps`` states (alternately after the exact oracle's touch and a
+    random one); at each the exact look-ahead error of every evaluated candidate and the screen's
+    proxy. A shortlist of ``s`` makes the exact choice whenever that rank is below ``s`` (for
+    exactly tied candidates, one of equal error); also the size of the adaptive shortlist
+    (``shortlist=4, shortlist_margin=0.2``) at each state.
+    """
+    import gymnasium as gym
+
+    import tactile_envs  # noqa: F401
+    from policies import GreedyOracle
+    from tactile_envs.threads import blas_limit
+
+    ranks, names, adaptive, screen_s, exact_s = [], [], [], [], []
+    for name in objects:
+        for seed in seeds:
+            env = gym.make("TactileExploration-v0", object=name, R=r, K=k)
+            oracle = GreedyOracle(env, shortlist=1)
+            margin = GreedyOracle(env, shortlist=4, shortlist_margin=0.2)
+            env.reset(seed=seed)
+            env.action_space.seed(seed)
+            for step in range(steps):
+                valid = oracle.evaluated_candidates()
+                with blas_limit(1):
+                    t0 = time.perf_counter()
+                    proxy = oracle.screen(valid)
+                    t1 = time.perf_counter()
+                    exact = np.array([oracle.lookahead(int(c)) for c in valid])
+                    exact_s.append((time.perf_counter() - t1) / len(valid))
+                screen_s.append(t1 - t0)
+                best = int(np.argmin(exact))
+                # a tie (the sphere's symmetric candidates) counts for its best-screened member
+                rank = np.argsort(np.argsort(proxy, kind="stable"))
+                ranks.append(int(rank[exact == exact[best]].min()))
+                names.append(name)
+                adaptive.append(margin.shortlist_size(proxy))
+                action = int(valid[best]) if step % 2 == 0 else env.action_space.sample()
+                env.step(action)
+            env.close()
+    return {
+        "ranks": ranks,
+        "objects": names,
+        "adaptive": adaptive,
+        "screen_ms": 1000.0 * float(np.median(screen_s)),
+        "exact_ms": 1000.0 * float(np.median(exact_s)),
+    }
+
+
 def main(argv: list[str] | None = None) -> int:
     p = script_parser(__doc__)
-    p.add_argument("--steps", type=int, default=100, help="env steps timed per ray setting")
+    p.add_argument(
+        "--steps", type=int, default=100, help="env steps timed per ray setting (0: none)"
+    )
     p.add_argument(
         "--physics-steps", type=int, default=5, help="env steps timed per physics setting"
     )
@@ -167,6 +241,15 @@ def main(argv: list[str] | None = None) -> int:
         "--memory-touches", type=int, default=300, help="touches of the memory measurement"
     )
     p.add_argument("--quick", action="store_true", help="ray touches only, R in {16, 32}")
+    p.add_argument(
+        "--R", type=int, nargs="+", default=None, help="grid resolutions of the ray rows"
+    )
+    p.add_argument(
+        "--metric-points",
+        type=int,
+        default=None,
+        help="metric_points of this checkout's envs (the --compare-with side keeps its default)",
+    )
     p.add_argument(
         "--compare-with",
         type=Path,
@@ -181,37 +264,112 @@ def main(argv: list[str] | None = None) -> int:
         default=0,
         help="also time this many GreedyOracle decisions on the duck at R=32 (ms per decision)",
     )
+    p.add_argument(
+        "--oracle-shortlist",
+        type=int,
+        default=None,
+        help="GreedyOracle(shortlist=S) on this checkout for --oracle-decisions (default exact)",
+    )
+    p.add_argument(
+        "--oracle-margin",
+        type=float,
+        default=None,
+        help="GreedyOracle(shortlist_margin=M) with --oracle-shortlist (adaptive shortlist)",
+    )
+    p.add_argument(
+        "--oracle-agreement",
+        type=int,
+        default=0,
+        metavar="STEPS",
+        help="also measure how often a shortlist keeps the exact best candidate: STEPS states "
+        "per object and seed",
+    )
+    p.add_argument(
+        "--oracle-objects",
+        nargs="+",
+        default=["duck", "sphere", "teapot"],
+        help="objects of --oracle-agreement",
+    )
+    p.add_argument(
+        "--oracle-seeds", type=int, nargs="+", default=[0, 1, 2], help="seeds of --oracle-agreement"
+    )
     args = p.parse_args(argv)
     if args.compare_with is not None and not (args.compare_with / "tactile_envs").is_dir():
         p.error(f"--compare-with {str(args.compare_with)!r} is not a tactile-envs checkout")
     rs = (16, 32) if args.quick else (16, 32, 41)
+    if args.R is not None:
+        rs = tuple(args.R)
     models = ("ray",) if args.quick else ("ray", "physics")
-    print(f"TactileExploration-v0 on 'duck', K={args.K}, random actions")
+    print(
+        f"TactileExploration-v0 on 'duck', K={args.K}, random actions, "
+        f"metric_points={args.metric_points}"
+    )
     head = f"{'action':>10s} {'touch':>8s} {'R':>4s} {'steps/s':>9s} {'reset s':>8s}"
     if args.compare_with is not None:
         head += f" {'this':>8s} {'other':>8s} {'ratio':>6s}"
     print(head)
-    for touch_model in models:
+    for touch_model in models if args.steps > 0 else ():
         for action_type in ("candidate", "point"):
             for r in rs if touch_model == "ray" else (32,):
                 n = args.steps if touch_model == "ray" else args.physics_steps
-                sps, t_reset = bench_steps(action_type, touch_model, r, args.K, n)
+                sps, t_reset = bench_steps(
+                    action_type, touch_model, r, args.K, n, args.metric_points
+                )
                 row = f"{action_type:>10s} {touch_model:>8s} {r:>4d} {sps:>9.1f} {t_reset:>8.2f}"
                 if args.compare_with is not None:
                     job = (action_type, touch_model, r, args.K, n)
-                    here, there = compare(args.compare_with.resolve(), job, args.repeats)
+                    here, there = compare(
+                        args.compare_with.resolve(), job, args.repeats, (args.metric_points,)
+                    )
                     row += f" {here:>8.1f} {there:>8.1f} {here / there:>6.2f}"
                 print(row, flush=True)
     if args.oracle_decisions > 0:
-        ms, choices = bench_oracle(32, args.K, args.oracle_decisions)
-        row = f"GreedyOracle, R=32, K={args.K}: {ms:.0f} ms per decision"
+        ms, choices = bench_oracle(
+            32, args.K, args.oracle_decisions, args.oracle_shortlist, args.oracle_margin
+        )
+        row = (
+            f"GreedyOracle(shortlist={args.oracle_shortlist}, shortlist_margin="
+            f"{args.oracle_margin}), R=32, K={args.K}: {ms:.1f} ms per decision"
+        )
         if args.compare_with is not None:
-            there, their_choices = run_in(
-                args.compare_with.resolve(), "bench_oracle", 32, args.K, args.oracle_decisions
+            # Alternating fresh processes, best median of each side (as the steps/s rows).
+            job = (32, args.K, args.oracle_decisions)
+            here_ms, there_ms = [], []
+            for _ in range(args.repeats):
+                mine = (args.oracle_shortlist, args.oracle_margin)
+                here_ms.append(run_in(_ROOT, "bench_oracle", *job, *mine)[0])
+                there, their_choices = run_in(args.compare_with.resolve(), "bench_oracle", *job)
+                there_ms.append(there)
+            ms, there = min(here_ms), min(there_ms)
+            same = sum(a == b for a, b in zip(choices, their_choices))
+            same = f"same choice at {same} of {len(choices)} decisions" + (
+                "" if choices == their_choices else f" (this {choices}, other {their_choices})"
             )
-            same = "same choices" if their_choices == choices else "other choices"
-            row += f"; other checkout {there:.0f} ms ({there / ms:.1f}x this), {same}"
+            row += (
+                f"; side by side (best of {args.repeats}): this {ms:.1f} ms, other checkout "
+                f"{there:.0f} ms ({there / ms:.1f}x this), {same}"
+            )
         print(row, flush=True)
+    if args.oracle_agreement > 0:
+        res = oracle_agreement(
+            args.oracle_objects, args.oracle_seeds, args.oracle_agreement, 32, args.K
+        )
+        ranks = np.asarray(res["ranks"])
+        print(
+            f"GreedyOracle.screen over {len(ranks)} states: {res['screen_ms']:.1f} ms per screen, "
+            f"{res['exact_ms']:.1f} ms per exact look-ahead; the exact best is kept by"
+        )
+        print("  " + ", ".join(f"shortlist {s}: {np.mean(ranks < s):.1%}" for s in (1, 2, 3, 4, 8)))
+        size = np.asarray(res["adaptive"])
+        print(
+            f"  shortlist 4, shortlist_margin 0.2: {np.mean(ranks < size):.1%}, "
+            f"{size.mean():.2f} exact look-aheads per decision"
+        )
+        names = np.asarray(res["objects"])
+        for name in args.oracle_objects:
+            r = ranks[names == name]
+            kept = ", ".join(f"{s}: {np.mean(r < s):.0%}" for s in (1, 2, 3, 4))
+            print(f"  {name} ({len(r)} states), shortlist {kept}; ranks {r.tolist()}")
     if not args.quick:
         out = subprocess.run(
             [sys.executable, "-c", _MEMORY_CHILD, str(args.memory_touches)],

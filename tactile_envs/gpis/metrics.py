@@ -221,6 +221,29 @@ class ReferenceSurface:
             else positive_float(fscore_threshold, "fscore_threshold")
         )
 
+    def subsample(self, n_points: int, seed: int = 0) -> ReferenceSurface:
+        """The same surface scored on a sample of ``n_points`` of its points (cheaper metrics).
+
+        The sample is drawn without replacement by ``numpy.random.default_rng(seed)`` (all points
+        if there are no more). Only the reference -> estimate terms use it: the Chamfer's mean and
+        the recall over the sample are unbiased estimates of the full ones, the Hausdorff and
+        featured-area maxima over it are lower bounds (the featured points are the top
+        ``featured_share`` of the sample by its points' surface variation). The estimate ->
+        reference distances still go to every point (:attr:`tree` is the full surface's), and the
+        bounding-box diagonal (every ``*_norm`` metric's unit) and the F-score threshold are the
+        full surface's.
+        """
+        n_points = positive_int(n_points, "n_points")
+        if n_points >= len(self.points):
+            return self
+        idx = np.sort(np.random.default_rng(seed).choice(len(self.points), n_points, replace=False))
+        new = object.__new__(ReferenceSurface)
+        new.__dict__.update(self.__dict__)
+        new.points = self.points[idx]
+        new.gamma = self.gamma[idx]
+        new.featured = featured_mask(new.points, share=self.featured_share, gamma=new.gamma)
+        return new
+
     def metrics(
         self, estimate: np.ndarray, occupancy: tuple[np.ndarray, np.ndarray] | None = None
     ) -> dict[str, float]:
