@@ -38,8 +38,8 @@ os.environ.setdefault("MUJOCO_GL", "osmesa")
 from policies.grasping import collect_demonstrations
 from policies.som import GraspDataset, MultiStepSOM, load_grasp_dataset, save_grasp_dataset
 from tactile_envs.grasp_records import TASK_NAMES
-from tactile_envs.objects import TRAINING_MUGS, make_object
-from tactile_envs.objects.mug_families import family_mug, mug_suite_ids, parse_mug_suite_spec
+from tactile_envs.objects import TRAINING_MUGS, grasp_mug
+from tactile_envs.objects.mug_families import mug_suite_ids, parse_mug_suite_spec
 from tactile_envs.sim.grasp import GraspConfig
 
 DEMONSTRATOR_VERSION = 1
@@ -48,9 +48,8 @@ DEMONSTRATOR_VERSION = 1
 def _job(args: tuple[str, str, int, int, dict, int]) -> tuple[str, str, np.ndarray, dict, float]:
     name, task, n, seed, cfg, limit = args
     t0 = time.perf_counter()
-    obj = family_mug(parse_mug_suite_spec(name)[1]) if name.startswith("suite:") else None
     recs, stats = collect_demonstrations(
-        obj if obj is not None else make_object(name),
+        grasp_mug(name),
         task,
         n,
         seed,

@@ -82,7 +82,7 @@ from tactile_envs.grasp_records import (
     preferred_approach,
 )
 from tactile_envs.io import atomic_savefig
-from tactile_envs.objects import NOVEL_MUGS, make_object
+from tactile_envs.objects import NOVEL_MUGS, grasp_mug
 
 PLANNERS = ("som", "kmeans", "nearest", "random")
 #: Planners that are run only when named (costly).
@@ -634,7 +634,7 @@ def learning_curve(
         rec = live.plan_trial(tr)
         r = _run_trial((tr, rec))
         upd_succ.append(r["success"])
-        obj = make_object(tr["mug"])
+        obj = grasp_mug(tr["mug"])
         demo.object_factory = lambda dims, obj=obj: obj
         rec_upd = r["executed_record"]
         if not r["success"]:  # the demonstrator is told the query (Psi_novel, Eq. 4.13)
@@ -667,7 +667,7 @@ def grasp_figure(codebook: GraspCodebook, path: Path, seed: int, env_kwargs: dic
     notes = []
     rng = np.random.default_rng(seed)
     for i, mug in enumerate(NOVEL_MUGS):
-        scene = build_grasp_scene(make_object(mug))
+        scene = build_grasp_scene(grasp_mug(mug))
         for j, task in enumerate(("delivery", "transportation")):
             yaw = float(rng.uniform(-math.pi, math.pi))
             tr = {"mug": mug, "task": task, "yaw": yaw}

@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
 
-import tactile_envs.envs.task_grasp as tg
 from tactile_envs.envs.task_grasp import TaskGraspEnv
+from tactile_envs.objects import grasp_mugs
 from tactile_envs.objects import mug_families as F
 from tactile_envs.sim.grasp import GraspConfig
 
@@ -30,7 +30,7 @@ def coarse_family_mugs(monkeypatch):
             built[i] = F.make_family_mug(params, spacing=0.002, max_faces=None, n_points=200)
         return built[i]
 
-    monkeypatch.setattr(tg, "family_mug", coarse)
+    monkeypatch.setattr(grasp_mugs, "family_mug", coarse)
 
 
 def _env(**kw) -> TaskGraspEnv:

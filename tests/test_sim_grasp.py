@@ -15,7 +15,7 @@ from tactile_envs.grasp_records import (
     preferred_approach,
     record_approach,
 )
-from tactile_envs.objects import make_object
+from tactile_envs.objects import grasp_mug, make_object
 from tactile_envs.rotations import quat_to_mat
 from tactile_envs.sim.grasp import GraspConfig, execute_grasp
 from tactile_envs.sim.grasp_scene import build_grasp_scene
@@ -173,7 +173,7 @@ def test_shipped_demonstrations_replay_as_recorded():
     for i in rng.choice(len(ds), size=2, replace=False):
         rec, name, yaw = ds.records[i], ds.object_names[i], ds.metadata["yaws"][i]
         task = ("transportation", "delivery")[int(np.argmax(rec[:2]))]
-        scene = build_grasp_scene(make_object(str(name)))
+        scene = build_grasp_scene(grasp_mug(str(name)))
         out = execute_grasp(scene, rec, task, yaw=yaw, config=cfg)
         # recorded before the upright test: each still lifts, keeps the task and resists every
         # push; success now also needs the mug upright (some side grasps tilt it 20-25 deg)

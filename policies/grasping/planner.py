@@ -27,7 +27,7 @@ from typing import Any, Protocol
 import numpy as np
 
 from tactile_envs.grasp_records import preferred_approach
-from tactile_envs.objects import make_object
+from tactile_envs.objects import grasp_mug
 
 __all__ = ["CodebookPlanner", "GraspPlanner", "GraspSelector", "handle_direction", "trial_query"]
 
@@ -38,7 +38,7 @@ Trial = Mapping[str, Any]
 
 def handle_direction(mug: str, yaw: float) -> np.ndarray:
     """World handle direction of a mug at ``yaw`` (what ``TaskGrasp-v0`` observes)."""
-    h = np.asarray(make_object(mug).handle_direction, dtype=float)
+    h = np.asarray(grasp_mug(mug).handle_direction, dtype=float)
     c, s = math.cos(yaw), math.sin(yaw)
     return np.array([c * h[0] - s * h[1], s * h[0] + c * h[1], h[2]])
 
@@ -51,7 +51,7 @@ def trial_query(trial: Trial) -> tuple[str, np.ndarray, np.ndarray]:
     if "object_dims" in trial:
         dims = np.asarray(trial["object_dims"], dtype=float).reshape(3)
     else:
-        dims = np.asarray(make_object(trial["mug"]).dims, dtype=float)
+        dims = np.asarray(grasp_mug(trial["mug"]).dims, dtype=float)
     if "handle_direction" in trial:
         handle = np.asarray(trial["handle_direction"], dtype=float).reshape(3)
     else:

@@ -18,15 +18,17 @@ TactileExploration-v0:
     K: 64
     touch_budget: 20
     randomize_pose: true
-  oracle: {metric: chamfer_norm, max_evaluations: 32}
+  # the fast look-ahead: every candidate screened by batched fantasy posteriors, the best few
+  # (at most 4, within 20% of the best screen score) checked exactly
+  oracle: {metric: chamfer_norm, max_evaluations: 32, shortlist: 4, shortlist_margin: 0.2}
   dagger:
-    rounds: 4
-    states_per_round: 1000
+    rounds: 3
+    states_per_round: 600
     validation_states: 200
     beta_decay: 0.5
-    epochs: 20
+    epochs: 60
     batch_size: 64
-    learning_rate: 0.001
+    learning_rate: 0.003
 
 # A 2-minute run of the same recipe (tests, and to try the command).
 smoke:

@@ -24,15 +24,11 @@ from tactile_envs.grasp_records import (
 )
 from tactile_envs.io import GRASP_CODEBOOK_KIND, GRASP_CODEBOOK_VERSION, load_versioned_npz
 from tactile_envs.objects import (
-    MESH_SUFFIXES,
     NOVEL_MUGS,
     TRAINING_MUGS,
-    make_mug,
-    make_object,
-    mug_name,
 )
-from tactile_envs.objects.mug_families import family_mug, mug_suite_ids, parse_mug_suite_spec
-from tactile_envs.objects.mug_mesh import load_mug_mesh
+from tactile_envs.objects.grasp_mugs import grasp_mug, mug_key, mug_label
+from tactile_envs.objects.mug_families import mug_suite_ids, parse_mug_suite_spec
 from tactile_envs.sim.grasp import (
     DEFAULT_GRASP_CONFIG,
     GraspConfig,
@@ -48,6 +44,7 @@ from .arguments import can_render
 __all__ = [
     "CODEBOOK_KIND",
     "DEFAULT_CODEBOOK_PATH",
+    "SHIPPED_CODEBOOKS",
     "DEFAULT_FRICTION_RANGE",
     "DEFAULT_MASS_RANGE",
     "MAX_DISTURBANCE_SCALE",
@@ -58,6 +55,13 @@ __all__ = [
 
 #: The shipped codebook (``scripts/collect_grasps.py`` output, see ``assets/grasps/README.md``).
 DEFAULT_CODEBOOK_PATH = Path("grasps") / "codebook.npz"
+#: The shipped codebooks by name: ``"families"`` (the default: demonstrations on the train split
+#: of the mug families) and ``"thesis"`` (demonstrations on the thesis's 8 training mugs, Table
+#: 4.5, before the upright test; the codebook the shipped TaskGrasp-v0 agent was trained with).
+SHIPPED_CODEBOOKS = {
+    "families": DEFAULT_CODEBOOK_PATH,
+    "thesis": Path("grasps") / "codebook_thesis.npz",
+}
 #: File kind written by :meth:`policies.som.GraspCodebook.save`.
 CODEBOOK_KIND = GRASP_CODEBOOK_KIND
 _CODEBOOK_VERSION = GRASP_CODEBOOK_VERSION
@@ -179,54 +183,15 @@ def _resolve_mugs(mugs: Any) -> tuple[Any, ...] | str | range:
         if mugs.strip().lower().startswith("suite:"):
             split, mug_id = parse_mug_suite_spec(mugs)
             return mug_suite_ids(split) if mug_id is None else (("suite", mug_id),)
-        return (_mug_key(mugs),)
+        return (mug_key(mugs),)
     if isinstance(mugs, os.PathLike):
-        return (_mug_key(mugs),)
+        return (mug_key(mugs),)
     if isinstance(mugs, Sequence) and len(mugs) > 0:
-        return tuple(_mug_key(m) for m in mugs)
+        return tuple(mug_key(m) for m in mugs)
     raise ValueError(
         "mugs must be 'training', 'novel', 'procedural', 'suite:train' / 'suite:val' / "
         f"'suite:test', a mug name, a mug mesh path or a non-empty list of those; got {mugs!r}"
     )
-
-
-def _mug_key(name: Any) -> Any:
-    """Cache key of one mug: a registry name, ``("suite", id)`` or ``("file", path)``."""
-    if isinstance(name, os.PathLike):
-        return _mug_file(name)
-    if not isinstance(name, str):
-        raise TypeError(f"mug names must be strings or paths, got {name!r}")
-    if name.strip().lower().startswith("suite:"):
-        split, mug_id = parse_mug_suite_spec(name)
-        if mug_id is None:
-            raise ValueError(f"{name!r} is a split of family mugs, not one mug: use 'suite:<id>'")
-        return ("suite", mug_id)
-    key = mug_name(name)
-    if key in TRAINING_MUGS + NOVEL_MUGS:
-        return key
-    if name.lower().endswith(MESH_SUFFIXES) or Path(name).expanduser().is_file():
-        return _mug_file(name)
-    raise ValueError(
-        f"unknown mug {name!r}; known mugs: {TRAINING_MUGS + NOVEL_MUGS} (or 'training', "
-        f"'novel', 'procedural', 'suite:<split>', 'suite:<id>', a mug mesh file path)"
-    )
-
-
-def _mug_file(name: str | os.PathLike[str]) -> tuple[str, str]:
-    path = Path(name).expanduser()
-    if not path.is_file():
-        raise FileNotFoundError(f"mug mesh file {str(name)!r} does not exist")
-    return ("file", str(path))
-
-
-def _mug_label(key: Any) -> str:
-    if isinstance(key, str):
-        return key
-    if key[0] == "suite":
-        return f"suite:{key[1]}"
-    if key[0] == "file":
-        return key[1]
-    return "procedural"
 
 
 class TaskGraspEnv(gym.Env):
@@ -307,7 +272,8 @@ class TaskGraspEnv(gym.Env):
     | mugs | "training" | "training" (Table 4.5), "novel" (4.7), "procedural", "suite:train", |
     |  |  | "suite:val", "suite:test", name(s), "suite:<id>", mug mesh path(s) |
     | tasks | both | subset of ("transportation", "delivery") |
-    | codebook | None | shipped; a path, an object with ``leaf_records``, a (K, 25) array |
+    | codebook | None | shipped ("families"; "thesis": the 8 thesis mugs'), a path, an object |
+    |  |  | with ``leaf_records``, a (K, 25) array |
     | action_type | "codebook" | "codebook" or "raw" |
     | disturbance_scale | 2.0 | disturbance force / mug weight (0 disables the test) |
     | grasp_config | None | a :class:`~tactile_envs.sim.grasp.GraspConfig` (overrides timing) |
@@ -445,6 +411,8 @@ class TaskGraspEnv(gym.Env):
     def _load_codebook(codebook: Any) -> np.ndarray:
         if codebook is None:
             return load_codebook_records(assets_dir() / DEFAULT_CODEBOOK_PATH)
+        if isinstance(codebook, str) and codebook in SHIPPED_CODEBOOKS:
+            return load_codebook_records(assets_dir() / SHIPPED_CODEBOOKS[codebook])
         if isinstance(codebook, str | os.PathLike):
             return load_codebook_records(codebook)
         records = getattr(codebook, "leaf_records", None)
@@ -465,14 +433,7 @@ class TaskGraspEnv(gym.Env):
         if key in self._objects:
             self._objects.move_to_end(key)
             return self._objects[key]
-        if isinstance(key, tuple) and key[0] == "suite":
-            obj = family_mug(key[1])
-        elif isinstance(key, tuple) and key[0] == "file":
-            obj = load_mug_mesh(key[1])
-        elif isinstance(key, tuple):
-            obj = make_mug(key, units="m", name="mug_procedural")
-        else:
-            obj = make_object(key)
+        obj = grasp_mug(key)
         self._objects[key] = obj
         while len(self._objects) > self.scene_cache_size:
             self._objects.popitem(last=False)
@@ -516,7 +477,7 @@ class TaskGraspEnv(gym.Env):
         drawn_yaw = float(self.np_random.uniform(-math.pi, math.pi))
         mug = options.get("mug", drawn_mug)
         if isinstance(mug, str | os.PathLike):
-            mug = _mug_key(mug)
+            mug = mug_key(mug)
         elif isinstance(mug, tuple) and len(mug) == 2 and mug[0] in ("suite", "file"):
             pass  # a key drawn from the pool
         elif isinstance(mug, Sequence | np.ndarray):
@@ -571,7 +532,7 @@ class TaskGraspEnv(gym.Env):
         assert ep is not None
         scene = self._scene(ep["mug"])
         return {
-            "mug": _mug_label(ep["mug"]),
+            "mug": mug_label(ep["mug"]),
             "task": ep["task"],
             "yaw": ep["yaw"],
             "friction": float(scene.contact_friction),

@@ -20,6 +20,7 @@ from tactile_envs.objects.builtin import (
     duck_field,
     teapot_field,
 )
+from tactile_envs.objects.grasp_mugs import grasp_mug, mug_key, mug_label
 from tactile_envs.objects.mesh_io import (
     MESH_SUFFIXES,
     MeshFileNotFoundError,
@@ -47,6 +48,9 @@ __all__ = [
     "BUILTIN_NAMES",
     "DEFAULT_OBJECT",
     "MESH_SUFFIXES",
+    "grasp_mug",
+    "mug_key",
+    "mug_label",
     "MUG_DIMENSIONS_CM",
     "NOVEL_MUGS",
     "TRAINING_MUGS",
