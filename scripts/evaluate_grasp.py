@@ -744,7 +744,14 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--mugs",
         default="novel",
-        help="the mugs of the trials: 'novel' (the thesis's three), 'training', or a mug name",
+        help="the mugs of the trials: 'novel' (the thesis's three), 'training', a mug name or "
+        "path, or a split of the mug families ('suite:test': its first --mug-count mugs)",
+    )
+    p.add_argument(
+        "--mug-count",
+        type=int,
+        default=20,
+        help="mugs taken from a mug-family split named by --mugs (its first ids)",
     )
     p.add_argument(
         "--perception",
@@ -832,8 +839,9 @@ def _parser() -> argparse.ArgumentParser:
     return p
 
 
-def trial_mugs(spec: str) -> tuple[Any, ...]:
-    """The mugs evaluated for ``--mugs`` (as TaskGrasp-v0's ``mugs`` would sample them)."""
+def trial_mugs(spec: str, count: int | None = None) -> tuple[Any, ...]:
+    """The mugs evaluated for ``--mugs`` (as TaskGrasp-v0's ``mugs`` would sample them); of a
+    mug-family split (``suite:test``) its first ``count`` ids, as ``suite:<id>`` names."""
     env = TaskGraspEnv(action_type="raw", mugs=spec)
     try:
         pool = env.mug_pool
@@ -841,6 +849,10 @@ def trial_mugs(spec: str) -> tuple[Any, ...]:
         env.close()
     if isinstance(pool, str):
         raise ValueError(f"--mugs {spec!r} draws a new mug every episode; name a fixed set")
+    if isinstance(pool, range):
+        if count is None or not 1 <= count <= len(pool):
+            raise ValueError(f"--mug-count must be in [1, {len(pool)}] for {spec!r}, got {count}")
+        return tuple(f"suite:{i}" for i in pool[:count])
     return tuple(pool)
 
 
@@ -857,7 +869,7 @@ def _run(a: argparse.Namespace) -> int:
     codebook = GraspCodebook.load(a.codebook)
     planners = fit_planners(dataset, codebook, a.seed, a.planners)
     budgets = tuple(a.touch_budgets) if a.perception == "tactile" else (None,)
-    trials = make_trials(trial_mugs(a.mugs), TASK_NAMES, a.trials, a.seed, budgets)
+    trials = make_trials(trial_mugs(a.mugs, a.mug_count), TASK_NAMES, a.trials, a.seed, budgets)
     results_file = None
     if a.out is not None:
         from tactile_envs.results import ResultsFile
@@ -865,6 +877,7 @@ def _run(a: argparse.Namespace) -> int:
         config = {
             "seed": a.seed,
             "mugs": a.mugs,
+            "mug_count": a.mug_count,
             "perception": a.perception,
             "friction_range": list(a.friction_range),
             "mass_range": list(a.mass_range),
