@@ -23,8 +23,13 @@ import numpy as np
 from gymnasium import spaces
 
 from tactile_envs.estimation import ShapeEstimator, farthest_point_sampling
-from tactile_envs.exploration import FEATURE_INDEX, feature_column
-from tactile_envs.gpis import multi_fidelity_weight, normalise_criterion
+from tactile_envs.exploration import (
+    DEFAULT_PHI_MIN,
+    FEATURE_INDEX,
+    feature_column,
+    multi_fidelity_objective,
+)
+from tactile_envs.gpis import multi_fidelity_weight
 from tactile_envs.threads import blas_limit
 
 __all__ = [
@@ -126,6 +131,21 @@ class Policy(ABC):
     ) -> int:
         """Index of the chosen candidate among those with ``valid`` True."""
 
+    def __call__(self, task: Any) -> int:
+        """Index of the next touch among an :class:`~tactile_envs.exploration.ExplorationTask`'s
+        candidates: any policy is a ``touch_policy`` of :mod:`tactile_envs.perception`."""
+        cand = task.candidates
+        mask = cand.mask.astype(bool)
+        if not mask.any():
+            mask = np.ones(len(mask), dtype=bool)
+        return self.choose(
+            variance=cand.column("variance"),
+            mi_gain=cand.column("mi_gain"),
+            surface_variation=cand.column("surface_variation"),
+            valid=mask,
+            nu=task.estimator.mean_variance(),
+        )
+
     def _argmax(self, score: np.ndarray, valid: np.ndarray) -> int:
         s = np.where(valid, score, -np.inf)
         best = np.flatnonzero(s == s.max())
@@ -188,7 +208,7 @@ class MultiFidelity(Policy):
         action_space: spaces.Space | None = None,
         seed: int | None = None,
         *,
-        phi_min: float = 0.5,
+        phi_min: float = DEFAULT_PHI_MIN,
         sigma_0: float = 1.0,
         alpha: float | None = None,
     ) -> None:
@@ -212,13 +232,9 @@ class MultiFidelity(Policy):
         self, mi_gain: np.ndarray, surface_variation: np.ndarray, valid: np.ndarray, nu: float
     ) -> tuple[np.ndarray, np.ndarray]:
         """``(T, Phi)`` of Eq. (3.21)/(3.19) over the candidates (entries not ``valid`` are 0)."""
-        phi = np.zeros(len(valid))
-        gam = np.zeros(len(valid))
-        phi[valid] = normalise_criterion(np.asarray(mi_gain, float)[valid])
-        gam[valid] = normalise_criterion(np.asarray(surface_variation, float)[valid])
         a = self.weight(nu)
         self.last_alpha = a
-        return a * phi + (1.0 - a) * gam, phi
+        return multi_fidelity_objective(mi_gain, surface_variation, valid, a)
 
     def choose(
         self,

@@ -15,6 +15,7 @@ from .candidates import (
     fibonacci_sphere,
 )
 from .lines import ApproachLine, approach_line, line_box
+from .sampler import DEFAULT_PHI_MIN, multi_fidelity_objective, multi_fidelity_touch
 from .task import (
     INITIAL_PROTOCOLS,
     TOUCH_OUTCOMES,
@@ -27,6 +28,7 @@ from .task import (
 
 __all__ = [
     "CANDIDATE_FEATURES",
+    "DEFAULT_PHI_MIN",
     "FEATURE_INDEX",
     "INITIAL_PROTOCOLS",
     "TOUCH_OUTCOMES",
@@ -41,6 +43,8 @@ __all__ = [
     "feature_column",
     "fibonacci_sphere",
     "line_box",
+    "multi_fidelity_objective",
+    "multi_fidelity_touch",
     "transform_points",
     "yaw_pose",
 ]
