@@ -24,8 +24,10 @@ from tactile_envs.grasp_records import (
 )
 from tactile_envs.io import GRASP_CODEBOOK_KIND, GRASP_CODEBOOK_VERSION, load_versioned_npz
 from tactile_envs.objects import NOVEL_MUGS, TRAINING_MUGS, make_mug, make_object, mug_name
+from tactile_envs.perception import check_perception, perceive_mug, true_handle_direction
 from tactile_envs.sim.grasp import DEFAULT_GRASP_CONFIG, GraspConfig, execute_grasp
 from tactile_envs.sim.grasp_scene import GraspScene, build_grasp_scene
+from tactile_envs.sim.scene_cache import SceneCache
 from tactile_envs.validation import positive_int
 
 from .arguments import can_render
@@ -251,6 +253,16 @@ class TaskGraspEnv(gym.Env):
     | render_mode | None | "rgb_array" |
     | render_size | (480, 360) | width, height of rendered frames |
     | scene_cache_size | 8 | mugs (MuJoCo scene + object) kept per env, least recently used go |
+    | perception | "truth" | "truth" (observe the true dims / handle) or "tactile" (by touch) |
+    | touch_budget | 20 | "tactile": policy touches after the initial ones |
+    | touch_policy | None | "tactile": ``policy(task) -> candidate``; None: the thesis sampler |
+
+    With ``perception="tactile"`` ``reset`` explores the mug by touch
+    (:class:`tactile_envs.perception.MugPerception`: ray touches, handle-seeking initial touches,
+    then ``touch_budget`` touches of ``touch_policy``) and the observation's ``object_dims`` and
+    ``handle_direction`` are the estimates; ``info`` (reset and step) also holds
+    ``estimated_dims``, ``true_dims``, ``dims_error_mm`` (3,), ``handle_angle_error_deg`` and
+    ``n_touches`` (every touch, initial ones included).
 
     ## Version History
     * v0: initial version (free-floating wrist, primitive mug collision, codebook from 576 scripted
@@ -270,7 +282,13 @@ class TaskGraspEnv(gym.Env):
         render_mode: str | None = None,
         render_size: tuple[int, int] = (480, 360),
         scene_cache_size: int = 8,
+        perception: str = "truth",
+        touch_budget: int = 20,
+        touch_policy: Any = None,
     ) -> None:
+        self.perception = check_perception(perception, touch_budget, touch_policy)
+        self.touch_budget, self.touch_policy = touch_budget, touch_policy
+        self._touch_scenes = SceneCache(scene_cache_size)
         self._kwargs = {
             "mugs": mugs,
             "tasks": tasks,
@@ -281,6 +299,9 @@ class TaskGraspEnv(gym.Env):
             "render_mode": render_mode,
             "render_size": render_size,
             "scene_cache_size": scene_cache_size,
+            "perception": perception,
+            "touch_budget": touch_budget,
+            "touch_policy": touch_policy,
         }
         self.scene_cache_size = positive_int(scene_cache_size, "scene_cache_size")
         self.mug_pool = _resolve_mugs(mugs)
@@ -427,6 +448,10 @@ class TaskGraspEnv(gym.Env):
         _rest_state(self._scene(mug), yaw)
         obj = self._mug_object(mug)
         self._episode = {"mug": mug, "task": task, "yaw": yaw, "done": False, "obj": obj}
+        if self.perception == "tactile":
+            scene = self._touch_scenes.get(mug, obj)[0]
+            per = perceive_mug(obj, yaw, self.touch_budget, self.touch_policy, scene=scene)
+            self._episode.update(estimate=per.estimate(), perception_info=per.errors())
         return self._obs(), self._reset_info()
 
     def _obs(self) -> dict[str, np.ndarray]:
@@ -434,20 +459,24 @@ class TaskGraspEnv(gym.Env):
         assert ep is not None
         code = np.zeros(2, dtype=np.float32)
         code[TASK_NAMES.index(ep["task"])] = 1.0
-        c, s = math.cos(ep["yaw"]), math.sin(ep["yaw"])
-        h = np.asarray(ep["obj"].handle_direction, dtype=float)
-        hw = np.array([c * h[0] - s * h[1], s * h[0] + c * h[1], h[2]])
+        if "estimate" in ep:  # perception="tactile"
+            dims, hw = ep["estimate"].dims, ep["estimate"].handle_direction
+        else:
+            dims, hw = ep["obj"].dims, true_handle_direction(ep["obj"], ep["yaw"])
         return {
             "task": code,
-            "object_dims": np.asarray(ep["obj"].dims, dtype=np.float32),
-            "handle_direction": hw.astype(np.float32),
+            "object_dims": np.clip(np.asarray(dims, dtype=np.float32), 0.0, 0.5),
+            "handle_direction": np.asarray(hw, dtype=np.float32),
         }
 
     def _reset_info(self) -> dict[str, Any]:
         ep = self._episode
         assert ep is not None
         name = ep["mug"] if isinstance(ep["mug"], str) else "procedural"
-        return {"mug": name, "task": ep["task"], "yaw": ep["yaw"]}
+        info = {"mug": name, "task": ep["task"], "yaw": ep["yaw"]}
+        for k, v in ep.get("perception_info", {}).items():
+            info[k] = v.copy() if isinstance(v, np.ndarray) else v
+        return info
 
     def _action_grasp(self, action: Any) -> np.ndarray:
         if self.action_type == "codebook":
@@ -543,6 +572,7 @@ class TaskGraspEnv(gym.Env):
         for sc in self._scenes.values():
             sc.close()
         self._scenes.clear()
+        self._touch_scenes.close()
 
     # ------------------------------------------------------------------ pickling
     def __getstate__(self) -> dict[str, Any]:

@@ -8,18 +8,24 @@ query) without the ground truth. Layer: between ``tactile_envs.envs`` and ``tact
 
 from .mug import (
     DEFAULT_PERCEPTION_CONFIG,
+    PERCEPTION_MODES,
     MugEstimate,
     MugPerception,
+    check_perception,
     estimate_mug,
     handle_angle_error_deg,
+    perceive_mug,
     true_handle_direction,
 )
 
 __all__ = [
     "DEFAULT_PERCEPTION_CONFIG",
+    "PERCEPTION_MODES",
     "MugEstimate",
     "MugPerception",
+    "check_perception",
     "estimate_mug",
     "handle_angle_error_deg",
+    "perceive_mug",
     "true_handle_direction",
 ]

@@ -72,12 +72,18 @@ from tactile_envs.validation import check_choice, finite_float, points_array, po
 
 __all__ = [
     "DEFAULT_PERCEPTION_CONFIG",
+    "PERCEPTION_MODES",
     "MugEstimate",
     "MugPerception",
+    "check_perception",
     "estimate_mug",
     "handle_angle_error_deg",
+    "perceive_mug",
     "true_handle_direction",
 ]
+
+#: Where a grasp env's object dims and handle direction come from: the ground truth or touch.
+PERCEPTION_MODES: tuple[str, ...] = ("truth", "tactile")
 
 #: GPIS settings of a perception episode: a 24^3 grid (the estimate does not read the grid; the
 #: candidates do) and 48 candidates per decision.
@@ -484,3 +490,31 @@ class MugPerception:
         self.scene = build_scene(self.obj)
         self.scene.set_object_pose(self.pose)
         self.executor = TouchExecutor(self.scene, mode=self.touch_model)
+
+
+def check_perception(perception: Any, touch_budget: Any, touch_policy: Any) -> str:
+    """Check a grasp env's perception arguments (ValueError/TypeError naming the bad one)."""
+    mode = check_choice(perception, "perception", PERCEPTION_MODES)
+    positive_int(touch_budget, "touch_budget", minimum=0)
+    if touch_policy is not None and not callable(touch_policy):
+        raise TypeError(
+            "touch_policy must be None (the thesis sampler) or a callable policy(task) -> "
+            f"candidate index (any policies.Policy), got {type(touch_policy).__name__}"
+        )
+    return mode
+
+
+def perceive_mug(
+    obj: Any,
+    yaw: float,
+    touch_budget: int = 20,
+    touch_policy: TouchPolicy | None = None,
+    *,
+    touch_model: str = "ray",
+    scene: Any = None,
+) -> MugPerception:
+    """Explore ``obj`` at ``yaw`` by touch: the initial touches, then ``touch_budget`` touches of
+    ``touch_policy``; the episode (``.estimate()``, ``.errors()``) is returned."""
+    per = MugPerception(obj, yaw, touch_model=touch_model, touch_policy=touch_policy, scene=scene)
+    per.run(touch_budget)
+    return per
