@@ -14,7 +14,8 @@ Layers (imports point down only; ``docs/design.md`` in the repository has the wh
                       tactile_envs.objects, tactile_envs.gpis
     tactile_envs.validation, tactile_envs.io, tactile_envs.viz: used by every layer
 
-Importing this package registers ``TactileExploration-v0`` and ``TaskGrasp-v0`` with Gymnasium
+Importing this package registers ``TactileExploration-v0``, ``TaskGrasp-v0`` and
+``TouchThenGrasp-v0`` with Gymnasium
 (:data:`ENV_IDS`) without loading MuJoCo or the env modules; ``tactile_envs.gpis``, ``.objects``,
 ``.estimation`` and ``.exploration`` never import MuJoCo, so the thesis's algorithms and the
 look-ahead oracle run and are tested without a simulator.
@@ -34,7 +35,7 @@ __version__ = "0.1.0"
 from gymnasium.envs.registration import register, registry
 
 #: Every environment id this package registers.
-ENV_IDS: tuple[str, ...] = ("TactileExploration-v0", "TaskGrasp-v0")
+ENV_IDS: tuple[str, ...] = ("TactileExploration-v0", "TaskGrasp-v0", "TouchThenGrasp-v0")
 
 if "TactileExploration-v0" not in registry:
     register(
@@ -46,3 +47,9 @@ if "TaskGrasp-v0" not in registry:
     # One grasp per episode: the env terminates after its single step, so no TimeLimit (a limit
     # of 1 would also mark that step as truncated).
     register(id="TaskGrasp-v0", entry_point="tactile_envs.envs.task_grasp:TaskGraspEnv")
+if "TouchThenGrasp-v0" not in registry:
+    # Ends with its grasp (at most touch_budget + 1 steps): no TimeLimit.
+    register(
+        id="TouchThenGrasp-v0",
+        entry_point="tactile_envs.envs.touch_then_grasp:TouchThenGraspEnv",
+    )

@@ -2,5 +2,6 @@
 
 from .tactile_exploration import TactileExplorationEnv
 from .task_grasp import TaskGraspEnv
+from .touch_then_grasp import TouchThenGraspEnv
 
-__all__ = ["TactileExplorationEnv", "TaskGraspEnv"]
+__all__ = ["TactileExplorationEnv", "TaskGraspEnv", "TouchThenGraspEnv"]

@@ -86,9 +86,8 @@ __all__ = [
 PERCEPTION_MODES: tuple[str, ...] = ("truth", "tactile")
 
 #: GPIS settings of a perception episode: a 24^3 grid (the estimate does not read the grid; the
-#: candidates do) and 48 candidates per decision.
+#: candidates do).
 DEFAULT_PERCEPTION_CONFIG = EstimatorConfig(resolution=24)
-_SETTINGS = TaskSettings(n_candidates=48)
 
 #: Height (m) of the ring touches above the table: below any handle, above the rounded foot.
 RING_HEIGHT = 0.012
@@ -316,6 +315,8 @@ class MugPerception:
         ``policy(task) -> candidate index``; ``None``: the multi-fidelity sampler.
     n_ring, n_lip, n_tangent:
         Initial touches: ring, lip and tangent-line directions (module docstring).
+    n_candidates:
+        K, candidates per policy decision (:class:`~tactile_envs.exploration.TaskSettings`).
     scene:
         A scene (:func:`~tactile_envs.sim.build_scene` of ``obj``) to reuse; built if None.
     config:
@@ -332,6 +333,7 @@ class MugPerception:
         n_ring: int = 6,
         n_lip: int = 3,
         n_tangent: int = 6,
+        n_candidates: int = 48,
         position: Any = None,
         scene: Any = None,
         config: EstimatorConfig | None = None,
@@ -355,7 +357,8 @@ class MugPerception:
         self.scene.set_object_pose(self.pose)
         self.executor = TouchExecutor(self.scene, mode=self.touch_model)
         cfg = DEFAULT_PERCEPTION_CONFIG if config is None else config
-        self.task = ExplorationTask(obj, self.pose, cfg, _SETTINGS)
+        settings = TaskSettings(n_candidates=positive_int(n_candidates, "n_candidates", minimum=2))
+        self.task = ExplorationTask(obj, self.pose, cfg, settings)
         self._record = _Record()
         self.n_initial = 0
         self.handle_lines = 0  # tangent lines tried
