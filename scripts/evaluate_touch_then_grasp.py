@@ -1,0 +1,75 @@
+"""Touch N times, then grasp: the scripted baseline of ``TouchThenGrasp-v0`` for several N.
+
+For each N the same trials (mug, task, yaw drawn from ``--seed``) are run: the env's initial
+(handle-seeking) touches, N touches of the thesis's multi-fidelity sampler, then the grasp the
+codebook query picks for the estimated dims and handle direction. Prints, per N, the grasp
+success rate with its 95% Wilson interval, the mean return (success reward minus the touch cost)
+and the median / worst handle-angle and dims errors of the estimate that was grasped with.
+
+    python scripts/evaluate_touch_then_grasp.py --n-touches 0 5 10 20 --trials 8
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+
+import numpy as np
+
+from tactile_scripts.cli import script_parser
+from tactile_scripts.evaluate_grasp import wilson_interval
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = script_parser(__doc__)
+    p.add_argument(
+        "--n-touches", type=int, nargs="+", default=[0, 5, 10, 20], help="values of N to run"
+    )
+    p.add_argument("--trials", type=int, default=8, help="episodes per N (same trials for all N)")
+    p.add_argument("--mugs", default="training", help="'training', 'novel' or a mug name")
+    p.add_argument("--touch-cost", type=float, default=0.01, help="reward per touch (subtracted)")
+    p.add_argument("--K", type=int, default=32, help="candidates per touch decision")
+    p.add_argument("--seed", type=int, default=0, help="seed of the trials")
+    a = p.parse_args(argv)
+    import gymnasium as gym
+
+    import tactile_envs  # noqa: F401 - registers the envs
+    from policies import touch_then_grasp_episode
+
+    if any(n < 0 for n in a.n_touches) or a.trials < 1:
+        p.error("--n-touches must be >= 0 and --trials >= 1")
+    budget = max(max(a.n_touches), 1)
+    env = gym.make(
+        "TouchThenGrasp-v0",
+        mugs=a.mugs,
+        K=a.K,
+        touch_budget=budget,
+        touch_cost=a.touch_cost,
+    )
+    seeds = np.random.default_rng(a.seed).integers(2**31 - 1, size=a.trials).tolist()
+    print(
+        f"{'N':>3} {'success':>8} {'95% CI':>15} {'return':>7} {'angle med/max':>14} "
+        f"{'|dims| med/max mm':>18} {'touches':>7} {'s/ep':>5}"
+    )
+    for n in a.n_touches:
+        t0 = time.perf_counter()
+        rows = [touch_then_grasp_episode(env, n, seed=int(s)) for s in seeds]
+        ok = sum(bool(r.get("is_success", False)) for r in rows)
+        lo, hi = wilson_interval(ok, len(rows))
+        ang = np.array([r["handle_angle_error_deg"] for r in rows])
+        dims = np.array([np.max(np.abs(r["dims_error_mm"])) for r in rows])
+        touches = np.mean([r["n_touches"] for r in rows])
+        print(
+            f"{n:>3} {ok / len(rows):>8.2f} [{lo:.2f}, {hi:.2f}]".ljust(29)
+            + f" {np.mean([r['return'] for r in rows]):>7.3f} "
+            f"{np.median(ang):>6.2f}/{ang.max():<6.2f} "
+            f"{np.median(dims):>8.2f}/{dims.max():<8.2f} {touches:>7.1f} "
+            f"{(time.perf_counter() - t0) / len(rows):>5.1f}",
+            flush=True,
+        )
+    env.close()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
