@@ -31,13 +31,15 @@ cavity, so the estimate uses what the touches themselves show. An episode has tw
 The estimate (:func:`estimate_mug`, from the contacts, their normals and the GPIS surface):
 
 * *body*: contacts whose normal is horizontal and faces away from the body axis (the cavity's
-  inner wall faces towards it) are fitted by a circle with a soft-L1 loss (1 mm scale). Contacts
-  more than 3 mm outside the body, or just outside it with a normal more than ~25 deg from
-  radial (a side of the handle, its blend into the wall), are *handle* contacts; those inside
-  are dropped. The handle direction and an ellipse with axes along and across it (fitted to the
-  body contacts away from the handle's azimuth) are then refined in turn, the handle contacts
-  re-classified against the ellipse each time: ``L = 2a`` along the handle, ``W = 2b`` across
-  (``MugObject.dims``), or ``L = W = 2R`` if fewer than 5 body contacts span the body.
+  inner wall faces towards it) are fitted by a circle with a soft-L1 loss (5 mm scale, then
+  within 5 mm of it). Contacts more than 3 mm outside the body, or just outside it with a normal
+  whose horizontal part is more than ~25 deg from radial (a side of the handle, its blend into
+  the wall), are *handle* contacts; those inside are dropped. The handle direction and an
+  ellipse with axes along and across it (fitted to the body contacts away from the handle's
+  azimuth) are then refined in turn, the handle contacts re-classified against the ellipse each
+  time: ``L = 2a`` along the handle, ``W = 2b`` across (``MugObject.dims``), or ``L = W = 2R``
+  if fewer than 5 body contacts span the body or the ellipse departs from the circle further
+  than the contacts do.
 * ``H``: the highest contact within the body radius (the lip), minus the table height.
 * *handle direction*: the principal horizontal direction (through the body axis) of the handle
   contacts, signed towards the ones that stand out most: for contacts on both faces of the
@@ -97,9 +99,12 @@ TANGENT_CLEARANCE = 0.0015
 TANGENT_HEIGHTS = (0.3, 0.8)
 #: A contact this far (m) outside the fitted body is a handle contact.
 HANDLE_MARGIN = 0.003
-#: A horizontal contact normal further than this (cosine) from the radial direction, just outside
-#: the body, faces sideways: a side of the handle or its blend into the wall (the body's own
-#: normals are within ~5 deg of radial for L/W up to 1.1).
+#: Gate (m) of the first, circular body fit: within it of the circle a contact is the body.
+BODY_GATE = 0.005
+#: A contact normal within 60 deg of horizontal whose horizontal part is further than this
+#: (cosine) from the radial direction, just outside the body, faces sideways: a side of the
+#: handle or its blend into the wall (the body's own normals are within ~5 deg of radial for
+#: L/W up to 1.1).
 SIDEWAYS_COSINE = 0.9
 #: Lip touches aim this far (m) inside the fitted outer radius (on a wall of 3 mm or more).
 LIP_INSET = 0.002
@@ -120,27 +125,35 @@ class MugEstimate:
         World point of the body axis at table height.
     handle_found:
         Whether any contact or estimated-surface point stood out from the body.
-    n_body_contacts, n_handle_contacts:
-        Contacts used for the body fit and for the handle direction.
+    body_contacts, handle_contacts:
+        Indices of the contacts classified as the body and as the handle.
     """
 
     dims: np.ndarray
     handle_direction: np.ndarray
     body_centre: np.ndarray
     handle_found: bool
-    n_body_contacts: int
-    n_handle_contacts: int
+    body_contacts: np.ndarray
+    handle_contacts: np.ndarray
+
+    @property
+    def n_body_contacts(self) -> int:
+        return len(self.body_contacts)
+
+    @property
+    def n_handle_contacts(self) -> int:
+        return len(self.handle_contacts)
 
 
-def _circle_fit(xy: np.ndarray) -> tuple[np.ndarray, float]:
-    """Robust circle (centre (2,), radius) through ``xy`` (n >= 3): soft-L1 loss, 1 mm scale."""
+def _circle_fit(xy: np.ndarray, scale: float = 0.001) -> tuple[np.ndarray, float]:
+    """Robust circle (centre (2,), radius) through ``xy`` (n >= 3): soft-L1 loss of ``scale`` m."""
     c0 = xy.mean(axis=0)
     r0 = float(np.median(np.linalg.norm(xy - c0, axis=1)))
 
     def res(p: np.ndarray) -> np.ndarray:
         return np.linalg.norm(xy - p[:2], axis=1) - p[2]
 
-    sol = least_squares(res, np.r_[c0, r0], loss="soft_l1", f_scale=0.001)
+    sol = least_squares(res, np.r_[c0, r0], loss="soft_l1", f_scale=scale)
     return sol.x[:2], float(abs(sol.x[2]))
 
 
@@ -193,41 +206,44 @@ def estimate_mug(
         raise ValueError(f"normals must match points {p.shape}, got {n.shape}")
     z0 = finite_float(table_height, "table_height")
     nlen = np.linalg.norm(n, axis=1)
+    nxy = np.linalg.norm(n[:, :2], axis=1)
     horizontal = (nlen > 0.5) & (np.abs(n[:, 2]) < 0.5 * np.maximum(nlen, 1e-12))
+    tilted = (nlen > 0.5) & (nxy > 0.5 * nlen)  # within 60 deg of horizontal
     wall = horizontal & (p[:, 2] > z0 + 0.003)
     if wall.sum() < 3:
         raise ValueError(
             f"need at least 3 side contacts with measured horizontal normals, got {wall.sum()}"
         )
     above = p[:, 2] > z0 + 0.003
-    centre, radius = _circle_fit(p[wall, :2])
+    # a circle first, with a loose gate (an elliptic body departs from its circle by ~2 mm)
+    centre, radius = _circle_fit(p[wall, :2], scale=BODY_GATE)
     a = b = radius
     u = np.array([1.0, 0.0])
 
-    def classify(centre: np.ndarray) -> tuple[np.ndarray, ...]:
+    def classify(centre: np.ndarray, margin: float) -> tuple[np.ndarray, ...]:
         d = p[:, :2] - centre
         dist = np.linalg.norm(d, axis=1)
         uv = np.column_stack([d @ u, d @ np.array([-u[1], u[0]])])
         excess = dist - _ellipse_radius(uv, a, b)
-        radial = np.einsum("ij,ij->i", n[:, :2], d) / np.maximum(dist * nlen, 1e-12)
+        radial = np.einsum("ij,ij->i", n[:, :2], d) / np.maximum(dist * nxy, 1e-12)
         # stands out from the body, or faces sideways just outside it (a side of the handle)
-        sideways = horizontal & (radial < SIDEWAYS_COSINE) & (excess > -0.001)
-        handle = ((excess > HANDLE_MARGIN) | sideways) & above
-        body = wall & (radial > 0.5) & (np.abs(excess) < HANDLE_MARGIN) & ~handle
+        sideways = tilted & (radial < SIDEWAYS_COSINE) & (excess > -0.001)
+        handle = ((excess > margin) | sideways) & above
+        body = wall & (radial > 0.5) & (np.abs(excess) < margin) & ~handle
         return d, dist, excess, handle, body
 
     for _ in range(3):  # outward-facing contacts on (or near) the circle are the body
-        _, _, _, _, body = classify(centre)
+        _, _, _, _, body = classify(centre, BODY_GATE)
         if body.sum() < 3:
             break
-        centre, radius = _circle_fit(p[body, :2])
+        centre, radius = _circle_fit(p[body, :2], scale=BODY_GATE)
         a = b = radius
     inside = np.linalg.norm(p[:, :2] - centre, axis=1) < radius + 0.5 * HANDLE_MARGIN
     # lip: the highest contact within the body radius
     height = float(p[inside, 2].max() - z0) if inside.any() else float(p[:, 2].max() - z0)
     found = False
     for _ in range(3):  # handle direction <-> ellipse along / across it
-        d, dist, excess, handle, body = classify(centre)
+        d, dist, excess, handle, body = classify(centre, HANDLE_MARGIN)
         found = bool(handle.any())
         if found:  # weighted by how far each contact stands out: the sign follows the handle
             w = np.maximum(excess[handle], 0.0) + 0.001
@@ -257,7 +273,9 @@ def estimate_mug(
         if np.diff(np.r_[ang, ang[0] + 2 * np.pi]).max() > math.radians(150.0):
             break
         c_uv, ea, eb = _ellipse_fit(uv, radius)
-        if abs(ea - radius) > 0.25 * radius or abs(eb - radius) > 0.25 * radius:
+        # an ellipse may depart from the circle only as far as the body contacts do
+        spread = float(np.max(np.abs(dist[fit] - radius))) + 0.0005
+        if max(abs(ea - radius), abs(eb - radius)) > spread:
             break
         a, b = ea, eb
         centre = centre + c_uv[0] * u + c_uv[1] * v
@@ -267,8 +285,8 @@ def estimate_mug(
         handle_direction=direction / np.linalg.norm(direction),
         body_centre=np.array([centre[0], centre[1], z0]),
         handle_found=found,
-        n_body_contacts=int(body.sum()),
-        n_handle_contacts=int(handle.sum()),
+        body_contacts=np.flatnonzero(body),
+        handle_contacts=np.flatnonzero(handle),
     )
 
 
