@@ -1,0 +1,117 @@
+"""Tactile mug perception (tactile_envs.perception.mug) and the multi-fidelity rule it uses."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from tactile_envs.estimation import EstimatorConfig
+from tactile_envs.exploration import ExplorationTask, multi_fidelity_touch, yaw_pose
+from tactile_envs.objects import make_mug, make_object
+from tactile_envs.perception import (
+    MugPerception,
+    estimate_mug,
+    handle_angle_error_deg,
+    true_handle_direction,
+)
+
+Z0 = 0.7  # table height of the synthetic contacts
+
+
+def _synthetic_contacts(a, b, height, yaw, centre):
+    """Exact contacts of an elliptic body (semi-axes a along the handle, b across), two on the
+    faces of a handle at azimuth ``yaw`` and one on the lip, world frame."""
+    rot = np.array([[math.cos(yaw), -math.sin(yaw)], [math.sin(yaw), math.cos(yaw)]])
+    pts, nrm = [], []
+    for k, z in ((8, 0.012), (5, 0.05)):
+        for th in 2 * np.pi * (np.arange(k) + 0.25) / k:
+            if z > 0.03 and math.cos(th) > 0.8:
+                continue  # no body contacts beside the handle
+            xy = np.array([a * math.cos(th), b * math.sin(th)])
+            n = np.array([xy[0] / a**2, xy[1] / b**2])
+            pts.append([*(centre + rot @ xy), Z0 + z])
+            nrm.append([*(rot @ (n / np.linalg.norm(n))), 0.0])
+    for side in (1.0, -1.0):  # both faces of a 11 mm thick handle, 15 mm out
+        xy = np.array([a + 0.015, side * 0.0055])
+        pts.append([*(centre + rot @ xy), Z0 + 0.4 * height])
+        nrm.append([*(rot @ np.array([0.0, side])), 0.0])
+    pts.append([*(centre + rot @ np.array([-(a - 0.002), 0.0])), Z0 + height])
+    nrm.append([0.0, 0.0, 1.0])
+    return np.array(pts), np.array(nrm)
+
+
+def test_estimate_recovers_an_elliptic_body_and_handle_from_exact_contacts():
+    a, b, height, yaw = 0.05, 0.046, 0.094, 2.2
+    centre = np.array([0.51, -0.02])
+    pts, nrm = _synthetic_contacts(a, b, height, yaw, centre)
+    est = estimate_mug(pts, nrm, Z0)
+    np.testing.assert_allclose(est.dims, [2 * a, 2 * b, height], atol=1e-4)
+    assert handle_angle_error_deg(est.handle_direction, [math.cos(yaw), math.sin(yaw), 0]) < 0.5
+    np.testing.assert_allclose(est.body_centre[:2], centre, atol=1e-4)
+    assert est.handle_found and est.n_handle_contacts == 2
+    assert np.linalg.norm(est.handle_direction) == pytest.approx(1.0)
+    assert est.handle_direction[2] == 0.0
+
+
+def test_estimate_refuses_too_few_side_contacts():
+    pts, nrm = _synthetic_contacts(0.045, 0.045, 0.1, 0.0, np.zeros(2))
+    with pytest.raises(ValueError, match="at least 3 side contacts"):
+        estimate_mug(pts[:2], nrm[:2], Z0)
+    with pytest.raises(ValueError, match="normals must match"):
+        estimate_mug(pts, nrm[:-1], Z0)
+
+
+def test_ray_perception_of_a_procedural_mug_within_a_millimetre_and_a_degree():
+    """A procedural (synthetic) elliptic mug at an arbitrary yaw, the default protocol and 5
+    sampler touches: measured errors ~0.2 mm and ~0.3 deg."""
+    obj = make_mug((9.6, 8.8, 10.5), name="mug_synthetic")
+    yaw = -2.0
+    per = MugPerception(obj, yaw)
+    est = per.run(5)
+    err = per.errors()
+    assert np.abs(err["dims_error_mm"]).max() < 1.0
+    assert err["handle_angle_error_deg"] < 2.0
+    assert handle_angle_error_deg(est.handle_direction, true_handle_direction(obj, yaw)) < 2.0
+    assert err["n_touches"] == per.n_initial + 5
+    assert 11 <= per.n_initial <= 6 + 3 + 2 * 6 + 1
+
+
+def test_policy_touches_refine_the_body_of_an_elliptic_mug():
+    """With a sparse ring (3 touches) the elliptic body is not determined by the initial touches;
+    the sampler's touches fix it: measured max |dims error| 5.4 mm after 5, 0.3 mm after 20."""
+    obj = make_object("mug_stormtrooper")
+    per = MugPerception(obj, 0.3, n_ring=3)
+    per.run(5)
+    err5 = np.abs(per.errors()["dims_error_mm"]).max()
+    per.run(15)
+    err20 = np.abs(per.errors()["dims_error_mm"]).max()
+    assert err20 < err5
+    assert err20 < 1.0
+    assert per.task.touches_taken == 20
+
+
+def test_multi_fidelity_touch_is_the_policies_rule():
+    from policies import MultiFidelity
+
+    obj = make_object("sphere")
+    task = ExplorationTask(obj, yaw_pose(0.0, np.zeros(3)), EstimatorConfig(resolution=16))
+    for p in obj.extreme_points():
+        task.add_given_contact(p)
+    k = multi_fidelity_touch(task)
+    cand = task.candidates
+    assert 0 <= k < len(cand) and cand.mask[k] == 1
+    assert MultiFidelity()(task) == k
+
+
+def test_bad_arguments_are_refused():
+    obj = make_object("mug_sushi")
+    with pytest.raises(ValueError, match="touch_model"):
+        MugPerception(obj, touch_model="laser")
+    with pytest.raises(TypeError, match="touch_policy"):
+        MugPerception(obj, touch_policy=3)
+    with pytest.raises(ValueError, match="n_ring"):
+        MugPerception(obj, n_ring=2)
+    with pytest.raises(ValueError, match="directions need a horizontal part"):
+        handle_angle_error_deg([0, 0, 1], [1, 0, 0])
