@@ -79,16 +79,19 @@ def test_ray_perception_of_a_procedural_mug_within_a_millimetre_and_a_degree():
 
 
 def test_policy_touches_refine_the_body_of_an_elliptic_mug():
-    """With a sparse ring (3 touches) the elliptic body is not determined by the initial touches;
-    the sampler's touches fix it: measured max |dims error| 5.4 mm after 5, 0.3 mm after 20."""
+    """With a sparse ring (3 touches) the circle through it misplaces an elliptic body, and the
+    lip and tangent touches aimed from it miss their marks; the sampler's touches repair the
+    estimate. Measured on Stormtrooper at yaw 0.5925: max |dims error| 22.3 mm and handle error
+    20.3 deg after 5 touches, 0.6 mm and 4.7 deg after 20."""
     obj = make_object("mug_stormtrooper")
-    per = MugPerception(obj, 0.3, n_ring=3)
+    per = MugPerception(obj, 0.5925, n_ring=3)
     per.run(5)
-    err5 = np.abs(per.errors()["dims_error_mm"]).max()
+    e5 = per.errors()
     per.run(15)
-    err20 = np.abs(per.errors()["dims_error_mm"]).max()
-    assert err20 < err5
-    assert err20 < 1.0
+    e20 = per.errors()
+    assert np.abs(e20["dims_error_mm"]).max() < np.abs(e5["dims_error_mm"]).max()
+    assert e20["handle_angle_error_deg"] < e5["handle_angle_error_deg"]
+    assert np.abs(e20["dims_error_mm"]).max() < 1.5
     assert per.task.touches_taken == 20
 
 

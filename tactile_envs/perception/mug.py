@@ -38,8 +38,8 @@ The estimate (:func:`estimate_mug`, from the contacts, their normals and the GPI
   ellipse with axes along and across it (fitted to the body contacts away from the handle's
   azimuth) are then refined in turn, the handle contacts re-classified against the ellipse each
   time: ``L = 2a`` along the handle, ``W = 2b`` across (``MugObject.dims``), or ``L = W = 2R``
-  if fewer than 5 body contacts span the body or the ellipse departs from the circle further
-  than the contacts do.
+  if fewer than 5 body contacts span the body or the ellipse fits them worse than the circle
+  (or departs from it by more than 10%).
 * ``H``: the highest contact within the body radius (the lip), minus the table height.
 * *handle direction*: the principal horizontal direction (through the body axis) of the handle
   contacts, signed towards the ones that stand out most: for contacts on both faces of the
@@ -273,9 +273,16 @@ def estimate_mug(
         if np.diff(np.r_[ang, ang[0] + 2 * np.pi]).max() > math.radians(150.0):
             break
         c_uv, ea, eb = _ellipse_fit(uv, radius)
-        # an ellipse may depart from the circle only as far as the body contacts do
-        spread = float(np.max(np.abs(dist[fit] - radius))) + 0.0005
-        if max(abs(ea - radius), abs(eb - radius)) > spread:
+        # the ellipse must fit the body contacts no worse than the circle, and stay near it
+        rms_circle = float(np.sqrt(np.mean((dist[fit] - radius) ** 2)))
+        rms_ellipse = float(
+            np.sqrt(
+                np.mean(
+                    (np.linalg.norm(uv - c_uv, axis=1) - _ellipse_radius(uv - c_uv, ea, eb)) ** 2
+                )
+            )
+        )
+        if rms_ellipse > rms_circle or max(abs(ea - radius), abs(eb - radius)) > 0.1 * radius:
             break
         a, b = ea, eb
         centre = centre + c_uv[0] * u + c_uv[1] * v
