@@ -4,7 +4,9 @@ For each N the same trials (mug, task, yaw drawn from ``--seed``) are run: the e
 (handle-seeking) touches, N touches of the thesis's multi-fidelity sampler, then the grasp the
 codebook query picks for the estimated dims and handle direction. Prints, per N, the grasp
 success rate with its 95% Wilson interval, the mean return (success reward minus the touch cost)
-and the median / worst handle-angle and dims errors of the estimate that was grasped with.
+and the median / worst handle-angle and dims errors of the estimate that was grasped with; the
+row ``truth`` asks the same query with the true dims and handle direction on the same trials
+(``TaskGrasp-v0``'s observation), the reference a perfect perception would reach.
 
     python scripts/evaluate_touch_then_grasp.py --n-touches 0 5 10 20 --trials 8
 """
@@ -35,6 +37,8 @@ def main(argv: list[str] | None = None) -> int:
 
     import tactile_envs  # noqa: F401 - registers the envs
     from policies import touch_then_grasp_episode
+    from tactile_envs.envs.task_grasp import TaskGraspEnv
+    from tactile_envs.grasp_query import codebook_choice
 
     if any(n < 0 for n in a.n_touches) or a.trials < 1:
         p.error("--n-touches must be >= 0 and --trials >= 1")
@@ -51,9 +55,11 @@ def main(argv: list[str] | None = None) -> int:
         f"{'N':>3} {'success':>8} {'95% CI':>15} {'return':>7} {'angle med/max':>14} "
         f"{'|dims| med/max mm':>18} {'touches':>7} {'s/ep':>5}"
     )
+    trials = []
     for n in a.n_touches:
         t0 = time.perf_counter()
         rows = [touch_then_grasp_episode(env, n, seed=int(s)) for s in seeds]
+        trials = [{"mug": r["mug"], "task": r["task"], "yaw": r["yaw"]} for r in rows]
         ok = sum(bool(r.get("is_success", False)) for r in rows)
         lo, hi = wilson_interval(ok, len(rows))
         ang = np.array([r["handle_angle_error_deg"] for r in rows])
@@ -67,6 +73,18 @@ def main(argv: list[str] | None = None) -> int:
             f"{(time.perf_counter() - t0) / len(rows):>5.1f}",
             flush=True,
         )
+    base = env.unwrapped
+    truth = TaskGraspEnv(mugs=a.mugs, codebook=base.codebook_records)
+    ok = 0
+    for trial in trials:
+        obs, _ = truth.reset(options=trial)
+        k = codebook_choice(
+            base.codebook_records, trial["task"], obs["object_dims"], obs["handle_direction"]
+        )
+        ok += bool(truth.step(k)[4]["is_success"])
+    lo, hi = wilson_interval(ok, len(trials))
+    print(f"{'truth':>5} {ok / len(trials):>6.2f} [{lo:.2f}, {hi:.2f}]")
+    truth.close()
     env.close()
     return 0
 
