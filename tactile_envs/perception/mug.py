@@ -106,6 +106,9 @@ BODY_GATE = 0.005
 #: handle or its blend into the wall (the body's own normals are within ~5 deg of radial for
 #: L/W up to 1.1).
 SIDEWAYS_COSINE = 0.9
+#: Pads whose contact normals the estimate uses: the touching fingertip (F3; ray touches report
+#: it). The ring's circle is fitted to fingertip contacts only.
+FINGERTIP_PADS = ("f3",)
 #: Lip touches aim this far (m) inside the fitted outer radius (on a wall of 3 mm or more).
 LIP_INSET = 0.002
 
@@ -402,9 +405,14 @@ class MugPerception:
         self.task.apply(line, res, count=count)
         if not count:
             self.n_initial += 1
+        # In physics mode a knuckle or the palm may touch first: its contact point is on the mug
+        # but its contact frame is a poor normal, so it is recorded without one (it still counts
+        # for the lip and the handle, not for the body fit).
         if res.status == "contact":
             self._record.points.append(np.asarray(res.point, dtype=float))
             normal = np.zeros(3) if res.normal is None else np.asarray(res.normal, dtype=float)
+            if res.pad not in FINGERTIP_PADS:
+                normal = np.zeros(3)
             if float(normal @ line.direction) > 0:
                 normal = -normal
             self._record.normals.append(normal)
@@ -423,7 +431,7 @@ class MugPerception:
             th = 2.0 * math.pi * k / self.n_ring
             u = -np.array([math.cos(th), math.sin(th), 0.0])
             res = self._touch(self.task.line(np.array([c[0], c[1], z_ring]), u), count=False)
-            if res.status == "contact":
+            if res.status == "contact" and res.pad in FINGERTIP_PADS:
                 ring.append(res.point[:2])
         if len(ring) < 3:
             return  # no body found by the ring: nothing more to aim at
@@ -437,7 +445,7 @@ class MugPerception:
             self._touch(self.task.line(target, np.array([0.0, 0.0, -1.0])), count=False)
         pts = np.array(self._record.points)
         near = np.linalg.norm(pts[:, :2] - centre, axis=1) < radius + 0.5 * HANDLE_MARGIN
-        height = float(pts[near, 2].max() - self.table_height)
+        height = float(pts[near if near.any() else slice(None), 2].max() - self.table_height)
         rho = widest + TANGENT_CLEARANCE
         for frac in TANGENT_HEIGHTS:
             z = self.table_height + frac * height
