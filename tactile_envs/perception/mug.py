@@ -148,16 +148,55 @@ class MugEstimate:
         return len(self.handle_contacts)
 
 
-def _circle_fit(xy: np.ndarray, scale: float = 0.001) -> tuple[np.ndarray, float]:
-    """Robust circle (centre (2,), radius) through ``xy`` (n >= 3): soft-L1 loss of ``scale`` m."""
-    c0 = xy.mean(axis=0)
-    r0 = float(np.median(np.linalg.norm(xy - c0, axis=1)))
+def _circle_fit(
+    xy: np.ndarray, scale: float = 0.001, start: tuple[np.ndarray, float] | None = None
+) -> tuple[np.ndarray, float]:
+    """Robust circle (centre (2,), radius) through ``xy`` (n >= 3): soft-L1 loss of ``scale`` m,
+    from ``start`` (default: the centroid and the median distance to it)."""
+    if start is None:
+        c0 = xy.mean(axis=0)
+        r0 = float(np.median(np.linalg.norm(xy - c0, axis=1)))
+    else:
+        c0, r0 = np.asarray(start[0], dtype=float), float(start[1])
 
     def res(p: np.ndarray) -> np.ndarray:
         return np.linalg.norm(xy - p[:2], axis=1) - p[2]
 
     sol = least_squares(res, np.r_[c0, r0], loss="soft_l1", f_scale=scale)
     return sol.x[:2], float(abs(sol.x[2]))
+
+
+def _consensus_circle(xy: np.ndarray, nxy: np.ndarray) -> tuple[np.ndarray, float, np.ndarray]:
+    """The circumcircle of three of the contacts ``xy`` (at most the first 16) that the most
+    contacts lie on (within :data:`BODY_GATE`, normal within ~25 deg of radial), and which contacts
+    do: a handle contact with a horizontal normal cannot drag the first body fit."""
+    m = min(len(xy), 16)
+    idx = np.array([(i, j, k) for i in range(m) for j in range(i + 1, m) for k in range(j + 1, m)])
+    p1, p2, p3 = xy[idx[:, 0]], xy[idx[:, 1]], xy[idx[:, 2]]
+    d = 2.0 * (
+        p1[:, 0] * (p2[:, 1] - p3[:, 1])
+        + p2[:, 0] * (p3[:, 1] - p1[:, 1])
+        + p3[:, 0] * (p1[:, 1] - p2[:, 1])
+    )
+    ok = np.abs(d) > 1e-12
+    if not ok.any():
+        c = xy.mean(axis=0)
+        return c, float(np.median(np.linalg.norm(xy - c, axis=1))), np.ones(len(xy), bool)
+    p1, p2, p3, d = p1[ok], p2[ok], p3[ok], d[ok]
+    s1, s2, s3 = (p1**2).sum(1), (p2**2).sum(1), (p3**2).sum(1)
+    cx = (s1 * (p2[:, 1] - p3[:, 1]) + s2 * (p3[:, 1] - p1[:, 1]) + s3 * (p1[:, 1] - p2[:, 1])) / d
+    cy = (s1 * (p3[:, 0] - p2[:, 0]) + s2 * (p1[:, 0] - p3[:, 0]) + s3 * (p2[:, 0] - p1[:, 0])) / d
+    centres = np.column_stack([cx, cy])
+    radii = np.linalg.norm(p1 - centres, axis=1)
+    off = xy[None, :, :] - centres[:, None, :]  # (candidates, contacts, 2)
+    dist = np.linalg.norm(off, axis=2)
+    cos = np.einsum("cij,ij->ci", off, nxy) / np.maximum(
+        dist * np.linalg.norm(nxy, axis=1)[None, :], 1e-12
+    )
+    on = (np.abs(dist - radii[:, None]) < BODY_GATE) & (cos > SIDEWAYS_COSINE)
+    votes = on.sum(axis=1) - 1e-3 * np.abs(dist - radii[:, None]).mean(axis=1) / BODY_GATE
+    best = int(np.argmax(votes))
+    return centres[best], float(radii[best]), on[best]
 
 
 def _ellipse_fit(uv: np.ndarray, r: float) -> tuple[np.ndarray, float, float]:
@@ -218,8 +257,11 @@ def estimate_mug(
             f"need at least 3 side contacts with measured horizontal normals, got {wall.sum()}"
         )
     above = p[:, 2] > z0 + 0.003
-    # a circle first, with a loose gate (an elliptic body departs from its circle by ~2 mm)
-    centre, radius = _circle_fit(p[wall, :2], scale=BODY_GATE)
+    # a circle first, with a loose gate (an elliptic body departs from its circle by ~2 mm),
+    # started from the circumcircle of side contacts that most contacts agree with
+    centre, radius, agree = _consensus_circle(p[wall, :2], n[wall, :2])
+    if agree.sum() >= 3:
+        centre, radius = _circle_fit(p[wall][agree, :2], scale=BODY_GATE, start=(centre, radius))
     a = b = radius
     u = np.array([1.0, 0.0])
 
