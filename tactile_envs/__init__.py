@@ -12,6 +12,8 @@ Layers (imports point down only; ``docs/design.md`` in the repository has the wh
                                         |
                                         v
                       tactile_envs.objects, tactile_envs.gpis
+    tactile_envs.perception (a mug's dims and handle by touch): envs -> perception -> sim,
+                                                                        exploration
     tactile_envs.validation, tactile_envs.io, tactile_envs.viz: used by every layer
 
 Importing this package registers ``TactileExploration-v0``, ``TaskGrasp-v0`` and
