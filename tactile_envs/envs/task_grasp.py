@@ -288,7 +288,6 @@ class TaskGraspEnv(gym.Env):
     ) -> None:
         self.perception = check_perception(perception, touch_budget, touch_policy)
         self.touch_budget, self.touch_policy = touch_budget, touch_policy
-        self._touch_scenes = SceneCache(scene_cache_size)
         self._kwargs = {
             "mugs": mugs,
             "tasks": tasks,
@@ -304,6 +303,7 @@ class TaskGraspEnv(gym.Env):
             "touch_policy": touch_policy,
         }
         self.scene_cache_size = positive_int(scene_cache_size, "scene_cache_size")
+        self._touch_scenes = SceneCache(self.scene_cache_size)  # perception="tactile"
         self.mug_pool = _resolve_mugs(mugs)
         if isinstance(tasks, str):
             tasks = (tasks,)
