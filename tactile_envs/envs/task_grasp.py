@@ -29,6 +29,7 @@ from tactile_envs.objects import (
 )
 from tactile_envs.objects.grasp_mugs import grasp_mug, mug_key, mug_label
 from tactile_envs.objects.mug_families import mug_suite_ids, parse_mug_suite_spec
+from tactile_envs.perception import check_perception, perceive_mug, true_handle_direction
 from tactile_envs.sim.grasp import (
     DEFAULT_GRASP_CONFIG,
     GraspConfig,
@@ -37,6 +38,7 @@ from tactile_envs.sim.grasp import (
 )
 from tactile_envs.sim.grasp_scene import ARMS, GraspScene, build_grasp_scene
 from tactile_envs.sim.scene import HOME_ARM_Q
+from tactile_envs.sim.scene_cache import SceneCache
 from tactile_envs.validation import positive_int, value_range
 
 from .arguments import can_render
@@ -283,6 +285,16 @@ class TaskGraspEnv(gym.Env):
     | friction_range | (0.5, 1.0) | sliding friction of the hand-mug contacts, drawn per reset |
     | mass_range | (0.8, 1.25) | mug mass / nominal (2000 kg/m^3 ceramic), drawn per reset |
     | arm | "floating" | "floating" (mocap-welded wrist) or "wam" (the hand on the 7-DOF WAM) |
+    | perception | "truth" | "truth" (observe the true dims / handle) or "tactile" (by touch) |
+    | touch_budget | 20 | "tactile": policy touches after the initial ones |
+    | touch_policy | None | "tactile": ``policy(task) -> candidate``; None: the thesis sampler |
+
+    With ``perception="tactile"`` ``reset`` explores the mug by touch
+    (:class:`tactile_envs.perception.MugPerception`: ray touches, handle-seeking initial touches,
+    then ``touch_budget`` touches of ``touch_policy``) and the observation's ``object_dims`` and
+    ``handle_direction`` are the estimates; ``info`` (reset and step) also holds
+    ``estimated_dims``, ``true_dims``, ``dims_error_mm`` (3,), ``handle_angle_error_deg`` and
+    ``n_touches`` (every touch, initial ones included).
 
     With ``arm="wam"`` the grasp is executed by the WAM arm (IK along the palm path, servoed
     joints, :mod:`tactile_envs.sim.grasp_scene`); a grasp the arm cannot reach (or only through
@@ -328,7 +340,12 @@ class TaskGraspEnv(gym.Env):
         friction_range: tuple[float, float] = DEFAULT_FRICTION_RANGE,
         mass_range: tuple[float, float] = DEFAULT_MASS_RANGE,
         arm: str = "floating",
+        perception: str = "truth",
+        touch_budget: int = 20,
+        touch_policy: Any = None,
     ) -> None:
+        self.perception = check_perception(perception, touch_budget, touch_policy)
+        self.touch_budget, self.touch_policy = touch_budget, touch_policy
         self._kwargs = {
             "mugs": mugs,
             "tasks": tasks,
@@ -342,6 +359,9 @@ class TaskGraspEnv(gym.Env):
             "friction_range": friction_range,
             "mass_range": mass_range,
             "arm": arm,
+            "perception": perception,
+            "touch_budget": touch_budget,
+            "touch_policy": touch_policy,
         }
         if arm not in ARMS:
             raise ValueError(f"arm must be one of {ARMS}, got {arm!r}")
@@ -349,6 +369,7 @@ class TaskGraspEnv(gym.Env):
         self.friction_range = value_range(friction_range, "friction_range", 0.0, 5.0)
         self.mass_range = value_range(mass_range, "mass_range", 0.0, 10.0)
         self.scene_cache_size = positive_int(scene_cache_size, "scene_cache_size")
+        self._touch_scenes = SceneCache(self.scene_cache_size)  # perception="tactile"
         self.mug_pool = _resolve_mugs(mugs)
         if isinstance(tasks, str):
             tasks = (tasks,)
@@ -511,6 +532,10 @@ class TaskGraspEnv(gym.Env):
             "friction": friction,
             "mass_scale": mass_scale,
         }
+        if self.perception == "tactile":
+            scene = self._touch_scenes.get(mug, obj)[0]
+            per = perceive_mug(obj, yaw, self.touch_budget, self.touch_policy, scene=scene)
+            self._episode.update(estimate=per.estimate(), perception_info=per.errors())
         return self._obs(), self._reset_info()
 
     def _obs(self) -> dict[str, np.ndarray]:
@@ -518,26 +543,30 @@ class TaskGraspEnv(gym.Env):
         assert ep is not None
         code = np.zeros(2, dtype=np.float32)
         code[TASK_NAMES.index(ep["task"])] = 1.0
-        c, s = math.cos(ep["yaw"]), math.sin(ep["yaw"])
-        h = np.asarray(ep["obj"].handle_direction, dtype=float)
-        hw = np.array([c * h[0] - s * h[1], s * h[0] + c * h[1], h[2]])
+        if "estimate" in ep:  # perception="tactile"
+            dims, hw = ep["estimate"].dims, ep["estimate"].handle_direction
+        else:
+            dims, hw = ep["obj"].dims, true_handle_direction(ep["obj"], ep["yaw"])
         return {
             "task": code,
-            "object_dims": np.asarray(ep["obj"].dims, dtype=np.float32),
-            "handle_direction": hw.astype(np.float32),
+            "object_dims": np.clip(np.asarray(dims, dtype=np.float32), 0.0, 0.5),
+            "handle_direction": np.asarray(hw, dtype=np.float32),
         }
 
     def _reset_info(self) -> dict[str, Any]:
         ep = self._episode
         assert ep is not None
         scene = self._scene(ep["mug"])
-        return {
+        info = {
             "mug": mug_label(ep["mug"]),
             "task": ep["task"],
             "yaw": ep["yaw"],
             "friction": float(scene.contact_friction),
             "mass": float(scene.mass),
         }
+        for k, v in ep.get("perception_info", {}).items():
+            info[k] = v.copy() if isinstance(v, np.ndarray) else v
+        return info
 
     def _action_grasp(self, action: Any) -> np.ndarray:
         if self.action_type == "codebook":
@@ -640,6 +669,7 @@ class TaskGraspEnv(gym.Env):
         for sc in self._scenes.values():
             sc.close()
         self._scenes.clear()
+        self._touch_scenes.close()
 
     # ------------------------------------------------------------------ pickling
     def __getstate__(self) -> dict[str, Any]:
