@@ -57,15 +57,13 @@ def default_ids(n_train: int = 8, n_test: int = 8) -> list[int]:
 
 def render(ids: list[int], out: Path, cols: int = 4) -> Path:
     import matplotlib.pyplot as plt
-    from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
     from tactile_envs.io import atomic_savefig
     from tactile_envs.objects.mug_families import family_mug
+    from tactile_envs.viz import mesh_panel
 
     rows = int(np.ceil(len(ids) / cols))
     fig = plt.figure(figsize=(3.0 * cols, 3.1 * rows))
-    light = np.array([0.4, -0.5, 0.75])
-    light /= np.linalg.norm(light)
     half = 0.09  # half the side of every panel's cube (m): one scale for all
     colours = {"train": (0.85, 0.55, 0.25), "val": (0.45, 0.7, 0.35), "test": (0.3, 0.5, 0.85)}
     for n, i in enumerate(ids):
@@ -73,31 +71,10 @@ def render(ids: list[int], out: Path, cols: int = 4) -> Path:
         p = mug.parameters
         ax = fig.add_subplot(rows, cols, n + 1, projection="3d")
         v = mug.vertices - [mug.body_center[0], mug.body_center[1], 0.0]
-        tri = v[mug.faces]
-        normal = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
-        normal /= np.maximum(np.linalg.norm(normal, axis=1, keepdims=True), 1e-12)
-        el, az = np.radians(18.0), np.radians(-75.0)
-        eye = np.array([np.cos(el) * np.cos(az), np.cos(el) * np.sin(az), np.sin(el)])
-        front = normal @ eye > 0.0  # back faces dropped: matplotlib sorts faces, not pixels
-        tri, normal = tri[front], normal[front]
-        shade = 0.35 + 0.65 * np.clip(normal @ light, 0.0, 1.0)
-        rgb = np.clip(shade[:, None] * np.asarray(colours[p["split"]])[None, :], 0, 1)
-        faces = Poly3DCollection(tri, linewidths=0.0, antialiased=False)
-        faces.set_facecolor(rgb)
-        faces.set_edgecolor(rgb)
-        ax.add_collection3d(faces)
-        ax.set_xlim(-half + 0.02, half + 0.02)
-        ax.set_ylim(-half, half)
-        ax.set_zlim(0.0, 2 * half)
-        ax.set_box_aspect((1, 1, 1))
-        ax.view_init(elev=18, azim=-75)
-        ticks = np.arange(-0.05, 0.101, 0.05)
-        ax.set_xticks(ticks)
-        ax.set_yticks(ticks[:3])
-        ax.set_zticks(np.arange(0.0, 0.151, 0.05))
-        ax.set_xticklabels([])
-        ax.set_yticklabels([])
-        ax.set_zticklabels([])
+        mesh_panel(
+            ax, v, mug.faces, colours[p["split"]], half=half, elev=18.0, azim=-75.0,
+            x_offset=0.02, cull_back_faces=True, xticks=np.arange(-0.05, 0.101, 0.05),
+        )  # fmt: skip
         length, width, height = (100 * d for d in mug.dims)
         ax.set_title(
             f"{i} {p['split']}: {p['profile']}, {p['handle']}\n"

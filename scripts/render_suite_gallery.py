@@ -35,41 +35,19 @@ def _ids(text: str) -> list[int]:
 
 def render(ids: list[int], out: Path, cols: int = 6) -> Path:
     import matplotlib.pyplot as plt
-    from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
     from tactile_envs.io import atomic_savefig
     from tactile_envs.objects.suite import suite_object
+    from tactile_envs.viz import mesh_panel
 
     rows = int(np.ceil(len(ids) / cols))
     fig = plt.figure(figsize=(2.4 * cols, 2.5 * rows))
-    light = np.array([0.4, -0.5, 0.75])
-    light /= np.linalg.norm(light)
     half = 0.085  # half the side of every panel's cube (m): one scale for all
     for n, i in enumerate(ids):
         obj = suite_object(i)
         ax = fig.add_subplot(rows, cols, n + 1, projection="3d")
-        tri = obj.vertices[obj.faces]
-        normal = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
-        normal /= np.maximum(np.linalg.norm(normal, axis=1, keepdims=True), 1e-12)
-        shade = 0.35 + 0.65 * np.clip(normal @ light, 0.0, 1.0)
-        colour = np.array([0.85, 0.55, 0.25]) if obj.info["family"] == "mug" else [0.3, 0.5, 0.8]
-        faces = Poly3DCollection(tri, linewidths=0.0, antialiased=False)
-        rgb = np.clip(shade[:, None] * np.asarray(colour)[None, :], 0, 1)
-        faces.set_facecolor(rgb)
-        faces.set_edgecolor(rgb)
-        ax.add_collection3d(faces)
-        ax.set_xlim(-half, half)
-        ax.set_ylim(-half, half)
-        ax.set_zlim(0.0, 2 * half)
-        ax.set_box_aspect((1, 1, 1))
-        ax.view_init(elev=22, azim=-60)
-        ticks = np.arange(-0.05, 0.051, 0.05)
-        ax.set_xticks(ticks)
-        ax.set_yticks(ticks)
-        ax.set_zticks(np.arange(0.0, 0.151, 0.05))
-        ax.set_xticklabels([])
-        ax.set_yticklabels([])
-        ax.set_zticklabels([])
+        colour = (0.85, 0.55, 0.25) if obj.info["family"] == "mug" else (0.3, 0.5, 0.8)
+        mesh_panel(ax, obj.vertices, obj.faces, colour, half=half, elev=22.0, azim=-60.0)
         ax.set_title(
             f"{i} {obj.info['family']}\n{100 * obj.extent.max():.1f} cm", fontsize=8, pad=0
         )

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import os
 from collections.abc import Sequence
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -16,6 +16,7 @@ if TYPE_CHECKING:
 
 __all__ = [
     "atomic_savefig",
+    "mesh_panel",
     "plot_error_curves",
     "plot_estimate",
     "save_episode_png",
@@ -174,3 +175,54 @@ def plot_error_curves(
         return atomic_savefig(fig, path, dpi=dpi)
     finally:
         plt.close(fig)
+
+
+def mesh_panel(
+    ax: Any,
+    vertices: np.ndarray,
+    faces: np.ndarray,
+    colour: Sequence[float],
+    *,
+    half: float,
+    elev: float,
+    azim: float,
+    x_offset: float = 0.0,
+    cull_back_faces: bool = False,
+    xticks: Sequence[float] = (-0.05, 0.0, 0.05),
+    yticks: Sequence[float] = (-0.05, 0.0, 0.05),
+) -> None:
+    """Draw a triangle mesh on a 3-D matplotlib axis, Lambert-shaded by one light, in a cube of
+    side ``2 half`` (metres) standing on z = 0 with unlabelled 5 cm grid ticks (a gallery panel).
+
+    ``cull_back_faces`` drops the faces turned away from the view (matplotlib sorts faces, not
+    pixels, so a concave mesh otherwise shows its inside through its front).
+    """
+    from mpl_toolkits.mplot3d.art3d import Poly3DCollection
+
+    light = np.array([0.4, -0.5, 0.75])
+    light /= np.linalg.norm(light)
+    tri = np.asarray(vertices, dtype=float)[np.asarray(faces)]
+    normal = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    normal /= np.maximum(np.linalg.norm(normal, axis=1, keepdims=True), 1e-12)
+    if cull_back_faces:
+        el, az = np.radians(elev), np.radians(azim)
+        eye = np.array([np.cos(el) * np.cos(az), np.cos(el) * np.sin(az), np.sin(el)])
+        front = normal @ eye > 0.0
+        tri, normal = tri[front], normal[front]
+    shade = 0.35 + 0.65 * np.clip(normal @ light, 0.0, 1.0)
+    rgb = np.clip(shade[:, None] * np.asarray(colour, dtype=float)[None, :], 0, 1)
+    collection = Poly3DCollection(tri, linewidths=0.0, antialiased=False)
+    collection.set_facecolor(rgb)
+    collection.set_edgecolor(rgb)
+    ax.add_collection3d(collection)
+    ax.set_xlim(-half + x_offset, half + x_offset)
+    ax.set_ylim(-half, half)
+    ax.set_zlim(0.0, 2 * half)
+    ax.set_box_aspect((1, 1, 1))
+    ax.view_init(elev=elev, azim=azim)
+    ax.set_xticks(list(xticks))
+    ax.set_yticks(list(yticks))
+    ax.set_zticks(np.arange(0.0, 0.151, 0.05))
+    ax.set_xticklabels([])
+    ax.set_yticklabels([])
+    ax.set_zticklabels([])

@@ -51,7 +51,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from tactile_envs.io import atomic_save_npz, load_versioned_npz
 from tactile_envs.objects.builtin import build_analytic_object
-from tactile_envs.objects.mugs import MugObject, _box2d
+from tactile_envs.objects.mugs import MugObject, _box2d, mug_cavity
 from tactile_envs.objects.sdf import SDF, Transformed, smooth_min
 from tactile_envs.objects.shape import ShapeObject
 from tactile_envs.objects.suite import mesh_digest, suite_cache_dir
@@ -358,15 +358,7 @@ class FamilyMugField(SDF):
         body = np.minimum(wall, plate)
         handle = np.maximum(self._handle_tube(p), -(rho + 0.5 * t))
         solid = smooth_min(body, handle, self.blend)
-        rf = min(0.5 * t, 0.5 * tb) + 0.5 * t
-        qu = rho + t + rf
-        qv = tb + rf - z
-        cavity = (
-            np.hypot(np.maximum(qu, 0.0), np.maximum(qv, 0.0))
-            + np.minimum(np.maximum(qu, qv), 0.0)
-            - rf
-        )
-        return np.maximum(solid, -cavity)
+        return np.maximum(solid, -mug_cavity(rho, z, t, tb))
 
 
 def handle_centre_curve(

@@ -85,6 +85,20 @@ def _box2d(
     return outside + np.minimum(np.maximum(qu, qv), 0.0) - r
 
 
+def mug_cavity(rho: FloatArray, z: FloatArray, wall: float, bottom: float) -> FloatArray:
+    """Signed distance of a mug's cavity: inside the wall (``rho`` = signed distance to the outer
+    cross-section, so the inner wall is at ``rho = -wall``) and above the bottom, with a rounded
+    inner corner (fillet radius ``min(wall, bottom) / 2 + wall / 2``)."""
+    rf = min(0.5 * wall, 0.5 * bottom) + 0.5 * wall
+    qu = rho + wall + rf
+    qv = bottom + rf - z
+    return (
+        np.hypot(np.maximum(qu, 0.0), np.maximum(qv, 0.0))
+        + np.minimum(np.maximum(qu, qv), 0.0)
+        - rf
+    )
+
+
 class MugField(SDF):
     """Signed distance of a mug in its body frame (body axis at x = y = 0, bottom at z = 0).
 
@@ -140,16 +154,8 @@ class MugField(SDF):
         tube = np.hypot(ring, y) - self.handle_radius
         handle = np.maximum(tube, self.handle_x - x)
         solid = smooth_min(body, handle, self.blend)
-        # Cavity with a rounded inner corner (fillet radius r_f); cut after the blend.
-        rf = min(0.5 * t, 0.5 * tb) + 0.5 * t
-        qu = rho + t + rf
-        qv = tb + rf - z
-        cavity = (
-            np.hypot(np.maximum(qu, 0.0), np.maximum(qv, 0.0))
-            + np.minimum(np.maximum(qu, qv), 0.0)
-            - rf
-        )
-        return np.maximum(solid, -cavity)
+        # the cavity is cut after the blend
+        return np.maximum(solid, -mug_cavity(rho, z, t, tb))
 
 
 class MugObject(ShapeObject):
