@@ -277,14 +277,14 @@ def test_grasp_trials_stream_to_a_results_file_and_resume(tmp_path: Path, monkey
             config={"seed": 3}, resume=resume,
         )  # fmt: skip
 
-    real = eg._run_trial
+    real = eg._run_planned_trial
 
     def flaky(job):
-        if job[0] == trials[1]:
+        if job[0][2] == trials[1]:
             raise RuntimeError("simulated trial failure")
         return real(job)
 
-    monkeypatch.setattr(eg, "_run_trial", flaky)
+    monkeypatch.setattr(eg, "_run_planned_trial", flaky)
     with open_results(False) as rf:
         res = eg.evaluate(planners, trials, 1, env_kwargs, rf)
     assert res["som"][1] is None and all(r is not None for i, r in enumerate(res["som"]) if i != 1)
@@ -293,11 +293,8 @@ def test_grasp_trials_stream_to_a_results_file_and_resume(tmp_path: Path, monkey
     assert lines[1]["error"] == "RuntimeError: simulated trial failure"
     # The summary leaves the failed trial out (its mug x task cell counts 1 trial, not 2).
     assert "/1 " in eg.summary_table(trials, res)
-    monkeypatch.setattr(eg, "_run_trial", real)
     ran = []
-    monkeypatch.setattr(
-        eg, "_run_keyed_trial", lambda job: ran.append(job) or real((job[0][2], job[1]))
-    )
+    monkeypatch.setattr(eg, "_run_planned_trial", lambda job: ran.append(job) or real(job))
     with open_results(True) as rf:
         res = eg.evaluate(planners, trials, 1, env_kwargs, rf)
     assert len(ran) == 1  # only the failed trial ran again

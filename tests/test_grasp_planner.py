@@ -119,3 +119,27 @@ def test_trials_repeat_each_situation_at_every_touch_budget():
             k: b[k] for k in ("mug", "task", "yaw", "seed")
         }
     assert len({t["seed"] for t in trials[:half]}) == half  # a seed of its own per situation
+
+
+def test_tactile_trials_are_planned_from_the_touch_estimate(monkeypatch):
+    """With a touch budget the worker's env perceives the mug by touch and the planner is asked
+    with the estimate it observed (not the truth); the perception errors are in the result."""
+    from policies.grasping import CodebookPlanner
+    from tactile_scripts import evaluate_grasp as eg
+
+    codebook = GraspCodebook.load(assets_dir() / "grasps" / "codebook.npz")
+    asked = []
+
+    class Spy(CodebookPlanner):
+        def plan_trial(self, trial):
+            asked.append(trial)
+            return super().plan_trial(trial)
+
+    trials = make_trials(NOVEL_MUGS[:1], TASK_NAMES[:1], 1, seed=2, touch_budgets=(0,))
+    res = evaluate({"som": Spy(codebook, "som")}, trials, workers=1, env_kwargs={"mugs": "novel"})
+    r = res["som"][0]
+    assert len(r["dims_error_mm"]) == 3 and r["handle_angle_error_deg"] < 20.0
+    est = np.asarray(r["estimated_dims"])
+    np.testing.assert_allclose(asked[0]["object_dims"], est, atol=1e-6)
+    assert not np.allclose(est, r["true_dims"], atol=1e-9)  # an estimate, not the truth
+    assert eg.budget_label(trials[0]["touch_budget"]) == "0 touches"

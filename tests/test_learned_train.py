@@ -28,10 +28,12 @@ pytest.importorskip("rl_zoo3", reason="the 'train' extra (rl_zoo3) is not instal
 REPO = Path(__file__).resolve().parent.parent
 CONFIGS = REPO / "scripts" / "configs"
 SMOKE = CONFIGS / "ppo_smoke.yml"
-#: (file, algo, env id) of every entry of every shipped hyperparameter file
+#: (file, algo, env id) of every entry of every shipped rl-zoo3 hyperparameter file
+#: (imitation.yml holds scripts/imitate.py's recipes, not rl-zoo3 entries)
 ENTRIES = [
     (path, path.stem.split("_")[0], env_id)
     for path in sorted(CONFIGS.glob("*.yml"))
+    if path.stem != "imitation"
     for env_id in yaml.safe_load(path.read_text())
 ]
 

@@ -78,9 +78,9 @@ def test_mesh_mug_rests_and_its_handle_pieces_are_labelled(exported) -> None:
 
 def test_env_takes_a_mug_mesh_path(exported, monkeypatch) -> None:
     _, path, got = exported
-    import tactile_envs.envs.task_grasp as tg
+    from tactile_envs.objects import grasp_mugs
 
-    monkeypatch.setattr(tg, "load_mug_mesh", lambda p: got)  # the loaded one (speed)
+    monkeypatch.setattr(grasp_mugs, "load_mug_mesh", lambda p: got)  # the loaded one (speed)
     env = TaskGraspEnv(mugs=str(path))
     obs, info = env.reset(seed=0, options={"yaw": 0.5})
     assert info["mug"] == str(path)

@@ -59,8 +59,11 @@ TaskGrasp-v0:
   policy_kwargs:
     net_arch: [64, 64]
   n_envs: 2
+  # the shipped agent chose among the thesis codebook's 203 grasps (the 8 thesis training mugs);
+  # the default codebook (mug families) has another size
   env_kwargs:
     mugs: training
+    codebook: thesis
   learning_rate: 0.001
   n_steps: 64
   batch_size: 64
