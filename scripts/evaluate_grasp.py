@@ -249,7 +249,9 @@ def _run_planned_trial(job: tuple[tuple[str, int, dict[str, Any]], None]) -> dic
     name, _, trial = job[0]
     env = _env(trial.get("touch_budget"))
     obs, _ = env.reset(seed=trial.get("seed", 0), options=env_options(trial))
-    record = np.asarray(_PLANNERS[name].plan_trial(perceived_trial(trial, obs)), dtype=float)
+    planner = _PLANNERS[name]
+    planner.reseed(trial.get("seed", 0))  # its draws follow the trial, not the worker
+    record = np.asarray(planner.plan_trial(perceived_trial(trial, obs)), dtype=float)
     return _execute(trial, record, env)
 
 

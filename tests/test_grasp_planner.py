@@ -143,3 +143,23 @@ def test_tactile_trials_are_planned_from_the_touch_estimate(monkeypatch):
     np.testing.assert_allclose(asked[0]["object_dims"], est, atol=1e-6)
     assert not np.allclose(est, r["true_dims"], atol=1e-9)  # an estimate, not the truth
     assert eg.budget_label(trials[0]["touch_budget"]) == "0 touches"
+
+
+def test_a_random_planner_reseeded_per_trial_does_not_depend_on_the_order():
+    """Workers plan trials in any order: reseeded by the trial's seed, the random baseline draws
+    the same grasp for a trial whatever came before it (and different trials differ)."""
+    codebook = GraspCodebook.load(assets_dir() / "grasps" / "codebook.npz")
+    rnd = fit_planners(None, codebook, seed=0, names=("random",))["random"]
+    trials = make_trials(NOVEL_MUGS, TASK_NAMES, 2, seed=5)
+
+    def plan(order):
+        out = {}
+        for i in order:
+            rnd.reseed(trials[i]["seed"])
+            out[i] = rnd.plan_trial(trials[i])
+        return out
+
+    forward, backward = plan(range(len(trials))), plan(reversed(range(len(trials))))
+    for i in range(len(trials)):
+        np.testing.assert_array_equal(forward[i], backward[i])
+    assert len({forward[i].tobytes() for i in forward}) > len(trials) // 2

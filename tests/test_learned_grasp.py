@@ -45,7 +45,7 @@ def test_plans_the_codebook_grasp_the_policy_picks_in_the_env(untrained: Path) -
     planner = LearnedGraspPlanner.load(untrained)
     assert isinstance(planner, GraspPlanner)
     policy = LearnedPolicy.load(untrained)
-    env = TaskGraspEnv(mugs="novel")
+    env = TaskGraspEnv(mugs="novel", codebook="thesis")  # the codebook of the ppo.yml entry
     try:
         # different tasks and handle directions give the policy different observations
         trials = evaluate_grasp.make_trials(NOVEL_MUGS, TASK_NAMES, 2, seed=4)
@@ -68,7 +68,7 @@ def test_evaluate_grasp_scores_it_like_the_env_scores_the_index(untrained: Path)
     planners = evaluate_grasp.fit_planners(None, None, 0, (name,))
     trials = evaluate_grasp.make_trials(NOVEL_MUGS[:1], TASK_NAMES, 1, seed=2)
     res = evaluate_grasp.evaluate(planners, trials, workers=1, env_kwargs={"mugs": "novel"})
-    env = TaskGraspEnv(mugs="novel")
+    env = TaskGraspEnv(mugs="novel", codebook="thesis")  # the codebook of the ppo.yml entry
     try:
         for tr, r in zip(trials, res[name]):
             env.reset(seed=tr["seed"], options=evaluate_grasp.env_options(tr))

@@ -73,6 +73,11 @@ class GraspPlanner(abc.ABC):
     def close(self) -> None:  # noqa: B027 (optional hook; most planners hold nothing)
         """Release what the planner holds (simulators, files); a no-op by default."""
 
+    def reseed(self, key: int) -> None:  # noqa: B027 (optional hook; most planners are determined)
+        """Make the planner's own random draws for the next trial a function of ``key`` (the
+        trial's seed), so that a trial's grasp does not depend on which process plans it or in
+        which order; a no-op for deterministic planners."""
+
 
 class GraspSelector(Protocol):
     """Anything ranking grasps for a query as :meth:`policies.som.GraspCodebook.select` does."""
@@ -100,6 +105,10 @@ class CodebookPlanner(GraspPlanner):
             )
         self.selector = selector
         self.name = name
+
+    def reseed(self, key: int) -> None:
+        if callable(getattr(self.selector, "reseed", None)):
+            self.selector.reseed(key)
 
     def plan_trial(self, trial: Trial) -> np.ndarray:
         task, dims, approach = trial_query(trial)

@@ -258,6 +258,13 @@ class RandomCodebookGrasp(_FlatSelector):
         self.rng_ = np.random.default_rng(self.random_state)
         return self
 
+    def reseed(self, key: int) -> None:
+        """Draw the next grasps from a Generator of ``(random_state, key)``: e.g. one per trial,
+        so the grasp drawn for a trial does not depend on the order or the process in which the
+        trials are planned."""
+        base = self.random_state if isinstance(self.random_state, int | np.integer) else 0
+        self.rng_ = np.random.default_rng([int(base), int(key)])
+
     def _pick(self, dist: np.ndarray, n: int) -> np.ndarray:
         """``n`` distinct random candidates (all of them if fewer)."""
         return self.rng_.permutation(dist.size)[: min(n, dist.size)]
