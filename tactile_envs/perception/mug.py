@@ -94,9 +94,14 @@ DEFAULT_PERCEPTION_CONFIG = EstimatorConfig(resolution=24)
 #: Height (m) of the ring touches above the table: below any handle, above the rounded foot.
 RING_HEIGHT = 0.012
 #: Clearance (m) of the tangent lines outside the widest ring contact.
-TANGENT_CLEARANCE = 0.0015
-#: Heights of the tangent lines, as fractions of the measured lip height.
-TANGENT_HEIGHTS = (0.3, 0.8)
+TANGENT_CLEARANCE = 0.002
+#: Heights of the tangent lines, as fractions of the measured lip height, in the order tried
+#: (a handle's centre lies at 0.4-0.65 H, its arms up to a quarter of H above and below).
+TANGENT_HEIGHTS = (0.55, 0.35, 0.7, 0.45, 0.25, 0.8)
+#: Heights of the profile rings (fractions of the lip height; above 1: 6 mm below the lip).
+PROFILE_HEIGHTS = (0.5, 2.0)
+#: Bisection steps of the lip search.
+LIP_BISECTIONS = 6
 #: A contact this far (m) outside the fitted body is a handle contact.
 HANDLE_MARGIN = 0.003
 #: Gate (m) of the first, circular body fit: within it of the circle a contact is the body.
@@ -199,33 +204,190 @@ def _consensus_circle(xy: np.ndarray, nxy: np.ndarray) -> tuple[np.ndarray, floa
     return centres[best], float(radii[best]), on[best]
 
 
-def _ellipse_fit(uv: np.ndarray, r: float) -> tuple[np.ndarray, float, float]:
-    """Ellipse with axes along u and v (centre (2,), a, b) through the body contacts ``uv``."""
-
-    def res(p: np.ndarray) -> np.ndarray:
-        d = uv - p[:2]
-        a, b = abs(p[2]), abs(p[3])
-        rho = np.sqrt((d[:, 0] / a) ** 2 + (d[:, 1] / b) ** 2)
-        return (rho - 1.0) * math.sqrt(a * b)
-
-    sol = least_squares(res, np.r_[0.0, 0.0, r, r], loss="soft_l1", f_scale=0.001)
-    return sol.x[:2], float(abs(sol.x[2])), float(abs(sol.x[3]))
+def _profile_scale(zeta: np.ndarray, k1: float, k2: float) -> np.ndarray:
+    """Scale of the body's cross-section at normalised height ``zeta`` in [-0.5, 0.5] (table to
+    lip) relative to mid height: ``1 + k1 zeta + k2 zeta^2`` (a cylinder 1, a tapered body
+    linear, a barrel a parabola)."""
+    return 1.0 + k1 * zeta + k2 * zeta**2
 
 
-def _principal_direction(d: np.ndarray, weights: np.ndarray) -> np.ndarray:
-    """Unit direction through the origin best fitting the 2-D offsets ``d`` (unweighted), signed
-    towards their ``weights``-weighted sum."""
-    w, v = np.linalg.eigh(d.T @ d)
-    e = v[:, int(np.argmax(w))]
-    if float(e @ (weights @ d)) < 0:
-        e = -e
-    return e
+@dataclass(frozen=True)
+class BodyModel:
+    """The main body as touch sees it: a vertical superellipse cylinder whose cross-section scales
+    with height (the body's generator: ``|x'/a s|^n + |y'/b s|^n = 1`` in axes ``x'`` along
+    ``axis``, ``s`` = :func:`_profile_scale` of the height); world metres."""
+
+    centre: np.ndarray  # (2,) body axis
+    angle: float  # azimuth of the semi-axis a
+    a: float
+    b: float
+    exponent: float
+    k1: float
+    k2: float
+    z0: float  # table height
+    height: float
+
+    def _local(self, xy: np.ndarray, z: np.ndarray) -> tuple[np.ndarray, ...]:
+        c, s_ = math.cos(self.angle), math.sin(self.angle)
+        d = np.asarray(xy, dtype=float) - self.centre
+        zeta = np.clip((np.asarray(z, dtype=float) - self.z0) / self.height, 0.0, 1.0) - 0.5
+        sc = np.maximum(_profile_scale(zeta, self.k1, self.k2), 0.2)
+        return d @ np.array([c, s_]), d @ np.array([-s_, c]), sc
+
+    def excess(self, xy: np.ndarray, z: np.ndarray) -> np.ndarray:
+        """Approximate horizontal distance (m) of points outside the body surface (negative
+        inside)."""
+        x, y, sc = self._local(xy, z)
+        n = self.exponent
+        g = (np.abs(x / (self.a * sc)) ** n + np.abs(y / (self.b * sc)) ** n) ** (1.0 / n)
+        return (g - 1.0) * np.minimum(self.a, self.b) * sc
+
+    def normal_cosine(self, xy: np.ndarray, z: np.ndarray, nxy: np.ndarray) -> np.ndarray:
+        """Cosine between the horizontal part of measured normals and the body's outward
+        horizontal normal at the same azimuth and height."""
+        x, y, sc = self._local(xy, z)
+        n = self.exponent
+        gx = np.sign(x) * np.abs(x / (self.a * sc)) ** (n - 1) / self.a
+        gy = np.sign(y) * np.abs(y / (self.b * sc)) ** (n - 1) / self.b
+        c, s_ = math.cos(self.angle), math.sin(self.angle)
+        g = np.column_stack([gx * c - gy * s_, gx * s_ + gy * c])
+        den = np.linalg.norm(g, axis=1) * np.linalg.norm(nxy, axis=1)
+        return np.einsum("ij,ij->i", g, nxy) / np.maximum(den, 1e-12)
+
+    def section(self, z: float, m: int = 180) -> np.ndarray:
+        """``m`` world xy points of the cross-section at height ``z``."""
+        zeta = float(np.clip((z - self.z0) / self.height, 0.0, 1.0)) - 0.5
+        sc = max(float(_profile_scale(np.array(zeta), self.k1, self.k2)), 0.2)
+        t = np.linspace(0.0, 2.0 * np.pi, m, endpoint=False)
+        ct, st = np.cos(t), np.sin(t)
+        e = 2.0 / self.exponent
+        x = self.a * sc * np.sign(ct) * np.abs(ct) ** e
+        y = self.b * sc * np.sign(st) * np.abs(st) ** e
+        c, s_ = math.cos(self.angle), math.sin(self.angle)
+        return self.centre + np.column_stack([x * c - y * s_, x * s_ + y * c])
+
+    def widest_scale(self) -> float:
+        """The largest cross-section scale between the table and the lip."""
+        zeta = np.linspace(-0.5, 0.5, 101)
+        return float(np.max(_profile_scale(zeta, self.k1, self.k2)))
 
 
-def _ellipse_radius(uv: np.ndarray, a: float, b: float) -> np.ndarray:
-    """Radius of the ellipse (semi-axes a along u, b along v) in the directions of ``uv``."""
-    th = np.arctan2(uv[:, 1], uv[:, 0])
-    return a * b / np.sqrt((b * np.cos(th)) ** 2 + (a * np.sin(th)) ** 2)
+def _fit_body(
+    p: np.ndarray,
+    z0: float,
+    height: float,
+    start: BodyModel,
+    *,
+    fixed_angle: bool = False,
+    superellipse: bool = True,
+) -> tuple[BodyModel, float]:
+    """Robust (soft-L1, 1 mm) fit of a :class:`BodyModel` to body contacts ``p`` (n, 3) from
+    ``start``; the angle held at ``start.angle`` if ``fixed_angle``; the exponent held at 2 (an
+    ellipse) unless ``superellipse``. Returns the model and its RMS residual (m)."""
+    z = p[:, 2]
+    zeta = np.clip((z - z0) / height, 0.0, 1.0) - 0.5
+    # a profile needs contacts spread in height: otherwise a cylinder
+    spread = float(np.ptp(zeta)) if len(zeta) else 0.0
+    use_k1 = spread > 0.3
+    use_k2 = spread > 0.5 and len(p) >= 10
+
+    def unpack(q: np.ndarray) -> tuple[float, ...]:
+        cx, cy, a, b, th, n, k1, k2 = start_vec.copy()
+        it = iter(q)
+        cx, cy, a, b = next(it), next(it), next(it), next(it)
+        if not fixed_angle:
+            th = next(it)
+        if superellipse:
+            n = next(it)
+        if use_k1:
+            k1 = next(it)
+        if use_k2:
+            k2 = next(it)
+        return cx, cy, a, b, th, n, k1, k2
+
+    def res(q: np.ndarray) -> np.ndarray:
+        cx, cy, a, b, th, n, k1, k2 = unpack(q)
+        c, s_ = math.cos(th), math.sin(th)
+        d = p[:, :2] - np.array([cx, cy])
+        x, y = d @ np.array([c, s_]), d @ np.array([-s_, c])
+        sc = np.maximum(_profile_scale(zeta, k1, k2), 0.2)
+        g = (np.abs(x / (a * sc)) ** n + np.abs(y / (b * sc)) ** n + 1e-18) ** (1.0 / n)
+        return (g - 1.0) * min(a, b) * sc
+
+    start_vec = np.array(
+        [*start.centre, start.a, start.b, start.angle, start.exponent, start.k1, start.k2]
+    )
+    x0 = [start.centre[0], start.centre[1], start.a, start.b]
+    lo = [-np.inf, -np.inf, 0.005, 0.005]
+    hi = [np.inf, np.inf, 0.2, 0.2]
+    if not fixed_angle:
+        x0.append(start.angle)
+        lo.append(start.angle - math.pi)
+        hi.append(start.angle + math.pi)
+    if superellipse:
+        x0.append(min(max(start.exponent, 2.0), 6.0))
+        lo.append(2.0)
+        hi.append(6.0)
+    if use_k1:
+        x0.append(start.k1 if start.k1 != 0.0 else 1e-6)
+        lo.append(-1.0)
+        hi.append(1.0)
+    if use_k2:
+        x0.append(start.k2 if start.k2 != 0.0 else -1e-6)
+        lo.append(-2.0)
+        hi.append(2.0)
+    x0 = np.clip(np.array(x0), np.array(lo) + 1e-9, np.array(hi) - 1e-9)
+    sol = least_squares(res, x0, bounds=(lo, hi), loss="soft_l1", f_scale=0.001)
+    cx, cy, a, b, th, n, k1, k2 = unpack(sol.x)
+    model = BodyModel(np.array([cx, cy]), float(th), float(a), float(b), float(n), float(k1),
+                      float(k2), z0, height)  # fmt: skip
+    return model, float(np.sqrt(np.mean(res(sol.x) ** 2)))
+
+
+def _best_body(
+    p: np.ndarray, z0: float, height: float, centre: np.ndarray, radius: float
+) -> BodyModel:
+    """The body model of contacts ``p`` from a circle (``centre``, ``radius``): an elliptic and a
+    superellipse fit from a few axis angles; the superellipse only where it fits clearly better
+    (a rounded-square body), the ellipse only where it stays near the circle's size."""
+    circle = BodyModel(centre, 0.0, radius, radius, 2.0, 0.0, 0.0, z0, height)
+    best, best_rms = _fit_body(p, z0, height, circle, fixed_angle=True, superellipse=False)
+    base = best
+    for th in (0.0, math.pi / 4):
+        for sup in (False, True):
+            if len(p) < 8 and sup:
+                continue
+            start = BodyModel(centre, th, radius, radius * 0.98, 3.0 if sup else 2.0, 0.0, 0.0,
+                              z0, height)  # fmt: skip
+            m, rms = _fit_body(p, z0, height, start, superellipse=sup)
+            if sup and m.exponent > 2.3 and rms > 0.7 * best_rms:
+                continue  # a square needs to earn its extra parameter
+            if not sup and max(abs(m.a - base.a), abs(m.b - base.b)) > 0.12 * base.a:
+                continue
+            if rms < best_rms:
+                best, best_rms = m, rms
+    return best
+
+
+#: Half-width (deg) of the azimuth cluster of handle contacts.
+HANDLE_CLUSTER_DEG = 35.0
+
+
+def _handle_cluster(d: np.ndarray, weights: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The handle direction from the offsets ``d`` (n, 2) of contacts standing out of the body
+    (from its axis) and how far they do: the azimuth window of +-:data:`HANDLE_CLUSTER_DEG` that
+    holds the most weight, its members' mean direction. Returns (unit direction, member mask)."""
+    az = np.arctan2(d[:, 1], d[:, 0])
+    diff = np.abs(np.angle(np.exp(1j * (az[:, None] - az[None, :]))))
+    within = diff < math.radians(HANDLE_CLUSTER_DEG)
+    score = within.astype(float) @ weights
+    k = int(np.argmax(score))
+    members = within[k]
+    unit = d[members] / np.maximum(np.linalg.norm(d[members], axis=1, keepdims=True), 1e-12)
+    e = unit.mean(axis=0)
+    if np.linalg.norm(e) < 1e-9:
+        e = unit[0]
+    return e / np.linalg.norm(e), members
 
 
 def estimate_mug(
@@ -242,6 +404,13 @@ def estimate_mug(
     handle fallback. Needs at least 3 side contacts with horizontal normals (ValueError
     otherwise).
     """
+    est, _ = _estimate(points, normals, table_height, surface_points)
+    return est
+
+
+def _estimate(
+    points: Any, normals: Any, table_height: float, surface_points: Any = None
+) -> tuple[MugEstimate, BodyModel]:
     p = points_array(points, "points")
     n = points_array(normals, "normals")
     if n.shape != p.shape:
@@ -257,89 +426,93 @@ def estimate_mug(
             f"need at least 3 side contacts with measured horizontal normals, got {wall.sum()}"
         )
     above = p[:, 2] > z0 + 0.003
-    # a circle first, with a loose gate (an elliptic body departs from its circle by ~2 mm),
-    # started from the circumcircle of side contacts that most contacts agree with
+    # the lip: the highest contact (a handle ends below the lip)
+    height = max(float(p[:, 2].max() - z0), 0.01)
+    # a circle first, started from the circumcircle of side contacts that most contacts agree
+    # with: a handle contact cannot drag it
     centre, radius, agree = _consensus_circle(p[wall, :2], n[wall, :2])
     if agree.sum() >= 3:
         centre, radius = _circle_fit(p[wall][agree, :2], scale=BODY_GATE, start=(centre, radius))
-    a = b = radius
-    u = np.array([1.0, 0.0])
+    fit_zone = wall & (p[:, 2] > z0 + 0.006) & (p[:, 2] < z0 + height - 0.003)
+    if fit_zone.sum() < 3:
+        fit_zone = wall
+    model = BodyModel(centre, 0.0, radius, radius, 2.0, 0.0, 0.0, z0, height)
 
-    def classify(centre: np.ndarray, margin: float) -> tuple[np.ndarray, ...]:
-        d = p[:, :2] - centre
-        dist = np.linalg.norm(d, axis=1)
-        uv = np.column_stack([d @ u, d @ np.array([-u[1], u[0]])])
-        excess = dist - _ellipse_radius(uv, a, b)
-        radial = np.einsum("ij,ij->i", n[:, :2], d) / np.maximum(dist * nxy, 1e-12)
-        # stands out from the body, or faces sideways just outside it (a side of the handle)
-        sideways = tilted & (radial < SIDEWAYS_COSINE) & (excess > -0.001)
-        handle = ((excess > margin) | sideways) & above
-        body = wall & (radial > 0.5) & (np.abs(excess) < margin) & ~handle
-        return d, dist, excess, handle, body
+    def classify(model: BodyModel, gate: float) -> tuple[np.ndarray, ...]:
+        excess = model.excess(p[:, :2], p[:, 2])
+        cos = model.normal_cosine(p[:, :2], p[:, 2], n[:, :2])
+        sideways = tilted & (cos < SIDEWAYS_COSINE) & (excess > -0.001)
+        handle = ((excess > HANDLE_MARGIN) | sideways) & above
+        body = fit_zone & (cos > 0.5) & (np.abs(excess) < gate) & ~handle
+        return excess, handle, body
 
-    for _ in range(3):  # outward-facing contacts on (or near) the circle are the body
-        _, _, _, _, body = classify(centre, BODY_GATE)
-        if body.sum() < 3:
+    gates = (BODY_GATE, BODY_GATE, 0.5 * BODY_GATE + 0.5 * HANDLE_MARGIN, HANDLE_MARGIN)
+    for gate in gates:  # outward-facing contacts near the body are the body
+        _, _, body = classify(model, gate)
+        if body.sum() < 4:
             break
-        centre, radius = _circle_fit(p[body, :2], scale=BODY_GATE)
-        a = b = radius
-    inside = np.linalg.norm(p[:, :2] - centre, axis=1) < radius + 0.5 * HANDLE_MARGIN
-    # lip: the highest contact within the body radius
-    height = float(p[inside, 2].max() - z0) if inside.any() else float(p[:, 2].max() - z0)
+        model = _best_body(p[body], z0, height, model.centre, 0.5 * (model.a + model.b))
     found = False
-    for _ in range(3):  # handle direction <-> ellipse along / across it
-        d, dist, excess, handle, body = classify(centre, HANDLE_MARGIN)
+    u = np.array([math.cos(model.angle), math.sin(model.angle)])
+    for _ in range(2):  # handle direction <-> body axes along / across it
+        excess, handle, body = classify(model, HANDLE_MARGIN)
+        d = p[:, :2] - model.centre
         found = bool(handle.any())
-        if found:  # weighted by how far each contact stands out: the sign follows the handle
+        h2 = None
+        if found:
             w = np.maximum(excess[handle], 0.0) + 0.001
-            h2 = _principal_direction(d[handle], w)
-        else:
-            h2 = None
-            if surface_points is not None:
-                sp = points_array(surface_points, "surface_points")
-                if len(sp):
-                    ds = sp[:, :2] - centre
-                    out = np.linalg.norm(ds, axis=1) - max(a, b)
-                    k = int(np.argmax(out))
-                    if out[k] > 2 * HANDLE_MARGIN:
-                        h2 = ds[k] / np.linalg.norm(ds[k])
-                        found = True
-            if h2 is None:
-                h2 = u
+            h2, _ = _handle_cluster(d[handle], w)
+        elif surface_points is not None:
+            sp = points_array(surface_points, "surface_points")
+            if len(sp):
+                out = model.excess(sp[:, :2], sp[:, 2])
+                k = int(np.argmax(out))
+                if out[k] > 2 * HANDLE_MARGIN:
+                    ds = sp[k, :2] - model.centre
+                    h2 = ds / np.linalg.norm(ds)
+                    found = True
+        if h2 is None:
+            break
         u = np.asarray(h2, dtype=float)
-        v = np.array([-u[1], u[0]])
+        dist = np.linalg.norm(d, axis=1)
         cos_az = (d @ u) / np.maximum(dist, 1e-12)
-        near_handle = (cos_az > math.cos(math.radians(30.0))) & (p[:, 2] > z0 + 0.2 * height)
+        near_handle = (cos_az > math.cos(math.radians(30.0))) & (p[:, 2] > z0 + 0.15 * height)
         fit = body & ~near_handle
-        if fit.sum() < 5:
+        if fit.sum() < 4:
             break
-        uv = np.column_stack([d[fit] @ u, d[fit] @ v])
-        ang = np.sort(np.arctan2(uv[:, 1], uv[:, 0]))
-        if np.diff(np.r_[ang, ang[0] + 2 * np.pi]).max() > math.radians(150.0):
-            break
-        c_uv, ea, eb = _ellipse_fit(uv, radius)
-        # the ellipse must fit the body contacts no worse than the circle, and stay near it
-        rms_circle = float(np.sqrt(np.mean((dist[fit] - radius) ** 2)))
-        rms_ellipse = float(
-            np.sqrt(
-                np.mean(
-                    (np.linalg.norm(uv - c_uv, axis=1) - _ellipse_radius(uv - c_uv, ea, eb)) ** 2
-                )
-            )
+        # the body's axes along and across the handle (L along it)
+        ang = math.atan2(u[1], u[0])
+        a_, b_ = model.a, model.b
+        if abs(math.cos(model.angle - ang)) < math.sqrt(0.5):
+            a_, b_ = b_, a_
+        start = BodyModel(model.centre, ang, a_, b_, model.exponent, model.k1, model.k2, z0,
+                          height)  # fmt: skip
+        m2, _ = _fit_body(
+            p[fit], z0, height, start, fixed_angle=True, superellipse=model.exponent > 2.3
         )
-        if rms_ellipse > rms_circle or max(abs(ea - radius), abs(eb - radius)) > 0.1 * radius:
-            break
-        a, b = ea, eb
-        centre = centre + c_uv[0] * u + c_uv[1] * v
+        if max(abs(m2.a - model.a), abs(m2.b - model.b), abs(m2.a - model.b)) < 0.3 * model.a:
+            model = m2
+        else:
+            model = start
+    if not found:
+        u = np.array([1.0, 0.0])
+    excess, handle, body = classify(model, HANDLE_MARGIN)
+    # dims along / across the handle direction
+    ang = math.atan2(u[1], u[0])
+    ax, bx = model.a, model.b
+    if abs(math.cos(model.angle - ang)) < math.sqrt(0.5):
+        ax, bx = bx, ax
+    sc = model.widest_scale()
     direction = np.array([u[0], u[1], 0.0])
-    return MugEstimate(
-        dims=np.array([2.0 * a, 2.0 * b, height]),
+    est = MugEstimate(
+        dims=np.array([2.0 * ax * sc, 2.0 * bx * sc, height]),
         handle_direction=direction / np.linalg.norm(direction),
-        body_centre=np.array([centre[0], centre[1], z0]),
+        body_centre=np.array([model.centre[0], model.centre[1], z0]),
         handle_found=found,
         body_contacts=np.flatnonzero(body),
         handle_contacts=np.flatnonzero(handle),
     )
+    return est, model
 
 
 def true_handle_direction(obj: Any, yaw: float) -> np.ndarray:
@@ -461,46 +634,80 @@ class MugPerception:
         self._estimate = None
         return res
 
+    def _ring(self, centre: np.ndarray, z: float, phase: float) -> list[np.ndarray]:
+        """``n_ring`` horizontal touches towards the axis through ``centre`` at height ``z``,
+        directions offset by ``phase`` of a step; the fingertip contacts' xy."""
+        out = []
+        for k in range(self.n_ring):
+            th = 2.0 * math.pi * (k + phase) / self.n_ring
+            u = -np.array([math.cos(th), math.sin(th), 0.0])
+            res = self._touch(self.task.line(np.array([centre[0], centre[1], z]), u), count=False)
+            if res.status == "contact" and res.pad in FINGERTIP_PADS:
+                out.append(np.asarray(res.point[:2], dtype=float))
+        return out
+
     def initial_touches(self) -> None:
-        """The handle-seeking initial touches (ring, lip, tangent lines); see the module doc."""
+        """The handle-seeking initial touches (ring, lip, profile rings, tangent lines); see the
+        module doc."""
         if self.n_initial:
             raise RuntimeError("the initial touches were made already")
         region = self.task.region
-        z_ring = self.table_height + RING_HEIGHT
-        c = region.centre
-        ring = []
-        for k in range(self.n_ring):
-            th = 2.0 * math.pi * k / self.n_ring
-            u = -np.array([math.cos(th), math.sin(th), 0.0])
-            res = self._touch(self.task.line(np.array([c[0], c[1], z_ring]), u), count=False)
-            if res.status == "contact" and res.pad in FINGERTIP_PADS:
-                ring.append(res.point[:2])
+        z0 = self.table_height
+        ring = self._ring(region.centre, z0 + RING_HEIGHT, 0.0)
         if len(ring) < 3:
             return  # no body found by the ring: nothing more to aim at
-        centre, radius = _circle_fit(np.array(ring))
-        widest = float(np.max(np.linalg.norm(np.array(ring) - centre, axis=1)))
-        top = region.hi[2]
+        xy = np.array(ring)
+        centre, radius, agree = _consensus_circle(xy, np.zeros_like(xy) + (xy - xy.mean(0)))
+        if agree.sum() >= 3:
+            centre, radius = _circle_fit(xy[agree], start=(centre, radius))
+        # the lip height by bisection: a horizontal line towards the axis touches the body below
+        # the lip and passes over it above (a handle ends below the lip)
+        lo, hi = z0 + RING_HEIGHT, float(region.hi[2])
+        th = math.pi / self.n_ring
+        e = np.array([math.cos(th), math.sin(th), 0.0])
+        r_top = radius
+        for _ in range(LIP_BISECTIONS):
+            z = 0.5 * (lo + hi)
+            res = self._touch(self.task.line(np.array([*centre, z]), -e), count=False)
+            if res.status == "contact":
+                lo = z
+                r_top = float(np.linalg.norm(np.asarray(res.point[:2]) - centre))
+            else:
+                hi = z
         for k in range(self.n_lip):
             th = 2.0 * math.pi * (k + 0.5) / self.n_lip
-            r = max(radius - LIP_INSET, 0.5 * radius)
-            target = np.array([centre[0] + r * math.cos(th), centre[1] + r * math.sin(th), top])
+            r = max(r_top - LIP_INSET, 0.5 * r_top)
+            target = np.array([centre[0] + r * math.cos(th), centre[1] + r * math.sin(th), hi])
             self._touch(self.task.line(target, np.array([0.0, 0.0, -1.0])), count=False)
         pts = np.array(self._record.points)
-        near = np.linalg.norm(pts[:, :2] - centre, axis=1) < radius + 0.5 * HANDLE_MARGIN
-        height = float(pts[near if near.any() else slice(None), 2].max() - self.table_height)
-        rho = widest + TANGENT_CLEARANCE
-        for frac in TANGENT_HEIGHTS:
-            z = self.table_height + frac * height
+        height = float(pts[:, 2].max() - z0)
+        # the profile: rings at mid height and below the lip (above any handle)
+        for j, frac in enumerate(PROFILE_HEIGHTS):
+            z = z0 + frac * height if frac <= 1.0 else z0 + height - 0.006
+            self._ring(centre, min(z, z0 + height - 0.006), (j + 1) / (len(PROFILE_HEIGHTS) + 1))
+        pts, nrm = self.contacts
+        try:
+            _, model = _estimate(pts, nrm, z0)
+        except ValueError:
+            return
+        for j, frac in enumerate(TANGENT_HEIGHTS):
+            z = z0 + frac * height
+            section = model.section(z)
             for k in range(self.n_tangent):
-                th = 2.0 * math.pi * (k + 0.5 * TANGENT_HEIGHTS.index(frac)) / self.n_tangent
+                th = 2.0 * math.pi * (k + j / len(TANGENT_HEIGHTS)) / self.n_tangent
                 e = np.array([math.cos(th), math.sin(th), 0.0])
                 t = np.array([-e[1], e[0], 0.0])
-                target = np.array([centre[0], centre[1], z]) + rho * e
+                rho = float(np.max((section - model.centre) @ e[:2])) + TANGENT_CLEARANCE
+                target = np.array([model.centre[0], model.centre[1], z]) + rho * e
                 self.handle_lines += 1
                 res = self._touch(self.task.line(target, t), count=False)
-                if res.status == "contact":
-                    self._touch(self.task.line(target, -t), count=False)
-                    return
+                if res.status != "contact":
+                    continue
+                out = float(model.excess(np.asarray(res.point[:2])[None], np.array([z]))[0])
+                if out < HANDLE_MARGIN:
+                    continue  # grazed the body: not the handle
+                self._touch(self.task.line(target, -t), count=False)
+                return
 
     def touch(self) -> str:
         """One policy touch (the candidate ``touch_policy`` picks); returns its outcome."""
