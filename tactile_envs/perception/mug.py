@@ -376,17 +376,20 @@ HANDLE_CLUSTER_DEG = 35.0
 def _handle_cluster(d: np.ndarray, weights: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The handle direction from the offsets ``d`` (n, 2) of contacts standing out of the body
     (from its axis) and how far they do: the azimuth window of +-:data:`HANDLE_CLUSTER_DEG` that
-    holds the most weight, its members' mean direction. Returns (unit direction, member mask)."""
+    holds the most weight, its members' principal direction. Returns (unit direction, member
+    mask)."""
     az = np.arctan2(d[:, 1], d[:, 0])
     diff = np.abs(np.angle(np.exp(1j * (az[:, None] - az[None, :]))))
     within = diff < math.radians(HANDLE_CLUSTER_DEG)
     score = within.astype(float) @ weights
     k = int(np.argmax(score))
     members = within[k]
-    unit = d[members] / np.maximum(np.linalg.norm(d[members], axis=1, keepdims=True), 1e-12)
-    e = unit.mean(axis=0)
-    if np.linalg.norm(e) < 1e-9:
-        e = unit[0]
+    dm = d[members]
+    # the principal direction through the axis of the members (the tangent pair's mid-plane)
+    w, v = np.linalg.eigh(dm.T @ dm)
+    e = v[:, int(np.argmax(w))]
+    if float(e @ dm.sum(axis=0)) < 0:
+        e = -e
     return e / np.linalg.norm(e), members
 
 
@@ -671,7 +674,9 @@ class MugPerception:
             res = self._touch(self.task.line(np.array([*centre, z]), -e), count=False)
             if res.status == "contact":
                 lo = z
-                r_top = float(np.linalg.norm(np.asarray(res.point[:2]) - centre))
+                nz = 1.0 if res.normal is None else abs(float(np.asarray(res.normal)[2]))
+                if nz < 0.3:  # on the wall, not on the lip's rounding
+                    r_top = float(np.linalg.norm(np.asarray(res.point[:2]) - centre))
             else:
                 hi = z
         for k in range(self.n_lip):
