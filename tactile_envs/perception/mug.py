@@ -98,7 +98,7 @@ TANGENT_CLEARANCE = 0.002
 #: Heights of the tangent lines, as fractions of the measured lip height, in the order tried
 #: (a handle's centre lies at 0.4-0.65 H, its arms up to a quarter of H above and below).
 TANGENT_HEIGHTS = (0.55, 0.35, 0.7, 0.45, 0.25, 0.8)
-#: Heights of the profile rings (fractions of the lip height; above 1: 6 mm below the lip).
+#: Heights of the profile rings (fractions of the bisected lip height; above 1: 4 mm below it).
 PROFILE_HEIGHTS = (0.5, 2.0)
 #: Bisection steps of the lip search.
 LIP_BISECTIONS = 6
@@ -679,18 +679,31 @@ class MugPerception:
                     r_top = float(np.linalg.norm(np.asarray(res.point[:2]) - centre))
             else:
                 hi = z
+        # the profile: rings at mid height and just below the lip (above any handle)
+        top = lo - 0.004
+        for j, frac in enumerate(PROFILE_HEIGHTS):
+            z = z0 + frac * (top - z0) if frac <= 1.0 else top
+            self._ring(centre, z, (j + 1) / (len(PROFILE_HEIGHTS) + 1))
+        # lip touches from above, LIP_INSET inside the fitted wall at the top
+        pts, nrm = self.contacts
+        try:
+            _, model = _estimate(pts, nrm, z0)
+            section = model.section(lo)
+        except ValueError:
+            model, section = None, None
         for k in range(self.n_lip):
             th = 2.0 * math.pi * (k + 0.5) / self.n_lip
-            r = max(r_top - LIP_INSET, 0.5 * r_top)
-            target = np.array([centre[0] + r * math.cos(th), centre[1] + r * math.sin(th), hi])
+            e = np.array([math.cos(th), math.sin(th)])
+            if section is not None:
+                rel = section - model.centre
+                j = int(np.argmax(rel @ e / np.linalg.norm(rel, axis=1)))
+                xy = model.centre + rel[j] * max(1.0 - LIP_INSET / np.linalg.norm(rel[j]), 0.5)
+            else:
+                xy = centre + max(r_top - LIP_INSET, 0.5 * r_top) * e
+            target = np.array([xy[0], xy[1], hi])
             self._touch(self.task.line(target, np.array([0.0, 0.0, -1.0])), count=False)
-        pts = np.array(self._record.points)
-        height = float(pts[:, 2].max() - z0)
-        # the profile: rings at mid height and below the lip (above any handle)
-        for j, frac in enumerate(PROFILE_HEIGHTS):
-            z = z0 + frac * height if frac <= 1.0 else z0 + height - 0.006
-            self._ring(centre, min(z, z0 + height - 0.006), (j + 1) / (len(PROFILE_HEIGHTS) + 1))
         pts, nrm = self.contacts
+        height = float(pts[:, 2].max() - z0)
         try:
             _, model = _estimate(pts, nrm, z0)
         except ValueError:
