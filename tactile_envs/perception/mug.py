@@ -724,7 +724,23 @@ class MugPerception:
                 out = float(model.excess(np.asarray(res.point[:2])[None], np.array([z]))[0])
                 if out < HANDLE_MARGIN:
                     continue  # grazed the body: not the handle
-                self._touch(self.task.line(target, -t), count=False)
+                hits = [np.asarray(res.point[:2], dtype=float)]
+                back = self._touch(self.task.line(target, -t), count=False)
+                if back.status == "contact":
+                    hits.append(np.asarray(back.point[:2], dtype=float))
+                # the mirror line: the same handle passed on its other side about the pair's
+                # azimuth, whose chord's offset from the handle's mid-plane is mirrored too
+                mid = np.mean(hits, axis=0) - model.centre
+                psi = math.atan2(mid[1], mid[0])
+                th2 = 2.0 * psi - th
+                e2 = np.array([math.cos(th2), math.sin(th2), 0.0])
+                h = np.array([math.cos(psi), math.sin(psi), 0.0])
+                t2 = 2.0 * float(t @ h) * h - t  # t reflected about the pair's azimuth
+                rho2 = float(np.max((section - model.centre) @ e2[:2])) + TANGENT_CLEARANCE
+                target2 = np.array([model.centre[0], model.centre[1], z]) + rho2 * e2
+                self.handle_lines += 1
+                if self._touch(self.task.line(target2, t2), count=False).status == "contact":
+                    self._touch(self.task.line(target2, -t2), count=False)
                 return
 
     def touch(self) -> str:
