@@ -16,6 +16,7 @@ from tactile_envs.perception import (
     handle_angle_error_deg,
     true_handle_direction,
 )
+from tactile_envs.perception.mug import LIP_BISECTIONS, PROFILE_HEIGHTS, TANGENT_HEIGHTS
 
 Z0 = 0.7  # table height of the synthetic contacts
 
@@ -75,23 +76,27 @@ def test_ray_perception_of_a_procedural_mug_within_a_millimetre_and_a_degree():
     assert err["handle_angle_error_deg"] < 2.0
     assert handle_angle_error_deg(est.handle_direction, true_handle_direction(obj, yaw)) < 2.0
     assert err["n_touches"] == per.n_initial + 5
-    assert 11 <= per.n_initial <= 6 + 3 + 2 * 6 + 1
+    # ring, lip bisection, two profile rings, lip; then tangent lines (2 + 2 once one hits)
+    fixed = 6 + LIP_BISECTIONS + len(PROFILE_HEIGHTS) * 6 + 3
+    assert fixed + 1 <= per.n_initial <= fixed + len(TANGENT_HEIGHTS) * 6 + 3
+    assert per.n_initial - fixed <= per.handle_lines + 2
 
 
-def test_policy_touches_refine_the_body_of_an_elliptic_mug():
-    """With a sparse ring (3 touches) the circle through it misplaces an elliptic body, and the
-    lip and tangent touches aimed from it miss their marks; the sampler's touches repair the
-    estimate. Measured on Stormtrooper at yaw 0.5925: max |dims error| 22.3 mm and handle error
-    20.3 deg after 5 touches, 0.6 mm and 4.7 deg after 20."""
+def test_sparse_rings_still_place_an_elliptic_body():
+    """With sparse rings (3 touches each at three heights) the body fit of the initial touches
+    alone places an elliptic body and its handle, and policy touches keep it there. Measured on
+    Stormtrooper at yaw 0.5925: max |dims error| 0.10 mm and handle error 0.07 deg after the
+    initial touches, 0.10 mm and 0.06 deg after 20 more."""
     obj = make_object("mug_stormtrooper")
     per = MugPerception(obj, 0.5925, n_ring=3)
-    per.run(5)
-    e5 = per.errors()
-    per.run(15)
+    per.initial_touches()
+    assert per.n_initial >= 3 * (1 + len(PROFILE_HEIGHTS)) + LIP_BISECTIONS + 3
+    e0 = per.errors()
+    per.run(20)
     e20 = per.errors()
-    assert np.abs(e20["dims_error_mm"]).max() < np.abs(e5["dims_error_mm"]).max()
-    assert e20["handle_angle_error_deg"] < e5["handle_angle_error_deg"]
-    assert np.abs(e20["dims_error_mm"]).max() < 1.5
+    for e in (e0, e20):
+        assert np.abs(e["dims_error_mm"]).max() < 0.5
+        assert e["handle_angle_error_deg"] < 1.0
     assert per.task.touches_taken == 20
 
 
