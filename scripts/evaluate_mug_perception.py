@@ -2,11 +2,12 @@
 
 Runs :class:`tactile_envs.perception.MugPerception` on the thesis's 11 mugs (Tables 4.5 and 4.7),
 or with ``--mugs suite:train`` (``suite:val``, ``suite:test``) on ``--count`` family mugs of that
-split from ``--start`` (default its first id), at ``--yaws`` random yaws each: the handle-seeking initial touches, then policy touches (the
-thesis's multi-fidelity sampler, or ``--policy random``), scoring the estimate after each budget
-of ``--budgets`` policy touches. Prints per budget the median and worst handle-angle error (deg),
-the median and worst absolute error of L, W and H (mm), and the mean number of touches (initial
-ones included).
+split from ``--start`` (default its first id), at ``--yaws`` random yaws each: the handle-seeking
+initial touches, then policy touches (the thesis's multi-fidelity sampler, or ``--policy
+random``), scoring the estimate after each budget of ``--budgets`` policy touches. Prints per
+budget the median and worst handle-angle error (deg), how many exceed 20 deg, the median and
+worst absolute error of L, W and H (mm), and the mean number of touches (initial ones
+included).
 
 ``--per-mug`` also prints each episode's errors beside the mug's profile, handle, gap and height.
 

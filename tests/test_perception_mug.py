@@ -123,3 +123,28 @@ def test_bad_arguments_are_refused():
         MugPerception(obj, n_ring=2)
     with pytest.raises(ValueError, match="directions need a horizontal part"):
         handle_angle_error_deg([0, 0, 1], [1, 0, 0])
+
+
+@pytest.mark.parametrize(
+    ("mug_id", "yaw"),
+    [
+        (3, 0.86),  # rounded-square body, C handle, large gap, low handle
+        (7, 1.97),  # tapered body (wide top), square handle, large gap, low handle
+        (12, 2.73),  # barrel body, square handle, small gap, low handle
+    ],
+)
+def test_ray_perception_of_family_mugs_of_other_profiles_and_handles(mug_id, yaw):
+    """Train-split family mugs whose bodies are not circles nor cylinders: the superellipse body
+    with a height profile gives the widest section's L and W and the lip height, the tangent lines
+    at several heights find a low handle. Measured after 5 sampler touches: dims within 0.5 mm,
+    handle within 2 deg (a single circle fitted at the foot: 31, 55 and 176 deg off and dims up to
+    25 mm off, even after 20 touches)."""
+    from tactile_envs.objects.mug_families import family_mug
+
+    obj = family_mug(mug_id)
+    per = MugPerception(obj, yaw)
+    est = per.run(5)
+    err = per.errors()
+    assert np.abs(err["dims_error_mm"]).max() < 1.0
+    assert err["handle_angle_error_deg"] < 4.0
+    assert est.handle_found
