@@ -9,6 +9,7 @@ query) without the ground truth. Layer: between ``tactile_envs.envs`` and ``tact
 from .mug import (
     DEFAULT_PERCEPTION_CONFIG,
     PERCEPTION_MODES,
+    BodyModel,
     MugEstimate,
     MugPerception,
     check_perception,
@@ -21,6 +22,7 @@ from .mug import (
 __all__ = [
     "DEFAULT_PERCEPTION_CONFIG",
     "PERCEPTION_MODES",
+    "BodyModel",
     "MugEstimate",
     "MugPerception",
     "check_perception",

@@ -13,16 +13,28 @@ of the posterior mean is a smooth blob with neither the handle (a ~1 cm thick lo
 cavity, so the estimate uses what the touches themselves show. An episode has two parts:
 
 1. **Handle-seeking initial touches** (:meth:`MugPerception.initial_touches`, not counted in the
-   touch budget, like the thesis's initial touches): a *ring* of ``n_ring`` horizontal touches
-   towards the region's centre, 12 mm above the table (below any handle), gives the body axis and
-   radius (a robust circle fit); ``n_lip`` touches from above on the wall (radius - 2 mm) give the
-   lip height ``H`` (the highest point of the body); then *tangent lines*: horizontal lines that
-   pass the body 1.5 mm outside its widest ring contact, at 30% and 80% of ``H`` (near a handle's
-   attachments, where its horizontal section reaches furthest out), in ``n_tangent`` directions.
-   Such a line cannot touch the body, so a contact on it is the handle, and a line covers the
-   handle azimuths within about +-35 deg of its closest point to the axis. The first hit is
-   repeated along the reversed line, which touches the other side of the handle: the handle's
-   mid-plane lies between the two contacts. Lines stop at the first hit.
+   touch budget, like the thesis's initial touches). A mug's body need not be a circular
+   cylinder (an ellipse, a rounded square, a cone frustum wider at the top or the foot, a
+   barrel), nor its handle a C at one height, so the touches first measure the body and then
+   look for the handle outside it:
+
+   * a *ring* of ``n_ring`` horizontal touches towards the region's centre, 12 mm above the
+     table: the body axis (the circle most ring contacts agree with);
+   * the *lip* by bisection: :data:`LIP_BISECTIONS` horizontal touches towards the axis, each
+     halving the height interval between a contact (below the lip) and a miss (above it; a
+     handle ends below the lip);
+   * *profile rings* of ``n_ring`` touches at mid height and 4 mm below the bisected lip (above
+     any handle), their directions offset from the first ring's: with the first ring, sections
+     at three heights for the body model (below);
+   * ``n_lip`` touches from above, 2 mm inside the fitted wall at the lip: the height ``H``;
+   * *tangent lines*: horizontal lines that pass the fitted body's section 2 mm outside it, in
+     ``n_tangent`` directions at each of the heights :data:`TANGENT_HEIGHTS` (a handle's centre
+     lies at 0.4-0.65 H and its arms up to a quarter of H above and below it; a line through a
+     large gap between handle and body at one height meets the handle's arm at another). A
+     contact standing out of the body is the handle; the line is repeated reversed (the other
+     face of the handle), then the *mirror pair*: the same two lines reflected about the first
+     pair's azimuth, whose chord through the handle's section is offset from the handle's
+     mid-plane by the opposite amount. Lines stop after the first handle hit.
 2. **Policy touches** (:meth:`MugPerception.touch`): ``touch_policy(task) -> candidate index``
    over the task's K candidates; the default is the thesis's multi-fidelity sampler
    (:func:`~tactile_envs.exploration.multi_fidelity_touch`, Eq. 3.21-3.23); any
@@ -30,22 +42,28 @@ cavity, so the estimate uses what the touches themselves show. An episode has tw
 
 The estimate (:func:`estimate_mug`, from the contacts, their normals and the GPIS surface):
 
-* *body*: contacts whose normal is horizontal and faces away from the body axis (the cavity's
-  inner wall faces towards it) are fitted by a circle with a soft-L1 loss (5 mm scale, then
-  within 5 mm of it). Contacts more than 3 mm outside the body, or just outside it with a normal
-  whose horizontal part is more than ~25 deg from radial (a side of the handle, its blend into
-  the wall), are *handle* contacts; those inside are dropped. The handle direction and an
-  ellipse with axes along and across it (fitted to the body contacts away from the handle's
-  azimuth) are then refined in turn, the handle contacts re-classified against the ellipse each
-  time: ``L = 2a`` along the handle, ``W = 2b`` across (``MugObject.dims``), or ``L = W = 2R``
-  if fewer than 5 body contacts span the body or the ellipse fits them worse than the circle
-  (or departs from it by more than 10%).
-* ``H``: the highest contact within the body radius (the lip), minus the table height.
-* *handle direction*: the principal horizontal direction (through the body axis) of the handle
-  contacts, signed towards the ones that stand out most: for contacts on both faces of the
-  handle (the tangent pair) it is the handle's mid-plane. Without handle contacts, the direction
-  to the estimated-surface point (GPIS zero level set) furthest outside the body, else the
-  world +x with ``handle_found=False``.
+* *body* (:class:`BodyModel`): a vertical cylinder whose cross-section is a superellipse
+  ``|x'/a s|^n + |y'/b s|^n = 1`` (n = 2: an ellipse; n near 4: a rounded square) scaled with
+  the height by ``s = 1 + k1 zeta + k2 zeta^2`` (a taper, a barrel; zeta the height from -1/2 at
+  the table to 1/2 at the lip). Contacts whose normal is horizontal and faces away from the body
+  (the cavity's inner wall faces towards it) start it: the circle most of them agree with, then
+  robust fits (soft-L1, 1 mm) of the circle, the ellipse and the superellipse with a gate
+  closing from 5 to 3 mm; the superellipse is kept only where it fits clearly better (residual
+  below 70% of the ellipse's), the ellipse only where it stays within 12% of the circle.
+  Contacts more than 3 mm outside the model, or just outside it with a normal more than ~25 deg
+  from the model's normal (a side of the handle, its blend into the wall), are *handle*
+  contacts. The handle direction and the body refit with its axes along and across it (the
+  contacts within 30 deg of the handle's azimuth above 0.15 H left out) are then refined in
+  turn: ``L = 2 a s_max`` along the handle, ``W = 2 b s_max`` across, ``s_max`` the widest
+  section's scale between table and lip (``MugObject.dims``: the widest section's size; the side
+  lengths of a rounded square).
+* ``H``: the highest contact (the lip: a handle ends below it), minus the table height.
+* *handle direction*: the azimuth window of +-35 deg holding the most handle contacts (weighted
+  by how far they stand out), so that a stray contact elsewhere cannot turn it round; the
+  principal horizontal direction (through the body axis) of the contacts in it, signed towards
+  them: for the tangent and mirror pairs, the handle's mid-plane. Without handle contacts, the
+  direction to the estimated-surface point (GPIS zero level set) furthest outside the body, else
+  the world +x with ``handle_found=False``.
 
 Coordinates are world metres; the handle direction is a horizontal unit vector.
 """
@@ -75,6 +93,7 @@ from tactile_envs.validation import check_choice, finite_float, points_array, po
 __all__ = [
     "DEFAULT_PERCEPTION_CONFIG",
     "PERCEPTION_MODES",
+    "BodyModel",
     "MugEstimate",
     "MugPerception",
     "check_perception",
@@ -91,7 +110,8 @@ PERCEPTION_MODES: tuple[str, ...] = ("truth", "tactile")
 #: candidates do).
 DEFAULT_PERCEPTION_CONFIG = EstimatorConfig(resolution=24)
 
-#: Height (m) of the ring touches above the table: below any handle, above the rounded foot.
+#: Height (m) of the first ring above the table: above a rounded foot, below most handles (a
+#: ring contact on a low handle is outvoted by the others).
 RING_HEIGHT = 0.012
 #: Clearance (m) of the tangent lines outside the widest ring contact.
 TANGENT_CLEARANCE = 0.002
