@@ -148,3 +148,38 @@ def test_ray_perception_of_family_mugs_of_other_profiles_and_handles(mug_id, yaw
     assert np.abs(err["dims_error_mm"]).max() < 1.0
     assert err["handle_angle_error_deg"] < 4.0
     assert est.handle_found
+
+
+def test_estimate_recovers_a_tapered_rounded_square_body_from_exact_contacts():
+    """Exact contacts of a superellipse body (exponent 4, sides 2a x 2b at mid height) whose
+    section grows linearly with height (k1 = 0.2: the lip section 1.1 times the mid one): L and W
+    are the widest (lip) section's sides, the handle lies between its two faces."""
+    a, b, height, k1, yaw = 0.042, 0.04, 0.11, 0.2, -0.7
+    centre = np.array([0.5, 0.03])
+    rot = np.array([[math.cos(yaw), -math.sin(yaw)], [math.sin(yaw), math.cos(yaw)]])
+    pts, nrm = [], []
+    for j, z in enumerate((0.012, 0.5 * height, height - 0.004)):
+        s = 1.0 + k1 * (z / height - 0.5)
+        for t in 2 * np.pi * (np.arange(12) + j / 3) / 12:
+            if z > 0.03 and math.cos(t) > 0.8:
+                continue
+            ct, st = math.cos(t), math.sin(t)
+            xy = s * np.array([a * np.sign(ct) * abs(ct) ** 0.5, b * np.sign(st) * abs(st) ** 0.5])
+            g = np.array(
+                [np.sign(xy[0]) * abs(xy[0] / (a * s)) ** 3 / a,
+                 np.sign(xy[1]) * abs(xy[1] / (b * s)) ** 3 / b]
+            )  # fmt: skip
+            pts.append([*(centre + rot @ xy), Z0 + z])
+            nrm.append([*(rot @ (g / np.linalg.norm(g))), 0.0])
+    for side in (1.0, -1.0):  # both faces of the handle at mid height (section scale 1)
+        xy = np.array([a + 0.02, side * 0.005])
+        pts.append([*(centre + rot @ xy), Z0 + 0.5 * height])
+        nrm.append([*(rot @ np.array([0.0, side])), 0.0])
+    pts.append([*(centre + rot @ np.array([-(a * 1.1 - 0.002), 0.0])), Z0 + height])
+    nrm.append([0.0, 0.0, 1.0])
+    est = estimate_mug(np.array(pts), np.array(nrm), Z0)
+    s_max = 1.0 + 0.5 * k1
+    np.testing.assert_allclose(est.dims, [2 * a * s_max, 2 * b * s_max, height], atol=3e-4)
+    assert handle_angle_error_deg(est.handle_direction, [math.cos(yaw), math.sin(yaw), 0]) < 0.5
+    np.testing.assert_allclose(est.body_centre[:2], centre, atol=3e-4)
+    assert est.n_handle_contacts == 2
