@@ -30,8 +30,9 @@ class TouchThenGraspEnv(gym.Env):
     The mug, task and yaw of ``TaskGrasp-v0`` (thesis Chapter 4), but the mug's dims and handle
     direction are not given: the agent learns them by touch (thesis Chapter 3) and decides when it
     knows enough. ``reset`` places the mug and makes the handle-seeking initial touches of
-    :class:`tactile_envs.perception.MugPerception` (a ring low on the body, touches on the lip,
-    tangent lines that find the handle; free, like the thesis's initial touches). Each step then
+    :class:`tactile_envs.perception.MugPerception` (rings of horizontal touches at three heights
+    and a lip search for the body's profile, touches on the lip, tangent lines at several heights
+    that find the handle; free, like the thesis's initial touches). Each step then
     either touches one of the ``K`` candidates of the exploration task (points of the GPIS
     estimate, approached along their inward normal, ray touches by default) or ends the
     exploration and grasps: the grasp is the codebook's representative grasp chosen for the
