@@ -16,6 +16,7 @@ from tactile_envs.perception import (
     handle_angle_error_deg,
     true_handle_direction,
 )
+from tactile_envs.perception.mug import LIP_BISECTIONS, PROFILE_HEIGHTS, TANGENT_HEIGHTS
 
 Z0 = 0.7  # table height of the synthetic contacts
 
@@ -75,23 +76,27 @@ def test_ray_perception_of_a_procedural_mug_within_a_millimetre_and_a_degree():
     assert err["handle_angle_error_deg"] < 2.0
     assert handle_angle_error_deg(est.handle_direction, true_handle_direction(obj, yaw)) < 2.0
     assert err["n_touches"] == per.n_initial + 5
-    assert 11 <= per.n_initial <= 6 + 3 + 2 * 6 + 1
+    # ring, lip bisection, two profile rings, lip; then tangent lines (2 + 2 once one hits)
+    fixed = 6 + LIP_BISECTIONS + len(PROFILE_HEIGHTS) * 6 + 3
+    assert fixed + 1 <= per.n_initial <= fixed + len(TANGENT_HEIGHTS) * 6 + 3
+    assert per.n_initial - fixed <= per.handle_lines + 2
 
 
-def test_policy_touches_refine_the_body_of_an_elliptic_mug():
-    """With a sparse ring (3 touches) the circle through it misplaces an elliptic body, and the
-    lip and tangent touches aimed from it miss their marks; the sampler's touches repair the
-    estimate. Measured on Stormtrooper at yaw 0.5925: max |dims error| 22.3 mm and handle error
-    20.3 deg after 5 touches, 0.6 mm and 4.7 deg after 20."""
+def test_sparse_rings_still_place_an_elliptic_body():
+    """With sparse rings (3 touches each at three heights) the body fit of the initial touches
+    alone places an elliptic body and its handle, and policy touches keep it there. Measured on
+    Stormtrooper at yaw 0.5925: max |dims error| 0.10 mm and handle error 0.07 deg after the
+    initial touches, 0.10 mm and 0.06 deg after 20 more."""
     obj = make_object("mug_stormtrooper")
     per = MugPerception(obj, 0.5925, n_ring=3)
-    per.run(5)
-    e5 = per.errors()
-    per.run(15)
+    per.initial_touches()
+    assert per.n_initial >= 3 * (1 + len(PROFILE_HEIGHTS)) + LIP_BISECTIONS + 3
+    e0 = per.errors()
+    per.run(20)
     e20 = per.errors()
-    assert np.abs(e20["dims_error_mm"]).max() < np.abs(e5["dims_error_mm"]).max()
-    assert e20["handle_angle_error_deg"] < e5["handle_angle_error_deg"]
-    assert np.abs(e20["dims_error_mm"]).max() < 1.5
+    for e in (e0, e20):
+        assert np.abs(e["dims_error_mm"]).max() < 0.5
+        assert e["handle_angle_error_deg"] < 1.0
     assert per.task.touches_taken == 20
 
 
@@ -118,3 +123,63 @@ def test_bad_arguments_are_refused():
         MugPerception(obj, n_ring=2)
     with pytest.raises(ValueError, match="directions need a horizontal part"):
         handle_angle_error_deg([0, 0, 1], [1, 0, 0])
+
+
+@pytest.mark.parametrize(
+    ("mug_id", "yaw"),
+    [
+        (3, 0.86),  # rounded-square body, C handle, large gap, low handle
+        (7, 1.97),  # tapered body (wide top), square handle, large gap, low handle
+        (12, 2.73),  # barrel body, square handle, small gap, low handle
+    ],
+)
+def test_ray_perception_of_family_mugs_of_other_profiles_and_handles(mug_id, yaw):
+    """Train-split family mugs whose bodies are not circles nor cylinders: the superellipse body
+    with a height profile gives the widest section's L and W and the lip height, the tangent lines
+    at several heights find a low handle. Measured after 5 sampler touches: dims within 0.5 mm,
+    handle within 2 deg (a single circle fitted at the foot: 31, 55 and 176 deg off and dims up to
+    25 mm off, even after 20 touches)."""
+    from tactile_envs.objects.mug_families import family_mug
+
+    obj = family_mug(mug_id)
+    per = MugPerception(obj, yaw)
+    est = per.run(5)
+    err = per.errors()
+    assert np.abs(err["dims_error_mm"]).max() < 1.0
+    assert err["handle_angle_error_deg"] < 4.0
+    assert est.handle_found
+
+
+def test_estimate_recovers_a_tapered_rounded_square_body_from_exact_contacts():
+    """Exact contacts of a superellipse body (exponent 4, sides 2a x 2b at mid height) whose
+    section grows linearly with height (k1 = 0.2: the lip section 1.1 times the mid one): L and W
+    are the widest (lip) section's sides, the handle lies between its two faces."""
+    a, b, height, k1, yaw = 0.042, 0.04, 0.11, 0.2, -0.7
+    centre = np.array([0.5, 0.03])
+    rot = np.array([[math.cos(yaw), -math.sin(yaw)], [math.sin(yaw), math.cos(yaw)]])
+    pts, nrm = [], []
+    for j, z in enumerate((0.012, 0.5 * height, height - 0.004)):
+        s = 1.0 + k1 * (z / height - 0.5)
+        for t in 2 * np.pi * (np.arange(12) + j / 3) / 12:
+            if z > 0.03 and math.cos(t) > 0.8:
+                continue
+            ct, st = math.cos(t), math.sin(t)
+            xy = s * np.array([a * np.sign(ct) * abs(ct) ** 0.5, b * np.sign(st) * abs(st) ** 0.5])
+            g = np.array(
+                [np.sign(xy[0]) * abs(xy[0] / (a * s)) ** 3 / a,
+                 np.sign(xy[1]) * abs(xy[1] / (b * s)) ** 3 / b]
+            )  # fmt: skip
+            pts.append([*(centre + rot @ xy), Z0 + z])
+            nrm.append([*(rot @ (g / np.linalg.norm(g))), 0.0])
+    for side in (1.0, -1.0):  # both faces of the handle at mid height (section scale 1)
+        xy = np.array([a + 0.02, side * 0.005])
+        pts.append([*(centre + rot @ xy), Z0 + 0.5 * height])
+        nrm.append([*(rot @ np.array([0.0, side])), 0.0])
+    pts.append([*(centre + rot @ np.array([-(a * 1.1 - 0.002), 0.0])), Z0 + height])
+    nrm.append([0.0, 0.0, 1.0])
+    est = estimate_mug(np.array(pts), np.array(nrm), Z0)
+    s_max = 1.0 + 0.5 * k1
+    np.testing.assert_allclose(est.dims, [2 * a * s_max, 2 * b * s_max, height], atol=3e-4)
+    assert handle_angle_error_deg(est.handle_direction, [math.cos(yaw), math.sin(yaw), 0]) < 0.5
+    np.testing.assert_allclose(est.body_centre[:2], centre, atol=3e-4)
+    assert est.n_handle_contacts == 2
