@@ -1,4 +1,9 @@
-"""Evaluate task-oriented grasp planners on the novel mugs in MuJoCo (thesis Section 4.7.4).
+"""Evaluate task-oriented grasp planners on unknown mugs in MuJoCo (thesis Section 4.7.4).
+
+The mugs: the thesis's three novel mugs (default), or a split of the mug families
+(``--mugs suite:test --mug-count N``: held-out shapes and sizes). What the planner is told: the
+true dims and handle direction (the thesis's assumption), or with ``--perception tactile`` what
+the robot estimated by touch before the grasp, at each of ``--touch-budgets``.
 
 Planners (all fitted on the same grasp training set, all asked the same queries):
 
@@ -21,8 +26,10 @@ Planners (all fitted on the same grasp training set, all asked the same queries)
 Every planner is a :class:`policies.grasping.GraspPlanner`: ``plan_trial(trial)`` gives the grasp
 record to execute (the codebooks through :class:`policies.grasping.CodebookPlanner`).
 
-Every planner is run on the same trials (same mugs, tasks, yaws) in ``TaskGrasp-v0`` with raw
-actions (the chosen grasp's 14 kinematic numbers), so the physics and the scoring are identical.
+Every planner is run on the same trials (same mugs, tasks, yaws, seeds: the friction and mass
+drawn per trial are the same for all) in ``TaskGrasp-v0`` with raw actions (the chosen grasp's 14
+kinematic numbers), so the physics and the scoring are identical; each is asked inside the worker
+with what that worker's env observed, and a planner that draws at random is reseeded per trial.
 Success rates get 95% Wilson score intervals. The learning curve (Section 4.6.2) runs a sequence of
 novel trials twice, with codebook updates (a failed grasp is replaced by a scripted demonstration,
 the thesis's "human assistance") and frozen. A PNG shows the SOM's grasps on the three novel mugs
@@ -36,6 +43,8 @@ SIGKILL). A trial that fails is recorded with its error and the others go on (ex
     python scripts/evaluate_grasp.py --trials 10 --workers 2 --curve-trials 24 \\
         --figure docs/grasps_novel.png
     python scripts/evaluate_grasp.py --trials 10 --out outputs/grasp --resume
+    python scripts/evaluate_grasp.py --mugs suite:test --mug-count 20 --trials 1 --planners som \\
+        --perception tactile --touch-budgets 0 5 20 --budget-figure docs/grasp_touch_budgets.png
     python scripts/evaluate_grasp.py --trials 40 --backend ray --address HEAD:6379 --out outputs/g
 
 ``--backend ray`` runs one Ray task (one CPU) per trial on a local Ray runtime or a cluster
