@@ -320,8 +320,10 @@ class TaskGraspEnv(gym.Env):
 
     ## Version History
     * v0: initial version (free-floating wrist, primitive mug collision, codebook from 576 scripted
-      demonstrations); then per-episode friction and mass, the upright test and the analytic grasp
-      quality.
+      demonstrations); then per-episode friction and mass, the upright test, the analytic grasp
+      quality, mug-table collisions of wall and handle, the mug families and their codebook (the
+      default; ``codebook="thesis"`` is the earlier one), tactile perception and the WAM option.
+      Results under the new defaults are not comparable with the first release's.
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 4}
