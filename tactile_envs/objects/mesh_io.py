@@ -21,11 +21,12 @@ Cleaning is done at unit scale, so a file in any units loads the same way (its l
 must lie between 1e-12 and 1e12 file units, and be at least 1e-9 of its distance from the origin
 for float64 to resolve it); the mesh is scaled to ``size`` afterwards.
 
-The Utah teapot of ``shared/data/meshes`` is the case in point: four open patches (body with an
+A common OBJ of the Utah teapot is the case in point: four open patches (body with an
 open rim, lid, spout open at both ends, handle open at both ends: 160 open edges in six loops), so
 it loads only with ``repair=True`` and is closed by the volumetric fallback (hole filling fails).
-The bunny, spot and armadillo there are closed once the UV-seam duplicates are merged. All four
-files are y-up: load them with ``up_axis="y"`` to stand them on the table.
+The usual OBJs of the Stanford bunny, Spot and the Stanford armadillo are closed once the UV-seam
+duplicates are merged. All four files are y-up: load them with ``up_axis="y"`` to stand them on
+the table.
 """
 
 from __future__ import annotations
