@@ -92,6 +92,7 @@ from tactile_envs.grasp_records import (
 )
 from tactile_envs.io import atomic_savefig
 from tactile_envs.objects import NOVEL_MUGS, grasp_mug
+from tactile_envs.sim.mug_presentation import check_azimuth_range, mug_yaw, presentation_range
 
 PLANNERS = ("som", "kmeans", "nearest", "random")
 #: Planners that are run only when named (costly).
@@ -117,8 +118,13 @@ def make_trials(
     per_cell: int,
     seed: int,
     touch_budgets: Sequence[int | None] = (None,),
+    azimuth_range: tuple[float, float] | None = None,
 ) -> list[dict[str, Any]]:
     """The evaluation trials: every mug x task ``per_cell`` times with a seeded random yaw.
+
+    ``azimuth_range``: the handle azimuths the mug is presented at
+    (:func:`tactile_envs.sim.mug_presentation.mug_yaw`, as ``TaskGrasp-v0`` draws them; None: any
+    yaw).
 
     Each trial also gets a seed (``TaskGrasp-v0``'s ``reset(seed=...)``: what the env draws per
     episode, such as the friction, follows from it). With tactile perception every situation is
@@ -132,6 +138,10 @@ def make_trials(
         for t in tasks
         for _ in range(per_cell)
     ]
+    if azimuth_range is not None:
+        handles = {m: grasp_mug(m).handle_direction for m in mugs}
+        for s in situations:
+            s["yaw"] = mug_yaw(s["yaw"], handles[s["mug"]], azimuth_range)
     for s in situations:
         s["seed"] = int(rng.integers(2**31 - 1))
     return [{**s, "touch_budget": b} for b in touch_budgets for s in situations]
@@ -824,8 +834,15 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--arm",
         choices=("floating", "wam"),
-        default="floating",
+        default="wam",
         help="what carries the hand: the floating wrist or the WAM arm",
+    )
+    p.add_argument(
+        "--handle-azimuths",
+        default="auto",
+        metavar="LO,HI|any|auto",
+        help="handle azimuths (deg either side of straight ahead) the mug is presented at: "
+        "'auto' = 30,120 with the WAM (its reach) and any with the floating wrist",
     )
     p.add_argument("--curve-trials", type=int, default=0, help="0: no learning curve")
     p.add_argument("--figure", type=Path, default=None, help="PNG of the SOM's novel-mug grasps")
@@ -867,6 +884,22 @@ def trial_mugs(spec: str, count: int | None = None) -> tuple[Any, ...]:
     return tuple(pool)
 
 
+def _azimuth_arg(text: str) -> Any:
+    """``--handle-azimuths``: 'auto', 'any' (None) or 'LO,HI' degrees."""
+    if text in ("auto", "any"):
+        return "auto" if text == "auto" else None
+    parts = text.split(",")
+    try:
+        if len(parts) != 2:
+            raise ValueError
+        return check_azimuth_range((float(parts[0]), float(parts[1])), "--handle-azimuths")
+    except ValueError as exc:
+        raise SystemExit(
+            f"--handle-azimuths must be 'auto', 'any' or LO,HI degrees (0 <= LO <= HI <= 180), "
+            f"got {text!r}" + (f": {exc}" if str(exc) else "")
+        ) from None
+
+
 def _run(a: argparse.Namespace) -> int:
     env_kwargs: dict[str, Any] = {
         "mugs": a.mugs,
@@ -874,13 +907,17 @@ def _run(a: argparse.Namespace) -> int:
         "friction_range": tuple(a.friction_range),
         "mass_range": tuple(a.mass_range),
         "arm": a.arm,
+        "handle_azimuth_range": _azimuth_arg(a.handle_azimuths),
     }
     TaskGraspEnv(action_type="raw", **env_kwargs)  # bad settings fail here, before any trial
+    azimuths = presentation_range(a.arm, env_kwargs["handle_azimuth_range"])
     dataset = load_grasp_dataset(a.dataset)
     codebook = GraspCodebook.load(a.codebook)
     planners = fit_planners(dataset, codebook, a.seed, a.planners)
     budgets = tuple(a.touch_budgets) if a.perception == "tactile" else (None,)
-    trials = make_trials(trial_mugs(a.mugs, a.mug_count), TASK_NAMES, a.trials, a.seed, budgets)
+    trials = make_trials(
+        trial_mugs(a.mugs, a.mug_count), TASK_NAMES, a.trials, a.seed, budgets, azimuths
+    )
     results_file = None
     if a.out is not None:
         from tactile_envs.results import ResultsFile
@@ -893,6 +930,7 @@ def _run(a: argparse.Namespace) -> int:
             "friction_range": list(a.friction_range),
             "mass_range": list(a.mass_range),
             "arm": a.arm,
+            "handle_azimuths": None if azimuths is None else list(azimuths),
             "disturbance_scale": a.disturbance_scale,
             "dataset": str(a.dataset),
             "codebook": str(a.codebook),

@@ -9,6 +9,7 @@ from policies.som import GraspCodebook, load_grasp_dataset
 from tactile_envs._paths import assets_dir
 from tactile_envs.grasp_records import TASK_NAMES
 from tactile_envs.objects import NOVEL_MUGS
+from tactile_envs.sim.mug_presentation import WAM_HANDLE_AZIMUTH_RANGE
 from tactile_scripts.evaluate_grasp import (
     evaluate,
     fit_planners,
@@ -30,13 +31,15 @@ def test_som_planner_beats_random_codebook_grasps_on_novel_mugs():
     dataset = load_grasp_dataset(assets_dir() / "grasps" / "dataset.npz")
     codebook = GraspCodebook.load(assets_dir() / "grasps" / "codebook.npz")
     planners = fit_planners(dataset, codebook, seed=0, names=("som", "random"))
-    # the same 12 trials (3 novel mugs x 2 tasks x 2 yaws) for both planners, at the friction and
-    # mass the codebook was demonstrated with (at friction 0.5-1.0 few top grasps hold)
-    trials = make_trials(NOVEL_MUGS, TASK_NAMES, 2, seed=1)
+    # the same 12 trials (3 novel mugs x 2 tasks x 2 yaws, presented to the WAM as the env does)
+    # for both planners, at the friction and mass the codebook was demonstrated with (at friction
+    # 0.5-1.0 few top grasps hold)
+    trials = make_trials(NOVEL_MUGS, TASK_NAMES, 2, seed=1, azimuth_range=WAM_HANDLE_AZIMUTH_RANGE)
     kw = {"mugs": "novel", "friction_range": (1.0, 1.0), "mass_range": (1.0, 1.0)}
     res = evaluate(planners, trials, workers=1, env_kwargs=kw)
     som = np.array([r["success"] for r in res["som"]])
     rnd = np.array([r["success"] for r in res["random"]])
+    print(f"successes on 12 novel-mug trials (WAM): som {som.sum()}, random {rnd.sum()}")
     assert som.sum() >= 8, som
     assert som.sum() > rnd.sum() + 3, (som, rnd)
 

@@ -113,7 +113,12 @@ def test_shipped_taskgrasp_agent_beats_random_codebook_grasps_on_novel_mugs() ->
     planners = evaluate_grasp.fit_planners(None, codebook, 0, (name, "random"))
     trials = evaluate_grasp.make_trials(NOVEL_MUGS, TASK_NAMES, 3, seed=1)
     # at the friction and mass the agent was trained with (the env's defaults then)
-    kw = {"mugs": "novel", "friction_range": (1.0, 1.0), "mass_range": (1.0, 1.0)}
+    kw = {
+        "mugs": "novel",
+        "friction_range": (1.0, 1.0),
+        "mass_range": (1.0, 1.0),
+        "arm": "floating",
+    }
     res = evaluate_grasp.evaluate(planners, trials, workers=1, env_kwargs=kw)
     learned = np.array([r["success"] for r in res[name]])
     rnd = np.array([r["success"] for r in res["random"]])

@@ -60,10 +60,12 @@ TaskGrasp-v0:
     net_arch: [64, 64]
   n_envs: 2
   # the shipped agent chose among the thesis codebook's 203 grasps (the 8 thesis training mugs);
-  # the default codebook (mug families) has another size
+  # the default codebook (mug families) has another size; it was trained with the floating wrist
+  # (the env's executor then) at any yaw
   env_kwargs:
     mugs: training
     codebook: thesis
+    arm: floating
   learning_rate: 0.001
   n_steps: 64
   batch_size: 64

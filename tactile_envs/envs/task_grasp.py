@@ -37,6 +37,7 @@ from tactile_envs.sim.grasp import (
     simulation_warnings,
 )
 from tactile_envs.sim.grasp_scene import ARMS, GraspScene, build_grasp_scene
+from tactile_envs.sim.mug_presentation import mug_yaw, presentation_range
 from tactile_envs.sim.scene import HOME_ARM_Q
 from tactile_envs.sim.scene_cache import SceneCache
 from tactile_envs.validation import positive_int, value_range
@@ -206,9 +207,10 @@ class TaskGraspEnv(gym.Env):
     4.7.3. The agent chooses one grasp: an entry of a codebook of representative grasps (the
     multi-step SOM of Sections 4.5-4.6, :class:`policies.som.GraspCodebook`) or raw grasp
     parameters. The grasp is executed in MuJoCo by a BarrettHand BH8-282 (position-servoed fingers,
-    1/3 distal coupling, tactile pads, strain gauges) on a free-floating wrist (default; a welded
-    mocap wrist) or on the 7-DOF WAM (``arm="wam"``: IK along the palm path, reach and joint
-    limits enforced), :mod:`tactile_envs.sim.grasp_scene`: approach along the palm normal, close the
+    1/3 distal coupling, tactile pads, strain gauges) on the 7-DOF WAM (default, as in the thesis:
+    IK along the palm path, reach and joint limits enforced, the arm's servos in the loop) or on
+    a free-floating wrist (``arm="floating"``: a welded mocap wrist),
+    :mod:`tactile_envs.sim.grasp_scene`: approach along the palm normal, close the
     fingers at their velocities, lift 10 cm, hold 2 s (the mug must stay upright), then disturbance
     pushes (:func:`tactile_envs.sim.grasp.execute_grasp`). One grasp per episode.
 
@@ -250,7 +252,8 @@ class TaskGraspEnv(gym.Env):
 
     ## Starting State
     ``reset`` draws (from ``self.np_random``) a mug from ``mugs``, a task from ``tasks`` and a yaw
-    in [-pi, pi); ``options`` may fix any of them: ``{"mug": name, "task": name, "yaw": rad}``
+    (any, or one presenting the handle within ``handle_azimuth_range``); ``options`` may fix any
+    of them: ``{"mug": name, "task": name, "yaw": rad}``
     (``mug`` may also be ``(L, W, H)`` metres for a procedural mug, ``"suite:<id>"`` for a family
     mug or the path of a mug mesh file). Procedural mugs have length 7.8-11 cm, width 0.9-1 x
     length, height 8.8-15.5 cm (rounded to 1 mm); they share the thesis mugs' shape.
@@ -284,7 +287,10 @@ class TaskGraspEnv(gym.Env):
     | scene_cache_size | 8 | mugs (MuJoCo scene + object) kept per env, least recently used go |
     | friction_range | (0.5, 1.0) | sliding friction of the hand-mug contacts, drawn per reset |
     | mass_range | (0.8, 1.25) | mug mass / nominal (2000 kg/m^3 ceramic), drawn per reset |
-    | arm | "floating" | "floating" (mocap-welded wrist) or "wam" (the hand on the 7-DOF WAM) |
+    | arm | "wam" | "wam" (the hand on the 7-DOF WAM) or "floating" (mocap-welded wrist) |
+    | handle_azimuth_range | "auto" | handle azimuths the mug is presented at: (lo, hi) deg |
+    |  |  | either side of straight ahead, None = any yaw; "auto" = (30, 120) with the WAM, |
+    |  |  | None with the floating wrist |
     | perception | "truth" | "truth" (observe the true dims / handle) or "tactile" (by touch) |
     | touch_budget | 20 | "tactile": policy touches after the initial ones |
     | touch_policy | None | "tactile": ``policy(task) -> candidate``; None: the thesis sampler |
@@ -296,11 +302,14 @@ class TaskGraspEnv(gym.Env):
     ``estimated_dims``, ``true_dims``, ``dims_error_mm`` (3,), ``handle_angle_error_deg`` and
     ``n_touches`` (every touch, initial ones included).
 
-    With ``arm="wam"`` the grasp is executed by the WAM arm (IK along the palm path, servoed
-    joints, :mod:`tactile_envs.sim.grasp_scene`); a grasp the arm cannot reach (or only through
-    the table) fails with ``info["reachable"] = False``. It is not the default yet: many of the
-    side (delivery) grasps of the shipped codebook, demonstrated with the floating wrist, are out of
-    the arm's reach at the mug's table position.
+    With ``arm="wam"`` (the default) the grasp is executed by the WAM arm (IK along the palm path,
+    servoed joints, :mod:`tactile_envs.sim.grasp_scene`); a grasp the arm cannot reach (or only
+    through the table) fails with ``info["reachable"] = False``. The mug is then presented as in
+    the thesis's experiments, at orientations the arm can serve
+    (:mod:`tactile_envs.sim.mug_presentation`): its yaw is drawn so that the handle points
+    30-120 deg to either side of straight ahead (``handle_azimuth_range``), where the delivery
+    approach, which points at the handle, is in the WAM's reach; with the handle pointing at the
+    robot or straight away from it, most side grasps are not. ``arm="floating"`` draws any yaw.
 
     Friction and mass are drawn uniformly from ``self.np_random`` at every reset (after the mug,
     task and yaw) and set on the compiled model (no recompilation); a fixed value is a range with
@@ -322,8 +331,10 @@ class TaskGraspEnv(gym.Env):
     * v0: initial version (free-floating wrist, primitive mug collision, codebook from 576 scripted
       demonstrations); then per-episode friction and mass, the upright test, the analytic grasp
       quality, mug-table collisions of wall and handle, the mug families and their codebook (the
-      default; ``codebook="thesis"`` is the earlier one), tactile perception and the WAM option.
-      Results under the new defaults are not comparable with the first release's.
+      default; ``codebook="thesis"`` is the earlier one), tactile perception, and the WAM as the
+      default executor (the mug presented with its handle to the side; ``arm="floating"`` is the
+      earlier executor). Results under the new defaults are not comparable with the first
+      release's.
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 4}
@@ -341,10 +352,11 @@ class TaskGraspEnv(gym.Env):
         scene_cache_size: int = 8,
         friction_range: tuple[float, float] = DEFAULT_FRICTION_RANGE,
         mass_range: tuple[float, float] = DEFAULT_MASS_RANGE,
-        arm: str = "floating",
+        arm: str = "wam",
         perception: str = "truth",
         touch_budget: int = 20,
         touch_policy: Any = None,
+        handle_azimuth_range: Any = "auto",
     ) -> None:
         self.perception = check_perception(perception, touch_budget, touch_policy)
         self.touch_budget, self.touch_policy = touch_budget, touch_policy
@@ -364,10 +376,12 @@ class TaskGraspEnv(gym.Env):
             "perception": perception,
             "touch_budget": touch_budget,
             "touch_policy": touch_policy,
+            "handle_azimuth_range": handle_azimuth_range,
         }
         if arm not in ARMS:
             raise ValueError(f"arm must be one of {ARMS}, got {arm!r}")
         self.arm = arm
+        self.handle_azimuth_range = presentation_range(arm, handle_azimuth_range)
         self.friction_range = value_range(friction_range, "friction_range", 0.0, 5.0)
         self.mass_range = value_range(mass_range, "mass_range", 0.0, 10.0)
         self.scene_cache_size = positive_int(scene_cache_size, "scene_cache_size")
@@ -497,7 +511,7 @@ class TaskGraspEnv(gym.Env):
         else:
             drawn_mug = self.mug_pool[int(self.np_random.integers(len(self.mug_pool)))]
         drawn_task = self.tasks[int(self.np_random.integers(len(self.tasks)))]
-        drawn_yaw = float(self.np_random.uniform(-math.pi, math.pi))
+        drawn_u = float(self.np_random.uniform(-math.pi, math.pi))
         mug = options.get("mug", drawn_mug)
         if isinstance(mug, str | os.PathLike):
             mug = mug_key(mug)
@@ -516,7 +530,12 @@ class TaskGraspEnv(gym.Env):
         task = options.get("task", drawn_task)
         if task not in TASK_NAMES:
             raise ValueError(f"options['task'] must be one of {TASK_NAMES}, got {task!r}")
-        yaw = float(options.get("yaw", drawn_yaw))
+        if "yaw" in options:
+            yaw = float(options["yaw"])
+        else:
+            yaw = mug_yaw(
+                drawn_u, self._mug_object(mug).handle_direction, self.handle_azimuth_range
+            )
         if not math.isfinite(yaw):
             raise ValueError(f"options['yaw'] must be finite, got {yaw!r}")
         friction = float(self.np_random.uniform(*self.friction_range))

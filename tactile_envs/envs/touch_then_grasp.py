@@ -88,9 +88,11 @@ class TouchThenGraspEnv(gym.Env):
     | disturbance_scale | 2.0 | as ``TaskGrasp-v0`` |
     | grasp_config | None | as ``TaskGrasp-v0`` |
     | scene_cache_size | 4 | mugs kept per env (grasp and touch scenes) |
+    | arm | "wam" | as ``TaskGrasp-v0``: the WAM or "floating" (mocap-welded wrist) |
+    | handle_azimuth_range | "auto" | as ``TaskGrasp-v0``: how the mug is presented |
 
     ## Version History
-    * v0: initial version.
+    * v0: initial version; the grasp then moved to the WAM, ``TaskGrasp-v0``'s default.
     """
 
     metadata = {"render_modes": [], "render_fps": 4}
@@ -108,6 +110,8 @@ class TouchThenGraspEnv(gym.Env):
         disturbance_scale: float = 2.0,
         grasp_config: GraspConfig | None = None,
         scene_cache_size: int = 4,
+        arm: str = "wam",
+        handle_azimuth_range: Any = "auto",
     ) -> None:
         self.K = positive_int(K, "K", minimum=2)
         self.touch_budget = positive_int(touch_budget, "touch_budget", minimum=1)
@@ -123,6 +127,8 @@ class TouchThenGraspEnv(gym.Env):
             disturbance_scale=disturbance_scale,
             grasp_config=grasp_config,
             scene_cache_size=scene_cache_size,
+            arm=arm,
+            handle_azimuth_range=handle_azimuth_range,
         )
         self._touch_scenes = SceneCache(positive_int(scene_cache_size, "scene_cache_size"))
         lo, hi = feature_bounds(DEFAULT_PERCEPTION_CONFIG)

@@ -28,10 +28,11 @@ Why a separate builder
       joint limits and its links' collisions with the table and the mug are then part of the
       trial, and so is the arm's compliance: its wrist servos (the PD gains of ``wam7.xml``) give
       under the disturbance pushes, and marginal top grasps that the welded wrist holds slip
-      out. ``TaskGraspEnv(arm="wam")`` selects it; the floating wrist stays the default (of
-      this builder and of the env), because many side grasps of the shipped codebook, all
-      demonstrated with the floating wrist, are out of the arm's reach at the mug's table
-      position.
+      out. ``TaskGraspEnv`` uses it by default (``arm="wam"``), with the mug presented so that
+      its handle points to the side (:mod:`tactile_envs.sim.mug_presentation`: with the handle
+      pointing at the robot or straight away from it, most side grasps are out of the arm's
+      reach at the mug's table position). This builder's own default stays the floating wrist,
+      with which the scripted demonstrations are collected.
     * **Mug collision from primitives.** A mug is concave; MuJoCo would collide its mesh through the
       convex hull (closing the cup mouth and the handle opening). For a
       :class:`~tactile_envs.objects.MugObject` the collision model is rebuilt from its shape
