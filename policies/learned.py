@@ -37,7 +37,7 @@ from gymnasium import spaces
 from tactile_envs.io import read_pair_manifest
 
 from .exploration import Policy
-from .grasping.planner import GraspPlanner
+from .grasping.planner import GraspPlanner, fit_to_trial
 
 __all__ = [
     "LearnedGraspPlanner",
@@ -404,8 +404,11 @@ class LearnedGraspPlanner(GraspPlanner):
         return int(self.policy.act(obs))
 
     def plan_trial(self, trial: dict[str, Any]) -> np.ndarray:
-        """The 25-number record of the chosen codebook grasp (task, dims, psi^G, gauges)."""
-        return np.asarray(self.env.codebook_records[self.choose_index(trial)], dtype=float).copy()
+        """The 25-number record of the chosen codebook grasp (task, dims, psi^G, gauges), fitted
+        to the trial's mug as its env would fit it (``adapt_grasps`` of the env kwargs, default
+        True: :func:`policies.grasping.planner.fit_to_trial`)."""
+        record = np.asarray(self.env.codebook_records[self.choose_index(trial)], dtype=float)
+        return fit_to_trial(record, trial) if self.env.adapt_grasps else record.copy()
 
     def close(self) -> None:
         self.env.close()

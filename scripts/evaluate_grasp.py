@@ -24,7 +24,14 @@ Planners (all fitted on the same grasp training set, all asked the same queries)
   column says how many grasps that took.
 
 Every planner is a :class:`policies.grasping.GraspPlanner`: ``plan_trial(trial)`` gives the grasp
-record to execute (the codebooks through :class:`policies.grasping.CodebookPlanner`).
+record to execute (the codebooks through :class:`policies.grasping.CodebookPlanner`). Each fits
+the grasp it retrieved to the queried mug (:func:`tactile_envs.grasp_adaptation.adapt_grasp_record`:
+turned to the query's approach direction, moved for its dims); ``--no-adapt-grasps`` executes the
+grasps as demonstrated, as the thesis does.
+
+The grasps are executed by the WAM (``--arm wam``, the env's default; the mug is presented with
+its handle 30-120 deg to either side, ``--handle-azimuths``) or by the floating wrist
+(``--arm floating``, any yaw).
 
 Every planner is run on the same trials (same mugs, tasks, yaws, seeds: the friction and mass
 drawn per trial are the same for all) in ``TaskGrasp-v0`` with raw actions (the chosen grasp's 14
@@ -153,26 +160,34 @@ def env_options(trial: dict[str, Any]) -> dict[str, Any]:
 
 
 def fit_planners(
-    dataset: Any, codebook: GraspCodebook, seed: int, names: Sequence[str] = PLANNERS
+    dataset: Any,
+    codebook: GraspCodebook,
+    seed: int,
+    names: Sequence[str] = PLANNERS,
+    adapt_grasps: bool = True,
 ) -> dict[str, GraspPlanner]:
-    """The planners of the module docstring, fitted on ``dataset`` (SOM: ``codebook``)."""
+    """The planners of the module docstring, fitted on ``dataset`` (SOM: ``codebook``); each
+    fits its grasp to the trial's mug unless ``adapt_grasps`` is False."""
     out: dict[str, GraspPlanner] = {}
+    fit = adapt_grasps
     for name in names:
         if name == "som":
-            out[name] = CodebookPlanner(codebook, name)
+            out[name] = CodebookPlanner(codebook, name, fit)
         elif name == "kmeans":
             km = KMeansCodebook(codebook.n_leaves, random_state=seed, n_init=4).fit(dataset)
-            out[name] = CodebookPlanner(km, name)
+            out[name] = CodebookPlanner(km, name, fit)
         elif name == "nearest":
-            out[name] = CodebookPlanner(NearestNeighbourGrasp().fit(dataset), name)
+            out[name] = CodebookPlanner(NearestNeighbourGrasp().fit(dataset), name, fit)
         elif name == "random":
-            out[name] = CodebookPlanner(RandomCodebookGrasp(random_state=seed).fit(codebook), name)
+            rnd = RandomCodebookGrasp(random_state=seed).fit(codebook)
+            out[name] = CodebookPlanner(rnd, name, fit)
         elif name == "oracle":
-            out[name] = CodebookOracle(codebook)
+            out[name] = CodebookOracle(codebook, fit)
         elif name.startswith("learned:"):
             from policies.learned import LearnedGraspPlanner
 
-            out[name] = LearnedGraspPlanner.load(name.split(":", 1)[1])
+            path = name.split(":", 1)[1]
+            out[name] = LearnedGraspPlanner.load(path, {"adapt_grasps": fit})
         else:
             raise ValueError(
                 f"unknown planner {name!r}; choose from {PLANNERS + EXTRA_PLANNERS} or learned:PATH"
@@ -614,7 +629,7 @@ def outcome_figure(
             env.close()
         _ENVS.clear()
     fig.suptitle(f"{name} grasps: one success and one failure per task")
-    fig.tight_layout()
+    fig.tight_layout(rect=(0.0, 0.0, 1.0, 0.9))
     path.parent.mkdir(parents=True, exist_ok=True)
     atomic_savefig(fig, path, dpi=90)
     plt.close(fig)
@@ -628,26 +643,36 @@ def learning_curve(
     workers: int,
     env_kwargs: dict[str, Any],
     *,
+    mugs: Sequence[Any] = NOVEL_MUGS,
+    azimuth_range: tuple[float, float] | None = None,
+    adapt_grasps: bool = True,
     backend: str = "local",
     address: str | None = None,
 ) -> dict[str, np.ndarray]:
     """Success of the SOM planner over a sequence of novel trials, updated vs frozen (4.6.2).
+
+    The trials draw a mug of ``mugs`` (the thesis's three novel mugs by default), a task and a
+    fresh yaw per step (presented within ``azimuth_range`` as ``TaskGrasp-v0`` does).
 
     Frozen: the codebook as given. With updates (:meth:`MultiStepSOM.from_codebook`), after every
     trial ``MultiStepSOM.update`` adds the executed record (success) or the scripted
     demonstrator's record on the same mug in the same orientation (failure; the demonstrator is
     given the query's task, dims and approach, Eq. 4.13), refitting that task's branch.
     """
-    trials = make_trials(NOVEL_MUGS, TASK_NAMES, 1, seed)
+    trials = make_trials(mugs, TASK_NAMES, 1, seed)
     rng = np.random.default_rng(seed + 1)
     seq = [trials[i] for i in rng.integers(len(trials), size=n_trials)]
+    handles = {m: grasp_mug(m).handle_direction for m in mugs}
     for k, tr in enumerate(seq):  # fresh yaw per step
-        seq[k] = {**tr, "yaw": float(rng.uniform(-math.pi, math.pi))}
-    frozen = CodebookPlanner(codebook, "som")
+        u = float(rng.uniform(-math.pi, math.pi))
+        seq[k] = {**tr, "yaw": mug_yaw(u, handles[tr["mug"]], azimuth_range)}
+    frozen = CodebookPlanner(codebook, "som", adapt_grasps)
     jobs = [(tr, frozen.plan_trial(tr)) for tr in seq]
     frozen_res = run_trials(jobs, workers, env_kwargs, backend=backend, address=address)
     updated = MultiStepSOM.from_codebook(codebook)
-    live = CodebookPlanner(updated, "som_updated")  # selects from the current codebook_
+    live = CodebookPlanner(
+        updated, "som_updated", adapt_grasps
+    )  # selects from the current codebook_
     demo = ScriptedDemonstrator(seed=seed, max_attempts=30)
     _init_worker(env_kwargs)
     upd_succ = []
@@ -844,6 +869,12 @@ def _parser() -> argparse.ArgumentParser:
         help="handle azimuths (deg either side of straight ahead) the mug is presented at: "
         "'auto' = 30,120 with the WAM (its reach) and any with the floating wrist",
     )
+    p.add_argument(
+        "--no-adapt-grasps",
+        action="store_true",
+        help="execute the retrieved grasps as demonstrated (the thesis) instead of fitted to the "
+        "mug's approach direction and dims",
+    )
     p.add_argument("--curve-trials", type=int, default=0, help="0: no learning curve")
     p.add_argument("--figure", type=Path, default=None, help="PNG of the SOM's novel-mug grasps")
     p.add_argument(
@@ -913,7 +944,7 @@ def _run(a: argparse.Namespace) -> int:
     azimuths = presentation_range(a.arm, env_kwargs["handle_azimuth_range"])
     dataset = load_grasp_dataset(a.dataset)
     codebook = GraspCodebook.load(a.codebook)
-    planners = fit_planners(dataset, codebook, a.seed, a.planners)
+    planners = fit_planners(dataset, codebook, a.seed, a.planners, not a.no_adapt_grasps)
     budgets = tuple(a.touch_budgets) if a.perception == "tactile" else (None,)
     trials = make_trials(
         trial_mugs(a.mugs, a.mug_count), TASK_NAMES, a.trials, a.seed, budgets, azimuths
@@ -931,6 +962,7 @@ def _run(a: argparse.Namespace) -> int:
             "mass_range": list(a.mass_range),
             "arm": a.arm,
             "handle_azimuths": None if azimuths is None else list(azimuths),
+            "adapt_grasps": not a.no_adapt_grasps,
             "disturbance_scale": a.disturbance_scale,
             "dataset": str(a.dataset),
             "codebook": str(a.codebook),
@@ -993,12 +1025,17 @@ def _run(a: argparse.Namespace) -> int:
             att = np.array([r["attempts"] for r in done])
             print(f"{name}: {att.sum()} grasps executed, {att.mean():.1f} per trial")
     if a.curve_trials:
+        # the evaluated mugs (the thesis's novel ones by default), as the trials present them
+        curve_mugs = trial_mugs(a.mugs, a.mug_count)
         curve = learning_curve(
             codebook,
             a.curve_trials,
             a.seed,
             a.workers,
             env_kwargs,
+            mugs=curve_mugs,
+            azimuth_range=azimuths,
+            adapt_grasps=not a.no_adapt_grasps,
             backend=a.backend,
             address=a.address,
         )

@@ -30,7 +30,8 @@ def test_wilson_interval_matches_the_formula():
 def test_som_planner_beats_random_codebook_grasps_on_novel_mugs():
     dataset = load_grasp_dataset(assets_dir() / "grasps" / "dataset.npz")
     codebook = GraspCodebook.load(assets_dir() / "grasps" / "codebook.npz")
-    planners = fit_planners(dataset, codebook, seed=0, names=("som", "random"))
+    # the grasps executed as demonstrated (the thesis), where the choice is all that matters
+    planners = fit_planners(dataset, codebook, seed=0, names=("som", "random"), adapt_grasps=False)
     # the same 12 trials (3 novel mugs x 2 tasks x 2 yaws, presented to the WAM as the env does)
     # for both planners, at the friction and mass the codebook was demonstrated with (at friction
     # 0.5-1.0 few top grasps hold)

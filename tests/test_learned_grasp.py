@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from policies.grasping import GraspPlanner
+from policies.grasping import GraspPlanner, fit_to_trial
 from policies.learned import LearnedGraspPlanner, LearnedPolicy
 from tactile_envs.envs.task_grasp import TaskGraspEnv
 from tactile_envs.grasp_records import TASK_NAMES
@@ -54,7 +54,10 @@ def test_plans_the_codebook_grasp_the_policy_picks_in_the_env(untrained: Path) -
             obs, _ = env.reset(seed=0, options=evaluate_grasp.env_options(tr))
             idx = policy.act(obs)
             assert planner.choose_index(tr) == idx
-            np.testing.assert_array_equal(planner.plan_trial(tr), env.codebook_records[idx])
+            # the chosen grasp, fitted to the trial's mug as the env fits it (adapt_grasps)
+            np.testing.assert_array_equal(
+                planner.plan_trial(tr), fit_to_trial(env.codebook_records[idx], tr)
+            )
             picked.add(idx)
         assert len(picked) >= 2, picked
     finally:
@@ -110,7 +113,9 @@ def test_shipped_taskgrasp_agent_beats_random_codebook_grasps_on_novel_mugs() ->
 
     codebook = GraspCodebook.load(assets_dir() / "grasps" / "codebook.npz")
     name = f"learned:{SHIPPED}"
-    planners = evaluate_grasp.fit_planners(None, codebook, 0, (name, "random"))
+    # the grasps executed as demonstrated, as in the agent's training (fitted to the mug, even
+    # random grasps of the right task mostly hold on these mugs: the choice matters less)
+    planners = evaluate_grasp.fit_planners(None, codebook, 0, (name, "random"), adapt_grasps=False)
     trials = evaluate_grasp.make_trials(NOVEL_MUGS, TASK_NAMES, 3, seed=1)
     # at the friction and mass the agent was trained with (the env's defaults then)
     kw = {

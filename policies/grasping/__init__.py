@@ -2,7 +2,8 @@
 
 - :class:`GraspPlanner`: the planner interface, ``plan_trial(trial) -> grasp record psi``;
   :class:`CodebookPlanner` puts any codebook with ``select`` (the multi-step SOM, k-means, nearest
-  neighbour, random) behind it; :class:`CodebookOracle` is the codebook in hindsight.
+  neighbour, random) behind it and fits the retrieved grasp to the mug (:func:`fit_to_trial`);
+  :class:`CodebookOracle` is the codebook in hindsight.
 - :class:`ScriptedDemonstrator`, :func:`demonstration_trial`, :func:`collect_demonstrations`: the
   scripted MuJoCo trainer that produces the grasp training set (Sections 4.4, 4.7.3) and the
   demonstrations of the codebook update (Section 4.6.2).
@@ -12,7 +13,14 @@ The learned planner is :class:`policies.learned.LearnedGraspPlanner`.
 
 from .demonstrator import ScriptedDemonstrator, collect_demonstrations, demonstration_trial
 from .oracle import CodebookOracle
-from .planner import CodebookPlanner, GraspPlanner, GraspSelector, handle_direction, trial_query
+from .planner import (
+    CodebookPlanner,
+    GraspPlanner,
+    GraspSelector,
+    fit_to_trial,
+    handle_direction,
+    trial_query,
+)
 
 __all__ = [
     "CodebookOracle",
@@ -22,6 +30,7 @@ __all__ = [
     "ScriptedDemonstrator",
     "collect_demonstrations",
     "demonstration_trial",
+    "fit_to_trial",
     "handle_direction",
     "trial_query",
 ]

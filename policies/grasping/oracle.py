@@ -5,7 +5,8 @@ the approach-direction neurons nearest the preferred approach first (widening on
 at a time, Fig. 4.4's step 2), each group by the distance of its psi^O part to the mug's dims (step
 3). An evaluator executes them in that order until one succeeds; the trial is a success if any does,
 so no planner that picks one grasp of this codebook can do better. Its first grasp is the SOM
-planner's own choice, which is what :meth:`CodebookOracle.plan_trial` returns.
+planner's own choice, which is what :meth:`CodebookOracle.plan_trial` returns. With
+``adapt_grasps=True`` (default) every grasp is fitted to the trial's mug, as the SOM planner's.
 """
 
 from __future__ import annotations
@@ -13,6 +14,8 @@ from __future__ import annotations
 from typing import TYPE_CHECKING
 
 import numpy as np
+
+from tactile_envs.grasp_adaptation import adapt_grasp_record
 
 from .planner import GraspPlanner, Trial, trial_query
 
@@ -27,8 +30,9 @@ class CodebookOracle(GraspPlanner):
 
     name = "oracle"
 
-    def __init__(self, codebook: GraspCodebook) -> None:
+    def __init__(self, codebook: GraspCodebook, adapt_grasps: bool = True) -> None:
         self.codebook = codebook
+        self.adapt_grasps = bool(adapt_grasps)
 
     def ranked_records(self, trial: Trial) -> list[np.ndarray]:
         """All leaves of the trial's task: nearest approach direction first, then by dims."""
@@ -46,6 +50,8 @@ class CodebookOracle(GraspPlanner):
                 if cand.leaf_index not in seen:
                     seen.add(cand.leaf_index)
                     out.append(np.asarray(cand.record, dtype=float))
+        if self.adapt_grasps:
+            out = [adapt_grasp_record(r, task, dims, approach) for r in out]
         return out
 
     def plan_trial(self, trial: Trial) -> np.ndarray:

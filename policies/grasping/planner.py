@@ -14,7 +14,10 @@ nearest-neighbour and random baselines), :class:`~policies.grasping.oracle.Codeb
 The codebook planners query the codebook as Section 4.6.1 does for a novel object (Fig. 4.4): with
 the task psi^T, the object's dims psi^O and the approach direction psi^D the task rules ask for
 given the observed handle direction (:func:`tactile_envs.grasp_records.preferred_approach`; "the
-approaching directions are used to represent the orientations of the objects").
+approaching directions are used to represent the orientations of the objects"). With
+``adapt_grasps=True`` (the default) the retrieved grasp is then fitted to the queried mug
+(:func:`fit_to_trial`: :func:`tactile_envs.grasp_adaptation.adapt_grasp_record`, turned to the
+query's approach direction and moved for its dims); ``False`` returns it as demonstrated.
 """
 
 from __future__ import annotations
@@ -26,10 +29,18 @@ from typing import Any, Protocol
 
 import numpy as np
 
+from tactile_envs.grasp_adaptation import adapt_grasp_record
 from tactile_envs.grasp_records import preferred_approach
 from tactile_envs.objects import grasp_mug
 
-__all__ = ["CodebookPlanner", "GraspPlanner", "GraspSelector", "handle_direction", "trial_query"]
+__all__ = [
+    "CodebookPlanner",
+    "GraspPlanner",
+    "GraspSelector",
+    "fit_to_trial",
+    "handle_direction",
+    "trial_query",
+]
 
 #: A trial: ``{"mug": registry name, "task": task name, "yaw": rad}`` (``TaskGrasp-v0`` options),
 #: optionally ``"object_dims"`` and ``"handle_direction"``: what was perceived.
@@ -58,6 +69,13 @@ def trial_query(trial: Trial) -> tuple[str, np.ndarray, np.ndarray]:
         handle = handle_direction(trial["mug"], trial["yaw"])
     approach = preferred_approach(trial["task"], handle)
     return trial["task"], dims, approach
+
+
+def fit_to_trial(record: Any, trial: Trial) -> np.ndarray:
+    """``record`` fitted to the trial's queried mug (task, perceived or true dims, the approach
+    its handle direction asks for): :func:`tactile_envs.grasp_adaptation.adapt_grasp_record`."""
+    task, dims, approach = trial_query(trial)
+    return adapt_grasp_record(record, task, dims, approach)
 
 
 class GraspPlanner(abc.ABC):
@@ -94,10 +112,13 @@ class CodebookPlanner(GraspPlanner):
     (:func:`trial_query`) and returns its representative grasp record. ``selector``: a
     :class:`policies.som.GraspCodebook`, a fitted :class:`policies.som.MultiStepSOM`,
     :class:`~policies.som.KMeansCodebook`, :class:`~policies.som.NearestNeighbourGrasp` or
-    :class:`~policies.som.RandomCodebookGrasp`.
+    :class:`~policies.som.RandomCodebookGrasp`. ``adapt_grasps``: fit the grasp to the trial's
+    mug (:func:`fit_to_trial`; default) or return it as demonstrated.
     """
 
-    def __init__(self, selector: GraspSelector, name: str = "codebook") -> None:
+    def __init__(
+        self, selector: GraspSelector, name: str = "codebook", adapt_grasps: bool = True
+    ) -> None:
         if not callable(getattr(selector, "select", None)):
             raise TypeError(
                 f"selector must have select(task, object_dims, approach, n_candidates), got "
@@ -105,6 +126,7 @@ class CodebookPlanner(GraspPlanner):
             )
         self.selector = selector
         self.name = name
+        self.adapt_grasps = bool(adapt_grasps)
 
     def reseed(self, key: int) -> None:
         if callable(getattr(self.selector, "reseed", None)):
@@ -113,7 +135,11 @@ class CodebookPlanner(GraspPlanner):
     def plan_trial(self, trial: Trial) -> np.ndarray:
         task, dims, approach = trial_query(trial)
         best = self.selector.select(task, dims, approach=approach, n_candidates=1)[0]
-        return np.asarray(best.record, dtype=float)
+        record = np.asarray(best.record, dtype=float)
+        return adapt_grasp_record(record, task, dims, approach) if self.adapt_grasps else record
 
     def __repr__(self) -> str:
-        return f"CodebookPlanner({type(self.selector).__name__}, name={self.name!r})"
+        return (
+            f"CodebookPlanner({type(self.selector).__name__}, name={self.name!r}, "
+            f"adapt_grasps={self.adapt_grasps})"
+        )

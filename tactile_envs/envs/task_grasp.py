@@ -15,12 +15,14 @@ import numpy as np
 from gymnasium import spaces
 
 from tactile_envs._paths import assets_dir
+from tactile_envs.grasp_adaptation import adapt_grasp_record
 from tactile_envs.grasp_records import (
     RAW_GRASP_HIGH,
     RAW_GRASP_LOW,
     TASK_NAMES,
     grasp_from_record,
     grasp_record,
+    preferred_approach,
 )
 from tactile_envs.io import GRASP_CODEBOOK_KIND, GRASP_CODEBOOK_VERSION, load_versioned_npz
 from tactile_envs.objects import (
@@ -291,6 +293,7 @@ class TaskGraspEnv(gym.Env):
     | handle_azimuth_range | "auto" | handle azimuths the mug is presented at: (lo, hi) deg |
     |  |  | either side of straight ahead, None = any yaw; "auto" = (30, 120) with the WAM, |
     |  |  | None with the floating wrist |
+    | adapt_grasps | True | fit a codebook grasp to the observed mug before executing it |
     | perception | "truth" | "truth" (observe the true dims / handle) or "tactile" (by touch) |
     | touch_budget | 20 | "tactile": policy touches after the initial ones |
     | touch_policy | None | "tactile": ``policy(task) -> candidate``; None: the thesis sampler |
@@ -316,6 +319,13 @@ class TaskGraspEnv(gym.Env):
     equal ends, e.g. ``friction_range=(1.0, 1.0)``. They are in the reset and step ``info``
     (``friction``, ``mass`` in kg).
 
+    With ``adapt_grasps=True`` (the default) a codebook grasp is fitted to the mug as observed
+    before it is executed (:func:`tactile_envs.grasp_adaptation.adapt_grasp_record`): turned
+    about the body axis from its demonstrated approach direction to the one the task asks for
+    given the observed handle direction, and moved so that the palm keeps its stand-off from the
+    body surface and its clearance over the lip for the observed dims. ``False`` executes the
+    demonstrated hand pose as recorded (the thesis). ``info["executed_record"]`` is what ran.
+
     ## Info (step)
     Besides the reward parts: ``is_success``, ``lifted``, ``lift_height``, ``task_ok``,
     ``approach_ok``, ``handle_contact``, ``lip_contact``, ``thumb_ok``, ``disturbance_resisted``,
@@ -333,8 +343,8 @@ class TaskGraspEnv(gym.Env):
       quality, mug-table collisions of wall and handle, the mug families and their codebook (the
       default; ``codebook="thesis"`` is the earlier one), tactile perception, and the WAM as the
       default executor (the mug presented with its handle to the side; ``arm="floating"`` is the
-      earlier executor). Results under the new defaults are not comparable with the first
-      release's.
+      earlier executor), and codebook grasps fitted to the observed mug (``adapt_grasps``).
+      Results under the new defaults are not comparable with the first release's.
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 4}
@@ -357,6 +367,7 @@ class TaskGraspEnv(gym.Env):
         touch_budget: int = 20,
         touch_policy: Any = None,
         handle_azimuth_range: Any = "auto",
+        adapt_grasps: bool = True,
     ) -> None:
         self.perception = check_perception(perception, touch_budget, touch_policy)
         self.touch_budget, self.touch_policy = touch_budget, touch_policy
@@ -377,7 +388,11 @@ class TaskGraspEnv(gym.Env):
             "touch_budget": touch_budget,
             "touch_policy": touch_policy,
             "handle_azimuth_range": handle_azimuth_range,
+            "adapt_grasps": adapt_grasps,
         }
+        if not isinstance(adapt_grasps, bool):
+            raise TypeError(f"adapt_grasps must be True or False, got {adapt_grasps!r}")
+        self.adapt_grasps = adapt_grasps
         if arm not in ARMS:
             raise ValueError(f"arm must be one of {ARMS}, got {arm!r}")
         self.arm = arm
@@ -559,6 +574,21 @@ class TaskGraspEnv(gym.Env):
             self._episode.update(estimate=per.estimate(), perception_info=per.errors())
         return self._obs(), self._reset_info()
 
+    def set_perceived_mug(self, estimate: Any) -> None:
+        """What the robot now believes about this episode's mug: anything with ``dims`` (L, W, H
+        m) and ``handle_direction`` (world), e.g. a :class:`tactile_envs.perception.MugEstimate`.
+        The observation and the fit of a codebook grasp (``adapt_grasps``) follow it from here;
+        ``TouchThenGrasp-v0`` hands its own estimate over this way before the grasp."""
+        if self._episode is None:
+            raise RuntimeError("call reset() before set_perceived_mug()")
+        dims = np.asarray(getattr(estimate, "dims", None), dtype=float).reshape(-1)
+        hw = np.asarray(getattr(estimate, "handle_direction", None), dtype=float).reshape(-1)
+        if dims.shape != (3,) or hw.shape != (3,) or not np.all(np.isfinite([*dims, *hw])):
+            raise ValueError(
+                f"estimate needs finite dims (3,) and handle_direction (3,), got {estimate!r}"
+            )
+        self._episode["estimate"] = estimate
+
     def _obs(self) -> dict[str, np.ndarray]:
         ep = self._episode
         assert ep is not None
@@ -603,7 +633,12 @@ class TaskGraspEnv(gym.Env):
                     f"action {int(action)} out of range: the codebook has {self.action_space.n} "
                     "grasps"
                 )
-            return self.codebook_records[int(action)]
+            record = self.codebook_records[int(action)]
+            if not self.adapt_grasps:
+                return record
+            obs, task = self._obs(), self._episode["task"]
+            approach = preferred_approach(task, obs["handle_direction"].astype(float))
+            return adapt_grasp_record(record, task, obs["object_dims"].astype(float), approach)
         try:
             a = np.asarray(action, dtype=np.float64).reshape(-1)
         except (TypeError, ValueError):

@@ -37,8 +37,8 @@ class TouchThenGraspEnv(gym.Env):
     estimate, approached along their inward normal, ray touches by default) or ends the
     exploration and grasps: the grasp is the codebook's representative grasp chosen for the
     current estimate by the thesis's query (:func:`tactile_envs.grasp_query.codebook_choice`:
-    task, approach direction for the estimated handle direction, nearest dims), executed as in
-    ``TaskGrasp-v0``.
+    task, approach direction for the estimated handle direction, nearest dims), fitted to the
+    estimate and executed as in ``TaskGrasp-v0``.
 
     ## Action Space
     ``Discrete(K + 1)``: ``k < K`` touches candidate ``k``; ``K`` grasps. When the touch budget
@@ -90,9 +90,11 @@ class TouchThenGraspEnv(gym.Env):
     | scene_cache_size | 4 | mugs kept per env (grasp and touch scenes) |
     | arm | "wam" | as ``TaskGrasp-v0``: the WAM or "floating" (mocap-welded wrist) |
     | handle_azimuth_range | "auto" | as ``TaskGrasp-v0``: how the mug is presented |
+    | adapt_grasps | True | as ``TaskGrasp-v0``: fit the grasp to the estimated mug |
 
     ## Version History
-    * v0: initial version; the grasp then moved to the WAM, ``TaskGrasp-v0``'s default.
+    * v0: initial version; the grasp then moved to the WAM, ``TaskGrasp-v0``'s default, and is
+      fitted to the estimated mug (``adapt_grasps``).
     """
 
     metadata = {"render_modes": [], "render_fps": 4}
@@ -112,6 +114,7 @@ class TouchThenGraspEnv(gym.Env):
         scene_cache_size: int = 4,
         arm: str = "wam",
         handle_azimuth_range: Any = "auto",
+        adapt_grasps: bool = True,
     ) -> None:
         self.K = positive_int(K, "K", minimum=2)
         self.touch_budget = positive_int(touch_budget, "touch_budget", minimum=1)
@@ -129,6 +132,7 @@ class TouchThenGraspEnv(gym.Env):
             scene_cache_size=scene_cache_size,
             arm=arm,
             handle_azimuth_range=handle_azimuth_range,
+            adapt_grasps=adapt_grasps,
         )
         self._touch_scenes = SceneCache(positive_int(scene_cache_size, "scene_cache_size"))
         lo, hi = feature_bounds(DEFAULT_PERCEPTION_CONFIG)
@@ -231,6 +235,8 @@ class TouchThenGraspEnv(gym.Env):
 
     # ------------------------------------------------------------------ internals
     def _grasp(self) -> tuple[float, dict[str, Any]]:
+        # the grasp is fitted to what touch found (the grasp env would otherwise use the truth)
+        self.grasp_env.set_perceived_mug(self.perception.estimate())
         k = self.grasp_choice()
         _, reward, _, _, info = self.grasp_env.step(k)
         info["grasp_index"] = k
