@@ -11,8 +11,15 @@ import pytest
 import tactile_envs
 from tactile_envs.envs.task_grasp import TaskGraspEnv
 from tactile_envs.envs.touch_then_grasp import TouchThenGraspEnv
+from tactile_envs.grasp_adaptation import adapt_grasp_record
 from tactile_envs.grasp_query import codebook_choice
-from tactile_envs.grasp_records import FIELD_SLICES, TASK_NAMES
+from tactile_envs.grasp_records import (
+    FIELD_SLICES,
+    KINEMATICS_FIELDS,
+    TASK_NAMES,
+    field_columns,
+    preferred_approach,
+)
 from tactile_envs.sim.grasp import GraspConfig
 
 FAST = GraspConfig(approach_time=0.2, close_time_max=0.8, lift_time=0.3, hold_time=0.3)
@@ -59,9 +66,20 @@ def test_touch_costs_and_the_grasp_action_terminates(env):
     assert info["n_touches"] == n0 + 1 and info["touches_taken"] == 1
     assert obs["touch_count"][0] == 1.0 and obs["last_touch"].sum() == 1
     expected = env.grasp_choice()
+    est = env.perception.estimate()
+    task = env.grasp_env._episode["task"]
     obs, reward, term, trunc, info = env.step(env.K)
     assert term is True and trunc is False
     assert info["grasp_index"] == expected and "is_success" in info
+    # the grasp was fitted to what touch found, not to the true mug
+    fitted = adapt_grasp_record(
+        env.codebook_records[expected],
+        task,
+        np.asarray(est.dims, dtype=np.float32).astype(float),
+        preferred_approach(task, np.asarray(est.handle_direction, dtype=np.float32).astype(float)),
+    )
+    cols = field_columns(KINEMATICS_FIELDS)
+    np.testing.assert_allclose(info["executed_record"][cols], fitted[cols], atol=1e-6)
     parts = info["reward_lift"] + info["reward_task"] + info["reward_disturbance"]
     assert reward == pytest.approx(parts)
     with pytest.raises(RuntimeError, match="reset"):
