@@ -61,11 +61,12 @@ TaskGrasp-v0:
   n_envs: 2
   # the shipped agent chose among the thesis codebook's 203 grasps (the 8 thesis training mugs);
   # the default codebook (mug families) has another size; it was trained with the floating wrist
-  # (the env's executor then) at any yaw
+  # (the env's executor then) at any yaw, the grasps executed as demonstrated
   env_kwargs:
     mugs: training
     codebook: thesis
     arm: floating
+    adapt_grasps: false
   learning_rate: 0.001
   n_steps: 64
   batch_size: 64
