@@ -51,7 +51,7 @@ def test_codebook_oracle_tries_every_task_grasp_and_bounds_the_som():
     codebook = GraspCodebook.load(assets_dir() / "grasps" / "codebook.npz")
     oracle = fit_planners(None, codebook, seed=0, names=("oracle",))["oracle"]
     assert isinstance(oracle, CodebookOracle)
-    trials = make_trials(NOVEL_MUGS, TASK_NAMES, 1, seed=1)
+    trials = make_trials(NOVEL_MUGS, TASK_NAMES, 1, seed=2, azimuth_range=WAM_HANDLE_AZIMUTH_RANGE)
     for tr in trials:
         recs = np.array(oracle.ranked_records(tr))
         # a record starts with the task one-hot psi^T (Eq. 4.5)
@@ -61,10 +61,11 @@ def test_codebook_oracle_tries_every_task_grasp_and_bounds_the_som():
         som = CodebookPlanner(codebook)
         np.testing.assert_array_equal(recs[0], som.plan_trial(tr))  # the SOM's own choice first
         np.testing.assert_array_equal(oracle.plan_trial(tr), recs[0])
-    # on the same trials the oracle succeeds wherever the SOM does, at its first attempt
+    # on the same trials the oracle succeeds wherever the SOM does, at its first attempt; on the
+    # second the SOM's grasp fails and the oracle's second grasp holds (measured)
     res = evaluate(
         {"som": CodebookPlanner(codebook), "oracle": oracle},
-        trials[:2],
+        trials[2:4],
         workers=1,
         env_kwargs={"mugs": "novel"},
     )
@@ -72,6 +73,7 @@ def test_codebook_oracle_tries_every_task_grasp_and_bounds_the_som():
         assert o["success"] >= s["success"]
         if s["success"]:
             assert o["attempts"] == 1 and o["reward"] == s["reward"]
+    assert [o["attempts"] > 1 and o["success"] for o in res["oracle"]] == [False, True]
 
 
 def test_every_planner_has_the_one_planner_interface():
