@@ -19,8 +19,11 @@ TactileExploration-v0:
     touch_budget: 20
     randomize_pose: true
   # the fast look-ahead: every candidate screened by batched fantasy posteriors, the best few
-  # (at most 4, within 20% of the best screen score) checked exactly
-  oracle: {metric: chamfer_norm, max_evaluations: 32, shortlist: 4, shortlist_margin: 0.2}
+  # (at most 4, within 20% of the best screen score) checked exactly. Every candidate, not every
+  # second one (max_evaluations: 32 of K = 64 labels only even indices, a restriction the
+  # permutation-equivariant scorer cannot represent: measured, the thinned oracle's choice was
+  # the full one's on 40% of 200 states)
+  oracle: {metric: chamfer_norm, max_evaluations: null, shortlist: 4, shortlist_margin: 0.2}
   dagger:
     rounds: 3
     states_per_round: 600
