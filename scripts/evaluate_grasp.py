@@ -696,7 +696,9 @@ def learning_curve(
     }
 
 
-def grasp_figure(codebook: GraspCodebook, path: Path, seed: int, env_kwargs: dict) -> list[str]:
+def grasp_figure(
+    codebook: GraspCodebook, path: Path, seed: int, env_kwargs: dict, adapt_grasps: bool = True
+) -> list[str]:
     """Render the SOM's grasp of every novel mug x task (Figs. 4.19-4.21) to a PNG grid."""
     import matplotlib
 
@@ -707,15 +709,18 @@ def grasp_figure(codebook: GraspCodebook, path: Path, seed: int, env_kwargs: dic
     from tactile_envs.sim.grasp import execute_grasp
     from tactile_envs.sim.grasp_scene import build_grasp_scene
 
-    som = CodebookPlanner(codebook, "som")
+    som = CodebookPlanner(codebook, "som", adapt_grasps)
     cfg = TaskGraspEnv(action_type="raw", **env_kwargs).grasp_config
     fig, axes = plt.subplots(len(NOVEL_MUGS), 2, figsize=(9, 3.4 * len(NOVEL_MUGS)))
     notes = []
     rng = np.random.default_rng(seed)
+    arm = env_kwargs.get("arm", "wam")
+    azimuths = presentation_range(arm, env_kwargs.get("handle_azimuth_range", "auto"))
     for i, mug in enumerate(NOVEL_MUGS):
-        scene = build_grasp_scene(grasp_mug(mug))
+        obj = grasp_mug(mug)
+        scene = build_grasp_scene(obj, arm=arm)
         for j, task in enumerate(("delivery", "transportation")):
-            yaw = float(rng.uniform(-math.pi, math.pi))
+            yaw = mug_yaw(float(rng.uniform(-math.pi, math.pi)), obj.handle_direction, azimuths)
             tr = {"mug": mug, "task": task, "yaw": yaw}
             rec = som.plan_trial(tr)
             approach = preferred_approach(task, handle_direction(mug, yaw))
@@ -1055,7 +1060,7 @@ def _run(a: argparse.Namespace) -> int:
             print("outcome figure:", line)
         print(f"outcomes -> {a.outcome_figure}")
     if a.figure is not None:
-        for line in grasp_figure(codebook, a.figure, a.seed, env_kwargs):
+        for line in grasp_figure(codebook, a.figure, a.seed, env_kwargs, not a.no_adapt_grasps):
             print("figure:", line)
         print(f"figure -> {a.figure}")
     if any(missing.values()):

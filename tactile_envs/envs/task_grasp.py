@@ -307,10 +307,11 @@ class TaskGraspEnv(gym.Env):
 
     With ``arm="wam"`` (the default) the grasp is executed by the WAM arm (IK along the palm path,
     servoed joints, :mod:`tactile_envs.sim.grasp_scene`); a grasp the arm cannot reach (or only
-    through the table) fails with ``info["reachable"] = False``. The mug is then presented as in
-    the thesis's experiments, at orientations the arm can serve
-    (:mod:`tactile_envs.sim.mug_presentation`): its yaw is drawn so that the handle points
-    30-120 deg to either side of straight ahead (``handle_azimuth_range``), where the delivery
+    through the table) fails with ``info["reachable"] = False``. The mug is then presented at
+    orientations the arm can serve (the thesis's experiments record a finite set of approach
+    directions, Section 4.4.2; :mod:`tactile_envs.sim.mug_presentation`): its yaw is drawn so
+    that the handle points 30-120 deg to either side of straight ahead
+    (``handle_azimuth_range``), where the delivery
     approach, which points at the handle, is in the WAM's reach; with the handle pointing at the
     robot or straight away from it, most side grasps are not. ``arm="floating"`` draws any yaw.
 
