@@ -105,8 +105,9 @@ SHIPPED = REPO / "assets" / "checkpoints" / "taskgrasp_ppo.zip"
 def test_shipped_taskgrasp_agent_beats_random_codebook_grasps_on_novel_mugs() -> None:
     """The shipped PPO agent (trained on the training mugs) vs random grasps of the right task.
 
-    Same 18 trials (3 novel mugs x 2 tasks x 3 yaws), executed in MuJoCo (measured: 11 vs 3).
-    The full 120-trial comparison is in the README (learned 77/120, random 19/120).
+    Same 18 trials (3 novel mugs x 2 tasks x 3 yaws), executed in MuJoCo on the floating wrist it
+    was trained with (measured: 10 vs 1). The full 120-trial comparison, under the first
+    release's settings, is in docs/results_learned.md (learned 77/120, random 19/120).
     """
     from policies.som import GraspCodebook
     from tactile_envs._paths import assets_dir
