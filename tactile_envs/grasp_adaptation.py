@@ -30,6 +30,7 @@ import math
 from typing import Any
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from tactile_envs.grasp_records import (
     GRASP_RECORD_DIM,
@@ -62,11 +63,6 @@ def top_grasp_gap(height: float) -> float:
     return max(0.008, FINGER_REACH + 0.012 - float(height))
 
 
-def _yaw_matrix(angle: float) -> np.ndarray:
-    c, s = math.cos(angle), math.sin(angle)
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-
-
 def _horizontal_angle(v: np.ndarray) -> float:
     return math.atan2(float(v[1]), float(v[0]))
 
@@ -96,7 +92,7 @@ def adapt_grasp_record(record: Any, task: str, object_dims: Any, approach: Any) 
     old_dims = np.asarray(f["object_dims"], dtype=float)
     if np.hypot(have[0], have[1]) < 1e-9 or np.any(old_dims <= 0):
         return rec.copy()  # nothing to anchor the turn or the scale to
-    turn = _yaw_matrix(_horizontal_angle(want) - _horizontal_angle(have))
+    turn = Rotation.from_euler("z", _horizontal_angle(want) - _horizontal_angle(have)).as_matrix()
     pos = turn @ np.asarray(f["hand_position"], dtype=float)
     rot = turn @ quat_to_mat(np.asarray(f["hand_quaternion"], dtype=float))
     a = np.array([want[0], want[1], 0.0]) / math.hypot(want[0], want[1])
