@@ -6,8 +6,9 @@ body, in the WAM base axes, with the training mug's approach direction. A novel 
 the training mug in both: its handle points elsewhere (the query's approach direction psi^D is
 never exactly a demonstrated one: 5-9 deg off in the median on the mug families' test split) and
 its body is wider or narrower, taller or shorter (the test split's sizes lie outside the training
-range). :func:`adapt_grasp_record` moves the retrieved grasp onto the novel mug, using only what
-the query already holds (task, dims psi^O, approach psi^D):
+range). :func:`adapt_grasp_record` moves the retrieved grasp onto the novel mug, using only the
+record's own task psi^T and what was perceived of the mug (its dims psi^O and handle direction,
+which give the approach psi^D the task asks for):
 
 * **orientation**: the palm pose is turned about the vertical axis through the body centre by
   the angle from the record's approach direction to the query's (the approach direction stands
@@ -36,6 +37,7 @@ from tactile_envs.grasp_records import (
     GRASP_RECORD_DIM,
     TASK_NAMES,
     field_columns,
+    preferred_approach,
     unpack_grasp_record,
 )
 from tactile_envs.rotations import mat_to_quat, quat_to_mat
@@ -67,26 +69,27 @@ def _horizontal_angle(v: np.ndarray) -> float:
     return math.atan2(float(v[1]), float(v[0]))
 
 
-def adapt_grasp_record(record: Any, task: str, object_dims: Any, approach: Any) -> np.ndarray:
+def adapt_grasp_record(record: Any, object_dims: Any, handle_direction: Any) -> np.ndarray:
     """The grasp record ``record`` (25 numbers) fitted to a mug of ``object_dims`` (L, W, H, m)
-    whose task asks for the horizontal ``approach`` direction (module docstring).
+    whose handle points along ``handle_direction`` (world; its horizontal part counts), by the
+    rule of the record's own task psi^T (module docstring): the approach is the one that task
+    asks for (:func:`tactile_envs.grasp_records.preferred_approach`), so a delivery grasp chosen
+    for a transportation episode is still fitted as a side grasp.
 
-    ``task`` must be the record's task. Raises ``ValueError`` for a malformed record, dims that
-    are not three positive numbers or an approach without a horizontal component.
+    Raises ``ValueError`` for a malformed record (or one whose psi^T is no task), dims that are
+    not three positive numbers or a handle direction without a horizontal component.
     """
     rec = np.asarray(record, dtype=float).reshape(-1)
     if rec.size != GRASP_RECORD_DIM or not np.all(np.isfinite(rec)):
         raise ValueError(f"record must be {GRASP_RECORD_DIM} finite numbers, got {rec.size}")
-    if task not in TASK_NAMES:
-        raise ValueError(f"task must be one of {TASK_NAMES}, got {task!r}")
+    code = rec[field_columns(["task"])]
+    if not np.any(code > 0):
+        raise ValueError(f"the record's task one-hot psi^T names no task: {code.tolist()}")
+    task = TASK_NAMES[int(np.argmax(code))]
     dims = np.asarray(object_dims, dtype=float).reshape(-1)
     if dims.shape != (3,) or not np.all(np.isfinite(dims)) or np.any(dims <= 0):
         raise ValueError(f"object_dims must be 3 positive metres, got {object_dims!r}")
-    want = np.asarray(approach, dtype=float).reshape(-1)
-    if want.shape != (3,) or not np.all(np.isfinite(want)) or np.hypot(want[0], want[1]) < 1e-9:
-        raise ValueError(
-            f"approach must be 3 finite numbers with a horizontal part, got {approach!r}"
-        )
+    want = preferred_approach(task, handle_direction)  # names a bad handle direction itself
     f = unpack_grasp_record(rec)
     have = np.asarray(f["approach"], dtype=float)
     old_dims = np.asarray(f["object_dims"], dtype=float)

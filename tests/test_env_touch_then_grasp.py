@@ -18,7 +18,6 @@ from tactile_envs.grasp_records import (
     KINEMATICS_FIELDS,
     TASK_NAMES,
     field_columns,
-    preferred_approach,
 )
 from tactile_envs.sim.grasp import GraspConfig
 
@@ -67,16 +66,14 @@ def test_touch_costs_and_the_grasp_action_terminates(env):
     assert obs["touch_count"][0] == 1.0 and obs["last_touch"].sum() == 1
     expected = env.grasp_choice()
     est = env.perception.estimate()
-    task = env.grasp_env._episode["task"]
     obs, reward, term, trunc, info = env.step(env.K)
     assert term is True and trunc is False
     assert info["grasp_index"] == expected and "is_success" in info
     # the grasp was fitted to what touch found, not to the true mug
     fitted = adapt_grasp_record(
         env.codebook_records[expected],
-        task,
         np.asarray(est.dims, dtype=np.float32).astype(float),
-        preferred_approach(task, np.asarray(est.handle_direction, dtype=np.float32).astype(float)),
+        np.asarray(est.handle_direction, dtype=np.float32).astype(float),
     )
     cols = field_columns(KINEMATICS_FIELDS)
     np.testing.assert_allclose(info["executed_record"][cols], fitted[cols], atol=1e-6)

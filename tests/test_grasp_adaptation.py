@@ -13,6 +13,7 @@ from tactile_envs.grasp_adaptation import adapt_grasp_record, body_radius_along
 from tactile_envs.grasp_records import (
     GRASP_RECORD_DIM,
     KINEMATICS_FIELDS,
+    TASK_NAMES,
     field_columns,
     grasp_record,
     preferred_approach,
@@ -53,8 +54,9 @@ def test_turning_a_grasp_keeps_its_pose_relative_to_the_approach_direction(task:
     for seed, (y1, y2) in enumerate([(0.3, 1.9), (-2.5, 0.1), (1.0, -1.4)]):
         rec = _demo(obj, task, seed, y1)
         have = unpack_grasp_record(rec)["approach"]
-        want = preferred_approach(task, true_handle_direction(obj, y2))
-        got = adapt_grasp_record(rec, task, obj.dims, want)
+        handle = true_handle_direction(obj, y2)
+        want = preferred_approach(task, handle)
+        got = adapt_grasp_record(rec, obj.dims, handle)
         d = math.atan2(want[1], want[0]) - math.atan2(have[1], have[0])
         c, s = math.cos(d), math.sin(d)
         rz = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
@@ -89,7 +91,8 @@ def test_resizing_a_grasp_is_the_demonstration_on_the_other_mug(task: str) -> No
         rec_big = _demo(big, task, seed, yaw)
         rec_small = _demo(small, task, seed, yaw)
         approach = unpack_grasp_record(rec_big)["approach"]
-        got = adapt_grasp_record(rec_big, task, small.dims, approach)
+        handle = approach if task == "delivery" else -approach  # the record's own orientation
+        got = adapt_grasp_record(rec_big, small.dims, handle)
         np.testing.assert_allclose(_palm(got)[0], _palm(rec_small)[0], atol=1e-9)
         np.testing.assert_allclose(_palm(got)[1], _palm(rec_small)[1], atol=1e-9)
         np.testing.assert_allclose(unpack_grasp_record(got)["object_dims"], small.dims)
@@ -99,16 +102,34 @@ def test_the_same_mug_and_approach_leave_the_grasp_as_it_is_and_bad_input_is_nam
     obj = make_mug((0.08, 0.08, 0.1), units="m", name="m")
     rec = _demo(obj, "delivery", 0, 0.5)
     f = unpack_grasp_record(rec)
-    same = adapt_grasp_record(rec, "delivery", obj.dims, f["approach"])
+    same = adapt_grasp_record(rec, obj.dims, f["approach"])  # delivery points at the handle
     np.testing.assert_allclose(same, rec, atol=1e-12)
     with pytest.raises(ValueError, match="record"):
-        adapt_grasp_record(np.zeros(GRASP_RECORD_DIM - 1), "delivery", obj.dims, f["approach"])
+        adapt_grasp_record(np.zeros(GRASP_RECORD_DIM - 1), obj.dims, f["approach"])
     with pytest.raises(ValueError, match="object_dims"):
-        adapt_grasp_record(rec, "delivery", (0.1, -0.1, 0.1), f["approach"])
-    with pytest.raises(ValueError, match="approach"):
-        adapt_grasp_record(rec, "delivery", obj.dims, (0.0, 0.0, 1.0))
-    with pytest.raises(ValueError, match="task"):
-        adapt_grasp_record(rec, "pouring", obj.dims, f["approach"])
+        adapt_grasp_record(rec, (0.1, -0.1, 0.1), f["approach"])
+    with pytest.raises(ValueError, match="handle_direction"):
+        adapt_grasp_record(rec, obj.dims, (0.0, 0.0, 1.0))
+    no_task = rec.copy()
+    no_task[:2] = 0.0
+    with pytest.raises(ValueError, match="names no task"):
+        adapt_grasp_record(no_task, obj.dims, f["approach"])
+
+
+def test_a_grasp_is_fitted_by_its_own_tasks_rule() -> None:
+    """A side grasp stays a side grasp pointing at the handle, a top grasp keeps its thumb
+    opposite it, whichever episode they are executed in."""
+    obj = make_mug((0.09, 0.085, 0.11), units="m", name="m")
+    handle = true_handle_direction(obj, 1.2)
+    for task in ("delivery", "transportation"):
+        got = adapt_grasp_record(_demo(obj, task, 1, -0.4), obj.dims, handle)
+        want = preferred_approach(task, handle)
+        np.testing.assert_allclose(unpack_grasp_record(got)["approach"], want, atol=1e-12)
+        palm_normal = _palm(got)[1][:, 2]
+        if task == "delivery":  # horizontal, pointing at the handle
+            np.testing.assert_allclose(palm_normal, want, atol=1e-9)
+        else:  # straight down
+            assert palm_normal[2] < -0.99
 
 
 def test_the_env_executes_the_codebook_grasp_fitted_to_what_it_observed() -> None:
@@ -117,15 +138,16 @@ def test_the_env_executes_the_codebook_grasp_fitted_to_what_it_observed() -> Non
     for adapt in (True, False):
         env = TaskGraspEnv(mugs="suite:test", adapt_grasps=adapt, friction_range=(1.0, 1.0))
         try:
-            obs, _ = env.reset(seed=3)
-            task = env._episode["task"]
-            k = 7 if task == "transportation" else 2
+            obs, _ = env.reset(seed=3, options={"task": "transportation"})
+            # a delivery grasp in a transportation episode: fitted by the delivery rule
+            k = int(np.flatnonzero(np.argmax(env.codebook_records[:, :2], axis=1) == 1)[0])
+            assert TASK_NAMES[int(np.argmax(env.codebook_records[k, :2]))] == "delivery"
             _, _, _, _, info = env.step(k)
             rec = env.codebook_records[k]
             want = rec
             if adapt:
-                approach = preferred_approach(task, obs["handle_direction"].astype(float))
-                want = adapt_grasp_record(rec, task, obs["object_dims"].astype(float), approach)
+                dims, hw = obs["object_dims"].astype(float), obs["handle_direction"].astype(float)
+                want = adapt_grasp_record(rec, dims, hw)
             cols = field_columns(KINEMATICS_FIELDS)
             np.testing.assert_allclose(info["executed_record"][cols], want[cols], atol=1e-6)
         finally:

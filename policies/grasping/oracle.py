@@ -15,9 +15,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from tactile_envs.grasp_adaptation import adapt_grasp_record
-
-from .planner import GraspPlanner, Trial, trial_query
+from .planner import GraspPlanner, Trial, fit_to_trial, trial_query
 
 if TYPE_CHECKING:
     from policies.som import GraspCodebook
@@ -51,7 +49,7 @@ class CodebookOracle(GraspPlanner):
                     seen.add(cand.leaf_index)
                     out.append(np.asarray(cand.record, dtype=float))
         if self.adapt_grasps:
-            out = [adapt_grasp_record(r, task, dims, approach) for r in out]
+            out = [fit_to_trial(r, trial) for r in out]
         return out
 
     def plan_trial(self, trial: Trial) -> np.ndarray:

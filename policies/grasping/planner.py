@@ -39,6 +39,7 @@ __all__ = [
     "GraspSelector",
     "fit_to_trial",
     "handle_direction",
+    "trial_perception",
     "trial_query",
 ]
 
@@ -54,11 +55,9 @@ def handle_direction(mug: str, yaw: float) -> np.ndarray:
     return np.array([c * h[0] - s * h[1], s * h[0] + c * h[1], h[2]])
 
 
-def trial_query(trial: Trial) -> tuple[str, np.ndarray, np.ndarray]:
-    """The codebook query of a trial: ``(task, object dims, preferred approach direction)``.
-
-    Dims and handle direction are the trial's perceived ones when it has them, else the truth.
-    """
+def trial_perception(trial: Trial) -> tuple[np.ndarray, np.ndarray]:
+    """What the planner knows of the trial's mug: ``(dims, world handle direction)``, the
+    trial's perceived ones when it has them, else the truth."""
     if "object_dims" in trial:
         dims = np.asarray(trial["object_dims"], dtype=float).reshape(3)
     else:
@@ -67,15 +66,22 @@ def trial_query(trial: Trial) -> tuple[str, np.ndarray, np.ndarray]:
         handle = np.asarray(trial["handle_direction"], dtype=float).reshape(3)
     else:
         handle = handle_direction(trial["mug"], trial["yaw"])
-    approach = preferred_approach(trial["task"], handle)
-    return trial["task"], dims, approach
+    return dims, handle
+
+
+def trial_query(trial: Trial) -> tuple[str, np.ndarray, np.ndarray]:
+    """The codebook query of a trial: ``(task, object dims, preferred approach direction)``.
+
+    Dims and handle direction are the trial's perceived ones when it has them, else the truth.
+    """
+    dims, handle = trial_perception(trial)
+    return trial["task"], dims, preferred_approach(trial["task"], handle)
 
 
 def fit_to_trial(record: Any, trial: Trial) -> np.ndarray:
-    """``record`` fitted to the trial's queried mug (task, perceived or true dims, the approach
-    its handle direction asks for): :func:`tactile_envs.grasp_adaptation.adapt_grasp_record`."""
-    task, dims, approach = trial_query(trial)
-    return adapt_grasp_record(record, task, dims, approach)
+    """``record`` fitted to the trial's mug as perceived (its dims and handle direction), by
+    the rule of the record's own task: :func:`tactile_envs.grasp_adaptation.adapt_grasp_record`."""
+    return adapt_grasp_record(record, *trial_perception(trial))
 
 
 class GraspPlanner(abc.ABC):
@@ -136,7 +142,7 @@ class CodebookPlanner(GraspPlanner):
         task, dims, approach = trial_query(trial)
         best = self.selector.select(task, dims, approach=approach, n_candidates=1)[0]
         record = np.asarray(best.record, dtype=float)
-        return adapt_grasp_record(record, task, dims, approach) if self.adapt_grasps else record
+        return fit_to_trial(record, trial) if self.adapt_grasps else record
 
     def __repr__(self) -> str:
         return (

@@ -22,7 +22,6 @@ from tactile_envs.grasp_records import (
     TASK_NAMES,
     grasp_from_record,
     grasp_record,
-    preferred_approach,
 )
 from tactile_envs.io import GRASP_CODEBOOK_KIND, GRASP_CODEBOOK_VERSION, load_versioned_npz
 from tactile_envs.objects import (
@@ -322,8 +321,8 @@ class TaskGraspEnv(gym.Env):
 
     With ``adapt_grasps=True`` (the default) a codebook grasp is fitted to the mug as observed
     before it is executed (:func:`tactile_envs.grasp_adaptation.adapt_grasp_record`): turned
-    about the body axis from its demonstrated approach direction to the one the task asks for
-    given the observed handle direction, and moved so that the palm keeps its stand-off from the
+    about the body axis from its demonstrated approach direction to the one its own task asks
+    for given the observed handle direction, and moved so that the palm keeps its stand-off from the
     body surface and its clearance over the lip for the observed dims. ``False`` executes the
     demonstrated hand pose as recorded (the thesis). ``info["executed_record"]`` is what ran.
 
@@ -637,9 +636,11 @@ class TaskGraspEnv(gym.Env):
             record = self.codebook_records[int(action)]
             if not self.adapt_grasps:
                 return record
-            obs, task = self._obs(), self._episode["task"]
-            approach = preferred_approach(task, obs["handle_direction"].astype(float))
-            return adapt_grasp_record(record, task, obs["object_dims"].astype(float), approach)
+            # fitted by the rule of the grasp's own task (an agent may pick either task's grasp)
+            obs = self._obs()
+            return adapt_grasp_record(
+                record, obs["object_dims"].astype(float), obs["handle_direction"].astype(float)
+            )
         try:
             a = np.asarray(action, dtype=np.float64).reshape(-1)
         except (TypeError, ValueError):
