@@ -406,6 +406,21 @@ class GreedyOracle(Policy):
             valid = valid[:: int(np.ceil(len(valid) / self.max_evaluations))]
         return valid
 
+    def candidate_gains(self) -> np.ndarray:
+        """The exact one-step gain ``e_0 - e_k`` of the ``metric`` for every candidate ``k``
+        (``K`` values; NaN for candidates :meth:`evaluated_candidates` leaves out).
+
+        Every evaluated candidate is looked ahead exactly (no shortlist): these are the dense
+        labels of cost-sensitive imitation (:mod:`policies.imitation`), where the argmax alone
+        says little because many touches are nearly as good, or nearly as bad.
+        """
+        valid = self.evaluated_candidates()
+        out = np.full(len(self.env.task.candidates), np.nan)
+        e0 = float(self.env.task.metrics[self.metric])
+        with blas_limit(getattr(self.env, "blas_threads", None)):
+            out[valid] = [e0 - self.lookahead(int(k)) for k in valid]
+        return out
+
     def act(self, obs: dict[str, np.ndarray]) -> Any:
         valid = self.evaluated_candidates()
         # The env's BLAS thread limit holds for the look-ahead too: it makes many small

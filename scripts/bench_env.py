@@ -27,6 +27,14 @@ candidates).
         --compare-with ../old-checkout      # fast look-ahead vs the exact one, same choices?
     python scripts/bench_env.py --quick --steps 0 --oracle-agreement 6   # shortlist agreement
     python scripts/bench_env.py --quick --R 24 --K 64 --metric-points 1000 --compare-with DIR
+
+``--policies NAME ...`` times each policy's decisions (``act(obs)``, median ms over
+``--policy-decisions`` states of one duck episode at ``--K`` and the first ``--R``, each policy on
+the same states, the thesis sampler first as the baseline) and prints the ratio to the thesis
+sampler's time:
+
+    python scripts/bench_env.py --steps 0 --R 24 --K 64 \
+        --policies learned:assets/checkpoints/exploration_ppo.zip
 """
 
 from __future__ import annotations
@@ -176,6 +184,35 @@ def bench_oracle(
     return 1000.0 * float(sorted(times)[len(times) // 2]), choices
 
 
+def bench_policies(names: list[str], r: int, k: int, decisions: int) -> dict[str, float]:
+    """Median ms per decision of each policy (``act(obs)``) on the same ``decisions`` states of
+    one duck episode (seed 0, walked by the thesis sampler), one BLAS and torch thread."""
+    import gymnasium as gym
+
+    import tactile_envs  # noqa: F401
+    from policies import make_policy
+    from tactile_envs.threads import blas_limit
+
+    env = gym.make("TactileExploration-v0", object="duck", R=r, K=k, touch_budget=decisions)
+    try:
+        policies = {name: make_policy(name, env, seed=0) for name in names}
+        walker = make_policy("multi_fidelity", env, seed=0)
+        times: dict[str, list[float]] = {name: [] for name in names}
+        obs, _ = env.reset(seed=0)
+        with blas_limit(1):
+            for _ in range(decisions):
+                for name, policy in policies.items():
+                    t0 = time.perf_counter()
+                    policy.act(obs)
+                    times[name].append(time.perf_counter() - t0)
+                obs, _, terminated, truncated, _ = env.step(walker.act(obs))
+                if terminated or truncated:
+                    break
+    finally:
+        env.close()
+    return {name: 1000.0 * float(sorted(t)[len(t) // 2]) for name, t in times.items()}
+
+
 def oracle_agreement(
     objects: list[str], seeds: list[int], steps: int, r: int, k: int
 ) -> dict[str, object]:
@@ -293,6 +330,13 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument(
         "--oracle-seeds", type=int, nargs="+", default=[0, 1, 2], help="seeds of --oracle-agreement"
     )
+    p.add_argument(
+        "--policies",
+        nargs="+",
+        default=[],
+        help="also time these policies' decisions (names or learned:PATH) beside the sampler",
+    )
+    p.add_argument("--policy-decisions", type=int, default=20, help="states timed by --policies")
     args = p.parse_args(argv)
     if args.compare_with is not None and not (args.compare_with / "tactile_envs").is_dir():
         p.error(f"--compare-with {str(args.compare_with)!r} is not a tactile-envs checkout")
@@ -383,6 +427,12 @@ def main(argv: list[str] | None = None) -> int:
             f"(target < 300 MB); whole process peak {peak_mb:.0f} MB"
         )
     print("target: >= 30 steps/s with ray touches at R = 32, K = 128")
+    if args.policies:
+        names = ["multi_fidelity", *[n for n in args.policies if n != "multi_fidelity"]]
+        ms = bench_policies(names, rs[0], args.K, args.policy_decisions)
+        print(f"policy decisions on the duck, R={rs[0]}, K={args.K} (median ms, ratio to MF)")
+        for name in names:
+            print(f"{name:>50s} {ms[name]:8.2f} ms {ms[name] / ms['multi_fidelity']:6.2f}x")
     return 0
 
 

@@ -40,6 +40,12 @@ DAGGER_KEYS = {
     "epochs",
     "batch_size",
     "learning_rate",
+    "loss",
+    "temperature",
+    "first_walker",
+    "first_beta",
+    "workers",
+    "chunk_states",
 }
 
 
@@ -90,7 +96,7 @@ def imitate(
 
     import tactile_envs  # noqa: F401
     from policies.exploration import GreedyOracle
-    from policies.imitation import chance_agreement, dagger
+    from policies.imitation import LabelJob, chance_agreement, dagger
     from tactile_envs.threads import blas_limit
     from tactile_scripts.training.manifest import jsonable, write_pair
     from tactile_scripts.training.zoo import build_zoo_model
@@ -105,15 +111,20 @@ def imitate(
         )
         model.get_env().close()  # rl-zoo3's vector env: stage 1 steps its own env
         env = gym.make(env_id, **env_kwargs)
-        oracle = GreedyOracle.for_env(env, seed=seed, **(recipe.get("oracle") or {}))
+        oracle_kwargs = dict(recipe.get("oracle") or {})
+        oracle = GreedyOracle.for_env(env, seed=seed, **oracle_kwargs)
+        if int(settings.get("workers", 1)) > 1:  # label in worker processes
+            settings["job"] = LabelJob(env_kwargs, 1, 0, oracle_kwargs, env_id=env_id)
 
         def report(entry: dict[str, Any]) -> None:
             if progress:
                 held = entry.get("heldout_agreement")
+                captured = entry.get("heldout_captured")
                 print(
                     f"round {entry['round']}: beta {entry['beta']:.3f}, {entry['states']} states, "
                     f"loss {entry['loss']:.3f}, agreement train {entry['train_agreement']:.3f}"
-                    + ("" if held is None else f", held-out {held:.3f}"),
+                    + ("" if held is None else f", held-out {held:.3f}")
+                    + ("" if captured is None else f", held-out captured gain {captured:.3f}"),
                     flush=True,
                 )
 
@@ -139,7 +150,7 @@ def imitate(
             "init_from": None,
             "imitation": {
                 "oracle": jsonable(recipe.get("oracle") or {}),
-                "dagger": jsonable(settings),
+                "dagger": jsonable({k: v for k, v in settings.items() if k != "job"}),
                 "rounds": jsonable(log),
                 "labelled_states": len(data),
                 "chance_agreement": chance_agreement(data),
@@ -200,11 +211,14 @@ def main(argv: list[str] | None = None) -> int:
         progress=not a.no_progress,
     )
     last = manifest["imitation"]["rounds"][-1]
+    captured = last.get("heldout_captured")
     print(
         f"imitation: {manifest['model_path']} ({manifest['imitation']['labelled_states']} "
         f"labelled states, held-out agreement with the oracle "
         f"{last.get('heldout_agreement', float('nan')):.3f}, chance "
-        f"{manifest['imitation']['chance_agreement']:.3f}, {manifest['wall_time_s']:.0f} s)"
+        f"{manifest['imitation']['chance_agreement']:.3f}"
+        + ("" if captured is None else f", held-out captured gain {captured:.3f}")
+        + f", {manifest['wall_time_s']:.0f} s)"
     )
     if a.finetune_steps:
         from tactile_scripts.train import train

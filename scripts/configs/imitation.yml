@@ -33,6 +33,39 @@ TactileExploration-v0:
     batch_size: 64
     learning_rate: 0.003
 
+# Cost-sensitive imitation (the recipe for the exploration agent):
+# every visited state is labelled with the exact one-step gain of *every* valid candidate (K = 64
+# look-aheads, about 0.3 s per state on one core), and the scorer regresses each candidate's
+# captured share of the best gain (policies.imitation, loss "gains"). Round 0 walks the thesis
+# sampler with the oracle's touch mixed in (first_beta), round 1 the round-0 learner (beta 0.5).
+# Two worker processes label chunks of 500 states; about 35 minutes on 2 cores:
+#
+#   python scripts/imitate.py --recipe cost_sensitive --out outputs/imitation_cs --name exploration_agent
+cost_sensitive:
+  ppo_conf: ppo.yml
+  env_kwargs:
+    object: suite:train
+    R: 24
+    K: 64
+    touch_budget: 40
+    randomize_pose: true
+    metric_points: 1000  # cheaper look-ahead metrics (within 2% of the full Chamfer distance)
+  oracle: {metric: chamfer_norm, max_evaluations: null}
+  dagger:
+    rounds: 2
+    states_per_round: [6000, 3000]
+    validation_states: 500
+    first_walker: multi_fidelity
+    first_beta: 0.3
+    beta_decay: 0.5
+    loss: gains
+    temperature: 1.0
+    epochs: 40
+    batch_size: 64
+    learning_rate: 0.001
+    workers: 2
+    chunk_states: 500
+
 # A 2-minute run of the same recipe (tests, and to try the command).
 smoke:
   env_id: TactileExploration-v0
