@@ -123,6 +123,30 @@ def test_budget_terminates_and_reward_is_error_decrease() -> None:
         assert term == (i == 2)
 
 
+class _LostSurface:
+    """The task's reference, scoring every estimate as if it had no surface (empty point set)."""
+
+    def __init__(self, reference) -> None:
+        self.reference = reference
+
+    def metrics(self, estimate, occupancy=None):
+        return self.reference.metrics(np.empty((0, 3)), occupancy)
+
+
+def test_a_lost_surface_costs_one_diagonal_and_the_reward_stays_finite(monkeypatch) -> None:
+    env = make(touch_budget=3)
+    _, info = env.reset(seed=1)
+    task = env.unwrapped.task
+    before = info["chamfer_norm"]
+    monkeypatch.setattr(task, "metric_reference", _LostSurface(task.reference), raising=False)
+    _, r, *_, info = env.step(0)
+    assert info["chamfer_norm"] == float("inf")  # the metric itself says what happened
+    assert r == pytest.approx(before - 1.0 - env.unwrapped.travel_cost * info["travel"])
+    _, r, *_, info = env.step(1)  # lost again: no further error cost, never -inf or nan
+    assert np.isfinite(r) and info["reward_error"] == 0.0
+    assert r == pytest.approx(-env.unwrapped.travel_cost * info["travel"])
+
+
 def test_bad_actions_raise_clear_errors() -> None:
     env = make()
     env.reset(seed=0)

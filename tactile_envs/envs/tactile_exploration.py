@@ -110,7 +110,8 @@ class TactileExplorationEnv(gym.Env):
     ## Rewards
     ``reward = reward_error + reward_travel`` with ``reward_error`` the decrease of the
     reconstruction error caused by the touch (``reward_metric``, default the Chamfer distance
-    normalised by the object's bounding-box diagonal) and ``reward_travel = -travel_cost *
+    normalised by the object's bounding-box diagonal; an estimate with no surface counts as an
+    error of one diagonal, so the reward is always finite) and ``reward_travel = -travel_cost *
     travel`` (metres of fingertip travel). Both parts are in ``info``. ``metric_points=n`` scores
     the reward and the metrics in ``info`` on a fixed sample of ``n`` of the object's reference
     points (seed 0, the same every episode; ``ReferenceSurface.subsample``) instead of all of
@@ -347,10 +348,10 @@ class TactileExplorationEnv(gym.Env):
             line = task.line_for_candidate(k)
         else:
             line = task.line_for_point(point_action(action))
-        before = task.metrics[self.reward_metric]
+        before = self._reward_error_of(task.metrics)
         result = self._execute(line)
         outcome = task.apply(line, result, rng=self.np_random)
-        reward_error = float(before - task.metrics[self.reward_metric])
+        reward_error = before - self._reward_error_of(task.metrics)
         reward_travel = -self.travel_cost * float(result.travel)
         terminated = task.touches_taken >= self.touch_budget
         info = self._info()
@@ -431,6 +432,17 @@ class TactileExplorationEnv(gym.Env):
 
     def _obs(self) -> dict[str, np.ndarray]:
         return self._task.observation(self.max_touches, self.config.sigma_0**2)
+
+    def _reward_error_of(self, metrics: dict[str, float]) -> float:
+        """The rewarded error (``reward_metric``) of the current estimate, always finite: an
+        estimate with no surface (the posterior mean has no zero level set, every distance
+        ``inf``) counts as one bounding-box diagonal, as the results tables count it, so the
+        touch that loses the surface costs its error's rise to one diagonal and the next ones
+        nothing, instead of a ``-inf`` or ``nan`` reward."""
+        value = float(metrics[self.reward_metric])
+        if np.isfinite(value):
+            return value
+        return 1.0 if self.reward_metric.endswith("_norm") else float(metrics["bbox_diagonal"])
 
     def _info(self) -> dict[str, Any]:
         info = self._task.summary()
