@@ -33,14 +33,16 @@ TactileExploration-v0:
     batch_size: 64
     learning_rate: 0.003
 
-# Cost-sensitive imitation (the recipe for the exploration agent):
+# Cost-sensitive imitation (stage 1 of the shipped assets/checkpoints/exploration_agent.zip):
 # every visited state is labelled with the exact one-step gain of *every* valid candidate (K = 64
 # look-aheads, about 0.3 s per state on one core), and the scorer regresses each candidate's
 # captured share of the best gain (policies.imitation, loss "gains"). Round 0 walks the thesis
 # sampler with the oracle's touch mixed in (first_beta), round 1 the round-0 learner (beta 0.5).
-# Two worker processes label chunks of 500 states; about 35 minutes on 2 cores:
+# Two worker processes label chunks of 500 states; 35-50 minutes on 2 cores. Stage 2 is 16384
+# PPO steps from the imitation model (ppo.yml on these env_kwargs, about 15 minutes):
 #
-#   python scripts/imitate.py --recipe cost_sensitive --out outputs/imitation_cs --name exploration_agent
+#   python scripts/imitate.py --recipe cost_sensitive --out outputs/imitation_cs --name exploration_agent \
+#       --finetune-steps 16384
 cost_sensitive:
   ppo_conf: ppo.yml
   env_kwargs:

@@ -1,0 +1,94 @@
+"""The shipped exploration agent (assets/checkpoints/exploration_agent.zip: cost-sensitive
+imitation of the look-ahead oracle, then PPO): its manifest is the recipe that made it,
+``learned:`` loads it, and on unseen objects it beats random touches."""
+
+from __future__ import annotations
+
+import hashlib
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import yaml
+
+import tactile_envs  # noqa: F401
+from policies import make_policy, run_episode
+from policies.learned import LearnedPolicy, read_manifest
+
+REPO = Path(__file__).resolve().parent.parent
+AGENT = REPO / "assets" / "checkpoints" / "exploration_agent.zip"
+
+
+@pytest.fixture(scope="module")
+def manifest() -> dict:
+    data = read_manifest(AGENT)
+    assert data is not None, f"no manifest beside {AGENT}"
+    return data
+
+
+def test_the_manifest_is_the_recipe_that_made_the_agent(manifest: dict) -> None:
+    assert AGENT.stat().st_size < 5 * 1024 * 1024
+    assert manifest["model_sha256"] == hashlib.sha256(AGENT.read_bytes()).hexdigest()
+    assert manifest["env_id"] == "TactileExploration-v0" and manifest["algo"] == "ppo"
+    configs = REPO / "scripts" / "configs"
+    recipe = yaml.safe_load((configs / "imitation.yml").read_text())["cost_sensitive"]
+    # stage 2: PPO (scripts/configs/ppo.yml) on the recipe's env, from the imitation model
+    assert manifest["trainer"] == "rl_zoo3" and manifest["env_kwargs"] == recipe["env_kwargs"]
+    assert manifest["recipe"]["command"].startswith(
+        "python scripts/imitate.py --recipe cost_sensitive"
+    )
+    ppo = yaml.safe_load((configs / "ppo.yml").read_text())["TactileExploration-v0"]
+    assert manifest["config"]["policy"] == ppo["policy"]
+    # stage 1: the imitation rounds of the recipe
+    parent = manifest["init_from"]
+    assert parent["trainer"] == "imitation" and parent["env_kwargs"] == recipe["env_kwargs"]
+    assert parent["command"].startswith("python scripts/imitate.py --recipe cost_sensitive")
+    imitation = parent["imitation"]
+    assert imitation["dagger"] == recipe["dagger"] and imitation["oracle"] == recipe["oracle"]
+    rounds = imitation["rounds"]
+    assert [r["states"] for r in rounds] == list(np.cumsum(recipe["dagger"]["states_per_round"]))
+    assert imitation["labelled_states"] == rounds[-1]["states"]
+    assert all("heldout_captured" in r for r in rounds)
+    # trained on the suite's train split only: the test split and the benchmark shapes are unseen
+    assert manifest["env_kwargs"]["object"] == "suite:train"
+
+
+def test_learned_loads_it_at_other_grid_and_candidate_counts(manifest: dict) -> None:
+    kw = dict(manifest["env_kwargs"], object="suite:test", R=16, K=32, touch_budget=3)
+    env = gym.make("TactileExploration-v0", **kw)
+    try:
+        policy = make_policy(f"learned:{AGENT}", env, seed=0)
+        assert isinstance(policy, LearnedPolicy) and policy.size_agnostic
+        obs, _ = env.reset(seed=0)
+        first = policy.act(obs)
+        assert first == policy.act(obs)  # deterministic
+        assert obs["candidate_mask"][int(first)] == 1
+        rows = run_episode(env, policy, seed=0)
+        assert len(rows) == 4
+    finally:
+        env.close()
+
+
+@pytest.mark.slow
+def test_the_agent_beats_random_touches_on_unseen_objects(manifest: dict) -> None:
+    kw = dict(manifest["env_kwargs"], object="suite:test", touch_budget=20)
+    env = gym.make("TactileExploration-v0", **kw)
+    finals: dict[str, list[float]] = {"agent": [], "random": []}
+    try:
+        for name, policy in (
+            ("agent", make_policy(f"learned:{AGENT}", env, seed=0)),
+            ("random", make_policy("random", env, seed=0)),
+        ):
+            for seed in range(SEEDS):
+                rows = run_episode(env, policy, seed=seed)
+                finals[name].append(rows[-1]["chamfer_norm"])
+    finally:
+        env.close()
+    agent, random = np.mean(finals["agent"]), np.mean(finals["random"])
+    print(f"20-touch chamfer_norm over {SEEDS} seeds: agent {agent:.4f}, random {random:.4f}")
+    # measured: agent 0.0319, random 0.0586 (suite:test, seeds 0-5, 20 touches)
+    assert agent < 0.9 * random, finals
+
+
+SEEDS = 6
