@@ -29,7 +29,7 @@ from tactile_envs.exploration import (
     feature_column,
     multi_fidelity_objective,
 )
-from tactile_envs.gpis import fantasy_predict, multi_fidelity_weight
+from tactile_envs.gpis import fantasy_predict, multi_fidelity_weight, surface_error
 from tactile_envs.threads import blas_limit
 from tactile_envs.validation import positive_float, positive_int
 
@@ -326,7 +326,8 @@ class GreedyOracle(Policy):
         return cls(env, seed, **kwargs)
 
     def lookahead(self, k: int) -> float:
-        """The ``metric`` after touching candidate ``k`` (the env's episode is not changed)."""
+        """The ``metric`` after touching candidate ``k`` (the env's episode is not changed; an
+        estimate that loses its surface counts as one bounding-box diagonal, ``surface_error``)."""
         task = self.env.task
         line = task.line_for_candidate(k)
         after = task.copy()
@@ -334,7 +335,7 @@ class GreedyOracle(Policy):
         # The metrics read only the surface's vertices: skip the analytic normals.
         est = after.estimator
         est.config = est.config.replace(surface_normals="marching_cubes")
-        return float(after.metrics[self.metric])
+        return surface_error(after.metrics, self.metric)
 
     def screen(self, candidates: np.ndarray) -> np.ndarray:
         """The proxy Chamfer distance (normalised units) after touching each of ``candidates``.
@@ -416,7 +417,7 @@ class GreedyOracle(Policy):
         """
         valid = self.evaluated_candidates()
         out = np.full(len(self.env.task.candidates), np.nan)
-        e0 = float(self.env.task.metrics[self.metric])
+        e0 = surface_error(self.env.task.metrics, self.metric)
         with blas_limit(getattr(self.env, "blas_threads", None)):
             out[valid] = [e0 - self.lookahead(int(k)) for k in valid]
         return out

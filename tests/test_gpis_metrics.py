@@ -37,6 +37,16 @@ def test_empty_estimate_gives_documented_values():
     assert m["hausdorff"] == np.inf and m["hausdorff_norm"] == np.inf and m["fscore"] == 0.0
 
 
+def test_surface_error_counts_a_lost_surface_as_one_diagonal():
+    a = np.random.default_rng(2).normal(size=(50, 3))
+    lost = gp.shape_metrics(a, np.zeros((0, 3)))
+    diag = gp.bounding_box_diagonal(a)
+    assert gp.surface_error(lost, "chamfer_norm") == 1.0
+    assert gp.surface_error(lost, "hausdorff") == pytest.approx(diag)
+    near = gp.shape_metrics(a, a + 0.01)
+    assert gp.surface_error(near, "chamfer_norm") == near["chamfer_norm"] < 1.0
+
+
 def test_featured_hausdorff_uses_top_share_of_surface_variation():
     rng = np.random.default_rng(3)
     ref = rng.normal(size=(400, 3))

@@ -21,6 +21,7 @@ from tactile_envs.exploration import (
     yaw_pose,
 )
 from tactile_envs.exploration.placement import ObjectSampler
+from tactile_envs.gpis import surface_error
 from tactile_envs.sim import DEFAULT_OBJECT_POSITION
 from tactile_envs.sim.scene_cache import SceneCache
 from tactile_envs.threads import blas_limit
@@ -348,10 +349,10 @@ class TactileExplorationEnv(gym.Env):
             line = task.line_for_candidate(k)
         else:
             line = task.line_for_point(point_action(action))
-        before = self._reward_error_of(task.metrics)
+        before = surface_error(task.metrics, self.reward_metric)
         result = self._execute(line)
         outcome = task.apply(line, result, rng=self.np_random)
-        reward_error = before - self._reward_error_of(task.metrics)
+        reward_error = before - surface_error(task.metrics, self.reward_metric)
         reward_travel = -self.travel_cost * float(result.travel)
         terminated = task.touches_taken >= self.touch_budget
         info = self._info()
@@ -432,17 +433,6 @@ class TactileExplorationEnv(gym.Env):
 
     def _obs(self) -> dict[str, np.ndarray]:
         return self._task.observation(self.max_touches, self.config.sigma_0**2)
-
-    def _reward_error_of(self, metrics: dict[str, float]) -> float:
-        """The rewarded error (``reward_metric``) of the current estimate, always finite: an
-        estimate with no surface (the posterior mean has no zero level set, every distance
-        ``inf``) counts as one bounding-box diagonal, as the results tables count it, so the
-        touch that loses the surface costs its error's rise to one diagonal and the next ones
-        nothing, instead of a ``-inf`` or ``nan`` reward."""
-        value = float(metrics[self.reward_metric])
-        if np.isfinite(value):
-            return value
-        return 1.0 if self.reward_metric.endswith("_norm") else float(metrics["bbox_diagonal"])
 
     def _info(self) -> dict[str, Any]:
         info = self._task.summary()

@@ -38,6 +38,7 @@ from .metrics import (
     fscore,
     hausdorff,
     shape_metrics,
+    surface_error,
     voxel_iou,
 )
 from .posterior import DEFAULT_ANCHORS, GPISPosterior, robust_cholesky
@@ -79,6 +80,7 @@ __all__ = [
     "sequential_mean_update",
     "sequential_variance_update",
     "shape_metrics",
+    "surface_error",
     "surface_variation",
     "voxel_iou",
 ]

@@ -27,6 +27,7 @@ __all__ = [
     "hausdorff",
     "nearest_distances",
     "shape_metrics",
+    "surface_error",
     "voxel_iou",
 ]
 
@@ -274,6 +275,17 @@ class ReferenceSurface:
         if occupancy is not None:
             out["iou"] = voxel_iou(occupancy[0], occupancy[1])
         return out
+
+
+def surface_error(metrics: dict[str, float], key: str) -> float:
+    """The distance ``metrics[key]`` (a key of :meth:`ReferenceSurface.metrics`), always finite:
+    an estimate with no surface (the posterior mean has no zero level set, every distance
+    ``inf``) counts as an error of one bounding-box diagonal (1 for a ``*_norm`` key), as the
+    results tables count it. Rewards and look-ahead gains are differences of such errors."""
+    value = float(metrics[key])
+    if np.isfinite(value):
+        return value
+    return 1.0 if key.endswith("_norm") else float(metrics["bbox_diagonal"])
 
 
 def shape_metrics(
