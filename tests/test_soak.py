@@ -1,13 +1,18 @@
 """Memory stays bounded over many episodes (scene and object caches are capped).
 
 The short versions run with the other tests; the long soak (100 procedural TaskGrasp episodes and
-200 exploration episodes) is marked ``soak`` and deselected by default: ``pytest -m soak``.
+200 exploration episodes) is marked ``soak`` and deselected by default: ``pytest -m soak``. Each
+measurement runs in a fresh interpreter, so the heap the rest of the test session left behind
+(torch models, other envs) adds no allocator noise to the growth it reads.
 """
 
 from __future__ import annotations
 
 import gc
+import json
+import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -28,6 +33,21 @@ def rss_mb() -> float:
             if line.startswith("VmRSS:"):
                 return int(line.split()[1]) / 1024.0
     raise RuntimeError("no VmRSS in /proc/self/status")
+
+
+def in_fresh_process(growth, *args, **kwargs) -> tuple[float, float]:
+    """``growth(*args, **kwargs)`` (RSS before, after in MB) run in a new Python process."""
+    code = (
+        f"import json, sys; sys.path.insert(0, {str(Path(__file__).parent)!r}); "
+        f"import {Path(__file__).stem} as m; "
+        f"print(json.dumps(m.{growth.__name__}(*{args!r}, **{kwargs!r})))"
+    )
+    done = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, timeout=900, check=False
+    )
+    assert done.returncode == 0, done.stderr[-2000:]
+    before, after = json.loads(done.stdout.strip().splitlines()[-1])
+    return before, after
 
 
 def grasp_growth(episodes: int, warmup: int, cache: int) -> tuple[float, float]:
@@ -75,13 +95,15 @@ def exploration_growth(
 def test_procedural_task_grasp_memory_is_bounded_short() -> None:
     # Unbounded caches grew ~11 MB per procedural episode; two cached scenes cap it.
     # (RSS rises over the first ~6 episodes as the allocator warms up, then stays flat.)
-    before, after = grasp_growth(20, warmup=8, cache=2)
+    before, after = in_fresh_process(grasp_growth, 20, warmup=8, cache=2)
     assert after - before < 40.0, f"RSS {before:.0f} -> {after:.0f} MB over 12 episodes"
 
 
 def test_exploration_memory_is_bounded_short() -> None:
     # Four objects through a two-scene cache: every episode builds a scene and evicts one.
-    before, after = exploration_growth(16, warmup=8, cache=2, objects=SHORT_OBJECTS)
+    before, after = in_fresh_process(
+        exploration_growth, 16, warmup=8, cache=2, objects=SHORT_OBJECTS
+    )
     assert after - before < 30.0, f"RSS {before:.0f} -> {after:.0f} MB over 8 episodes"
 
 
@@ -97,6 +119,6 @@ def test_exploration_memory_is_bounded_short() -> None:
     ],
 )
 def test_memory_soak(what, growth, episodes, warmup, limit_mb) -> None:
-    before, after = growth(episodes, warmup=warmup, cache=8)
+    before, after = in_fresh_process(growth, episodes, warmup=warmup, cache=8)
     print(f"{what}, {episodes} episodes: RSS {before:.0f} -> {after:.0f} MB")
     assert after - before < limit_mb
