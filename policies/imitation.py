@@ -393,23 +393,15 @@ def dagger(
 
     def gather(walker: str | None, beta: float, n: int, start: int) -> LabelledStates:
         if job is not None:
-            sizes = [min(chunk_states, n - i) for i in range(0, n, chunk_states)]
+            chunks = [min(chunk_states, n - i) for i in range(0, n, chunk_states)]
             jobs = [
                 replace(
                     job, n_states=m, seed=start + 1_000 * j, beta=beta, walker=walker, gains=gains
                 )  # fmt: skip
-                for j, m in enumerate(sizes)
+                for j, m in enumerate(chunks)
             ]
             return run_jobs(jobs, workers)
-        act = None
-        if walker is not None:
-            from .rollout import make_policy
-
-            policy = make_policy(walker, env, seed=start)
-
-            def act(obs: dict[str, np.ndarray]) -> int:
-                return int(np.asarray(policy.act(obs)).reshape(-1)[0])
-
+        act = _walker_action(walker, env, start)
         return collect(env, oracle, n, learner=act, beta=beta, seed=start, gains=gains)
 
     data = initial
@@ -488,29 +480,38 @@ class LabelJob:
         import tactile_envs  # noqa: F401 - registers the env ids
 
         from .exploration import GreedyOracle
-        from .rollout import make_policy
 
         env = gym.make(self.env_id, **self.env_kwargs)
         try:
             oracle = GreedyOracle.for_env(env, seed=self.seed, **self.oracle_kwargs)
-            learner = None
-            if self.walker is not None:
-                walker = make_policy(self.walker, env, seed=self.seed)
-
-                def learner(obs: dict[str, np.ndarray]) -> int:
-                    return int(np.asarray(walker.act(obs)).reshape(-1)[0])
-
             return collect(
                 env,
                 oracle,
                 self.n_states,
-                learner=learner,
+                learner=_walker_action(self.walker, env, self.seed),
                 beta=self.beta,
                 seed=self.seed,
                 gains=self.gains,
             )
         finally:
             env.close()
+
+
+def _walker_action(
+    name: str | None, env: Any, seed: int
+) -> Callable[[dict[str, np.ndarray]], int] | None:
+    """The action of the policy ``name`` (:func:`policies.rollout.make_policy`) as an ``int``;
+    None for no walker."""
+    if name is None:
+        return None
+    from .rollout import make_policy
+
+    policy = make_policy(name, env, seed=seed)
+
+    def act(obs: dict[str, np.ndarray]) -> int:
+        return int(np.asarray(policy.act(obs)).reshape(-1)[0])
+
+    return act
 
 
 def _run_job(job: LabelJob) -> LabelledStates:
