@@ -58,7 +58,10 @@ def test_greedy_oracle_valid_and_not_worse_than_random_one_step() -> None:
             )
         errs.append(task.evaluate(est)["chamfer_norm"])
     _, _, _, _, info = env.step(a)
-    assert info["chamfer_norm"] == pytest.approx(min(errs), rel=1e-9)
+    # The env steps under blas_threads=1, the direct copies under the process default: the two
+    # differ by BLAS rounding of the float32 grid state (measured 8e-9 relative on an AVX2
+    # machine), far below the 3% gap to the second-best candidate here.
+    assert info["chamfer_norm"] == pytest.approx(min(errs), rel=1e-6)
 
 
 def test_multi_fidelity_objective_matches_equations() -> None:

@@ -24,6 +24,7 @@ from tactile_envs.exploration.placement import ObjectSampler
 from tactile_envs.gpis import surface_error
 from tactile_envs.sim import DEFAULT_OBJECT_POSITION
 from tactile_envs.sim.scene_cache import SceneCache
+from tactile_envs.sim.touch import RayTouch
 from tactile_envs.threads import blas_limit
 from tactile_envs.validation import check_choice, positive_float, positive_int
 
@@ -146,7 +147,7 @@ class TactileExplorationEnv(gym.Env):
     | R | 32 | grid resolution per axis (41 reproduces the thesis) |
     | K | 128 | number of candidates |
     | action_type | "candidate" | "candidate" or "point" |
-    | touch_model | "ray" | "ray" (mj_ray, fast) or "physics" (the arm executes the touch) |
+    | touch_model | "ray" | "ray" (the object's mesh alone, fast) or "physics" (the arm) |
     | touch_budget | 50 | touches per episode (after the initial ones) |
     | initial_touches | "axes" | "axes" or "extremes" |
     | sigma_0, sigma_l, noise_var | 1, 0.25, 0.05 | SE kernel (Eq. 3.4), normalised units |
@@ -168,7 +169,7 @@ class TactileExplorationEnv(gym.Env):
     | render_size | (480, 360) | (width, height) of rendered frames |
     | render_camera | "closeup" | scene camera: "closeup" or "overview" |
     | blas_threads | 1 | BLAS threads inside reset/step (None: leave the process setting) |
-    | scene_cache_size | 8 | MuJoCo scenes kept per env (one per object and scale) |
+    | scene_cache_size | 8 | robot scenes kept per env (physics touches and rendering) |
 
     ``blas_threads=1`` matters: a step does many small factorisations (K x K), and a threaded
     BLAS on a loaded machine (vector envs, parallel evaluation) was measured 100x slower on them.
@@ -291,6 +292,8 @@ class TactileExplorationEnv(gym.Env):
         self._scenes = SceneCache(self.scene_cache_size, self.touch_model, self.contact_noise)
         self._task: ExplorationTask | None = None
         self._scene_key: tuple | None = None
+        self._ray: RayTouch | None = None  # noise-free ray touches (look-ahead)
+        self._own: Any = None  # the env's own touch model
 
     @property
     def R(self) -> int:
@@ -318,8 +321,15 @@ class TactileExplorationEnv(gym.Env):
         pose = yaw_pose(
             placement.yaw, np.asarray(DEFAULT_OBJECT_POSITION) + np.r_[placement.offset, 0.0]
         )
-        self._scenes.get(placement.key, obj)[0].set_object_pose(pose)
+        # Ray touches need the object's mesh alone; the robot scene is built only for physics
+        # touches and rendering (and then placed where the episode's object stands).
+        self._ray = RayTouch(obj.ray_caster, pose)
+        self._own = self._ray
+        if self.touch_model == "ray" and self.contact_noise > 0.0:
+            self._own = RayTouch(obj.ray_caster, pose, noise_std=self.contact_noise)
         self._task = ExplorationTask(obj, pose, self.config, self.settings)
+        if self.touch_model != "ray":
+            self._own = self._scenes_entry()[1]["own"]
         contacts = self._task.make_initial_touches(
             self.initial_touches, self._execute, self.np_random
         )
@@ -408,8 +418,7 @@ class TactileExplorationEnv(gym.Env):
     def simulate_touch(self, line: ApproachLine) -> Any:
         """The :class:`~tactile_envs.sim.TouchResult` a noise-free ray touch along ``line`` would
         give, without changing any state (look-ahead oracles)."""
-        ray = self._scenes.get(self._scene_key, self.task.obj)[1]["ray"]
-        return ray.touch(
+        return self._ray.touch(
             line.target, line.direction, standoff=line.standoff, max_travel=line.length
         )
 
@@ -420,15 +429,25 @@ class TactileExplorationEnv(gym.Env):
         return save_episode_png(path, self.task, policy=policy)
 
     # ------------------------------------------------------------------ internals
+    def _scenes_entry(self) -> tuple[Any, dict[str, Any]]:
+        """The episode's robot scene and its executors, built on first use, the object placed."""
+        fresh = self._scene_key not in self._scenes
+        entry = self._scenes.get(self._scene_key, self._task.obj)
+        if fresh or not np.array_equal(entry[0].object_pose, self._task.pose):
+            entry[0].set_object_pose(self._task.pose)
+        return entry
+
     def _scene(self) -> Any:
-        return self._scenes.get(self._scene_key, self._task.obj)[0]
+        return self._scenes_entry()[0]
 
     def _execute(self, line: ApproachLine) -> Any:
         """Touch along ``line`` with the env's touch model (the region boundary is free space)."""
-        own = self._scenes.get(self._scene_key, self._task.obj)[1]["own"]
-        rng = self.np_random
-        return own.touch(
-            line.target, line.direction, rng, standoff=line.standoff, max_travel=line.length
+        return self._own.touch(
+            line.target,
+            line.direction,
+            self.np_random,
+            standoff=line.standoff,
+            max_travel=line.length,
         )
 
     def _obs(self) -> dict[str, np.ndarray]:
@@ -441,7 +460,7 @@ class TactileExplorationEnv(gym.Env):
 
     # ------------------------------------------------------------------ pickling
     def __setstate__(self, state: dict[str, Any]) -> None:
-        # The scene cache pickles empty: rebuild the episode's scene and place the object.
+        # The scene cache pickles empty: physics touches rebuild the episode's scene.
         self.__dict__.update(state)
-        if self._task is not None:
-            self._scene().set_object_pose(self._task.pose)
+        if self._task is not None and self.touch_model != "ray":
+            self._own = self._scenes_entry()[1]["own"]

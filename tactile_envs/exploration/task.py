@@ -244,7 +244,10 @@ class ExplorationTask:
         if self.normal_noise_var is None:
             sin2 = float(np.sin(np.deg2rad(self.normal_noise_deg))) ** 2
             self.normal_noise_var = self.gradient_scale**2 * (0.01 + sin2)
-        self.reference = ReferenceSurface(transform_points(obj.reference_points, self.pose))
+        # gamma is pose-invariant: the object computes it once for all its episodes.
+        self.reference = ReferenceSurface(
+            transform_points(obj.reference_points, self.pose), gamma=obj.reference_gamma
+        )
         self.metric_reference = self.reference
         if settings.metric_points is not None:
             self.metric_reference = self.reference.subsample(settings.metric_points, seed=0)

@@ -282,26 +282,6 @@ def sphere_trace(
     return crossed, t
 
 
-def ray_triangles(
-    origin: FloatArray, direction: FloatArray, triangles: FloatArray, eps: float = 1e-12
-) -> FloatArray:
-    """Möller-Trumbore: ray parameter ``t`` of every triangle hit (``inf`` where missed)."""
-    v0 = triangles[:, 0]
-    e1 = triangles[:, 1] - v0
-    e2 = triangles[:, 2] - v0
-    pvec = np.cross(direction, e2)
-    det = np.einsum("ij,ij->i", e1, pvec)
-    ok = np.abs(det) > eps
-    inv = np.where(ok, 1.0 / np.where(ok, det, 1.0), 0.0)
-    tvec = origin - v0
-    u = np.einsum("ij,ij->i", tvec, pvec) * inv
-    qvec = np.cross(tvec, e1)
-    v = (qvec @ direction) * inv
-    t = np.einsum("ij,ij->i", e2, qvec) * inv
-    good = ok & (u >= 0) & (v >= 0) & (u + v <= 1) & (t >= 0)
-    return np.where(good, t, np.inf)
-
-
 # ---------------------------------------------------------------------------------------------
 # Mesh signed distance on a grid
 # ---------------------------------------------------------------------------------------------

@@ -30,10 +30,10 @@ from tactile_envs.objects._geometry import (
     GridSDF,
     project_to_zero_set,
     ray_box,
-    ray_triangles,
     sphere_trace,
 )
 from tactile_envs.objects.decompose import convex_decomposition as _convex_decomposition
+from tactile_envs.objects.raycast import MeshRayCaster
 from tactile_envs.objects.sdf import SDF, as_points
 
 FloatArray = NDArray[np.float64]
@@ -99,7 +99,7 @@ class ShapeObject:
 
     def __getstate__(self) -> dict[str, Any]:
         state = self.__dict__.copy()
-        for key in ("mesh", "_triangles", "_face_normals"):
+        for key in ("mesh", "_triangles", "ray_caster", "reference_gamma"):
             state.pop(key, None)  # cached, rebuilt on demand
         return state
 
@@ -130,14 +130,23 @@ class ShapeObject:
         return trimesh.Trimesh(self.vertices.copy(), self.faces.copy(), process=False)
 
     @cached_property
-    def _triangles(self) -> FloatArray:
-        return self.vertices[self.faces]
+    def ray_caster(self) -> MeshRayCaster:
+        """The mesh's :class:`~tactile_envs.objects.raycast.MeshRayCaster` (resting frame; built
+        once per object, shared by every placement)."""
+        return MeshRayCaster(self.vertices, self.faces)
 
     @cached_property
-    def _face_normals(self) -> FloatArray:
-        t = self._triangles
-        n = np.cross(t[:, 1] - t[:, 0], t[:, 2] - t[:, 0])
-        return n / np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-300)
+    def reference_gamma(self) -> FloatArray:
+        """Surface variation ``gamma`` (Eq. 3.18, 16 neighbours) of each reference point: what
+        the featured-area metric ranks by. It does not depend on the object's pose, so it is
+        computed once per object and shared by every episode's metrics."""
+        from tactile_envs.gpis.surface import surface_variation
+
+        return _readonly(surface_variation(self.reference_points, 16))
+
+    @cached_property
+    def _triangles(self) -> FloatArray:
+        return self.vertices[self.faces]
 
     @property
     def volume(self) -> float:
@@ -260,7 +269,7 @@ class ShapeObject:
         if self.is_analytic:
             pts = project_to_zero_set(self.field, pts)
             return pts, self.field.normal(pts)
-        return pts, self._face_normals[face].copy()
+        return pts, self.ray_caster.face_normals[face].copy()
 
     # ----------------------------------------------------------------------------------------
     # Ray casting
@@ -369,7 +378,7 @@ class ShapeObject:
     def _trace_mesh(
         self, o: FloatArray, d: FloatArray, tmax: FloatArray, exit_inside: bool = False
     ) -> tuple[NDArray[np.bool_], FloatArray, FloatArray]:
-        tri = self._triangles
+        caster = self.ray_caster
         hit = np.zeros(len(o), dtype=bool)
         t = np.full(len(o), np.inf)
         normals = np.full((len(o), 3), np.nan)
@@ -378,11 +387,11 @@ class ShapeObject:
         for i in range(len(o)):
             if b0[i] > b1[i] or b1[i] < 0 or b0[i] > tmax[i]:
                 continue
-            ts = ray_triangles(o[i], d[i], tri)
+            ts = caster.distances(o[i], d[i])
             j = int(np.argmin(ts))
             if not np.isfinite(ts[j]):
                 continue
-            n = self._face_normals[j]
+            n = caster.face_normals[j]
             if n @ d[i] > 0 and not exit_inside:  # the first crossing leaves: origin is inside
                 hit[i], t[i], normals[i] = True, 0.0, self.surface_normal(o[i])[0]
             elif ts[j] <= tmax[i]:

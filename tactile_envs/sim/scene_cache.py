@@ -29,6 +29,9 @@ class SceneCache:
     def __len__(self) -> int:
         return len(self._scenes)
 
+    def __contains__(self, key: Hashable) -> bool:
+        return key in self._scenes
+
     def get(self, key: Hashable, obj: Any) -> tuple[Scene, dict[str, TouchExecutor]]:
         """The scene of ``obj`` under ``key`` (built on first use) and its executors."""
         if key in self._scenes:

@@ -34,11 +34,19 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
+from tactile_envs.objects.raycast import MeshRayCaster
 from tactile_envs.sim.ik import solve_ik
 from tactile_envs.sim.model_gen import PAD_SHAPE
 from tactile_envs.validation import point_array, positive_float
 
-__all__ = ["TOUCH_MODES", "TOUCH_STATUSES", "TouchExecutor", "TouchResult", "default_roll"]
+__all__ = [
+    "TOUCH_MODES",
+    "TOUCH_STATUSES",
+    "RayTouch",
+    "TouchExecutor",
+    "TouchResult",
+    "default_roll",
+]
 
 TOUCH_MODES = ("ray", "physics")
 TOUCH_STATUSES = ("contact", "miss", "unreachable")
@@ -97,44 +105,19 @@ def default_roll(u: np.ndarray, p: np.ndarray) -> np.ndarray:
     return r / n
 
 
-class TouchExecutor:
-    """Execute touches on ``scene``'s object (see the module docstring).
+class _LineTouch:
+    """What every touch executor shares: the approach-line protocol of the module docstring.
 
-    Args:
-        scene: a :class:`~tactile_envs.sim.scene.Scene`.
-        mode: ``"ray"`` (fast, default) or ``"physics"``.
-        standoff: distance ``d`` (m) before ``p`` where the approach starts.
-        max_travel: longest travel (m) from the standoff point before a miss is reported.
-        force_threshold: pad force (N) that counts as a touch (physics mode).
-        noise_std: standard deviation (m) of isotropic Gaussian noise added to contact points; needs
-            an ``rng`` in :meth:`touch` when > 0.
-        speed: approach speed (m/s, physics mode). The force at detection is dominated by the
-            impact and grows with it (about 70 N per m/s on the sphere: 7 N at 0.1 m/s, 1.4 N at
-            0.02 m/s); the contact point does not change measurably.
-        check_reach: in ray mode, also solve the IK for the standoff pose and report unreachable
-            targets as physics mode does (slower).
+    A subclass gives :meth:`_cast` (distance and face normal of the first surface hit along a
+    ray) and, for a mode other than ray touches, :meth:`_approach`. Here: the argument checks,
+    the per-touch ``standoff``/``max_travel`` override, the "standoff inside the object" check,
+    the ray touch's contact/miss rule and the contact noise.
     """
 
-    def __init__(
-        self,
-        scene,
-        mode: str = "ray",
-        standoff: float = 0.05,
-        max_travel: float = 0.15,
-        force_threshold: float = 0.2,
-        noise_std: float = 0.0,
-        *,
-        speed: float = 0.1,
-        check_reach: bool = False,
-    ) -> None:
-        if mode not in TOUCH_MODES:
-            raise ValueError(f"mode must be one of {TOUCH_MODES}, got {mode!r}")
-        for name, val in (
-            ("standoff", standoff),
-            ("max_travel", max_travel),
-            ("force_threshold", force_threshold),
-            ("speed", speed),
-        ):
+    mode = "ray"
+
+    def __init__(self, standoff: float, max_travel: float, noise_std: float) -> None:
+        for name, val in (("standoff", standoff), ("max_travel", max_travel)):
             positive_float(val, name)
         positive_float(noise_std, "noise_std", allow_zero=True)
         if max_travel <= standoff:
@@ -142,28 +125,9 @@ class TouchExecutor:
                 f"max_travel ({max_travel}) must exceed standoff ({standoff}): travel is measured "
                 "from the standoff point"
             )
-        self.scene = scene
-        self.mode = mode
         self.standoff = float(standoff)
         self.max_travel = float(max_travel)
-        self.force_threshold = float(force_threshold)
         self.noise_std = float(noise_std)
-        self.speed = float(speed)
-        self.check_reach = bool(check_reach)
-        m = scene.model
-        self._tip = scene.site_id("fingertip")
-        self._obj_geom = scene.object_geom_id
-        self._obj_col = scene.object_collision_geom_id
-        self._robot_geoms = set(int(g) for g in scene.robot_geom_ids)
-        self._col_bits = (
-            int(m.geom_contype[self._obj_col]),
-            int(m.geom_conaffinity[self._obj_col]),
-        )
-        self._normal = np.zeros(3)
-        self._f3_adr = scene._pad_sensor_adr["f3"]
-        self._jacp = np.zeros((3, m.nv))
-        self._jacr = np.zeros((3, m.nv))
-        self._force6 = np.zeros(6)
 
     # ------------------------------------------------------------------ public
     def touch(
@@ -209,36 +173,32 @@ class TouchExecutor:
                 f"(got {type(rng).__name__})"
             )
         start = p - self.standoff * u
-        dist = self._ray(start, u)
-        if dist >= 0 and np.dot(self._normal, u) > 0:
+        dist, normal = self._cast(start, u)
+        if dist >= 0 and np.dot(normal, u) > 0:
             return self._fail(
                 "unreachable", 0.0, "the standoff point is inside the object; increase standoff"
             )
-        if self.mode == "ray":
-            res = self._touch_ray(start, u, dist)
-        else:
-            res = self._touch_physics(start, u)
+        res = self._approach(start, u, dist, normal)
         if res.status == "contact" and self.noise_std > 0:
             noisy = res.point + rng.normal(0.0, self.noise_std, size=3)
             res = TouchResult(**{**res.__dict__, "point": noisy})
         return res
 
     # ------------------------------------------------------------------ helpers
-    def _ray(self, start: np.ndarray, u: np.ndarray) -> float:
-        return float(
-            mujoco.mj_rayMesh(
-                self.scene.model, self.scene.data, self._obj_geom, start, u, self._normal
-            )
-        )
+    def _cast(self, start: np.ndarray, u: np.ndarray) -> tuple[float, np.ndarray]:
+        raise NotImplementedError
+
+    def _approach(
+        self, start: np.ndarray, u: np.ndarray, dist: float, normal: np.ndarray
+    ) -> TouchResult:
+        return self._ray_result(start, u, dist, normal)
 
     def _fail(self, status: str, travel: float, message: str, path=0.0, time=0.0) -> TouchResult:
         return TouchResult(status, None, None, 0.0, None, -1, travel, path, time, message)
 
-    def _touch_ray(self, start: np.ndarray, u: np.ndarray, dist: float) -> TouchResult:
-        if self.check_reach:
-            ik = solve_ik(self.scene, "fingertip", start, u, roll_dir=default_roll(u, start))
-            if not ik.success:
-                return self._fail("unreachable", 0.0, ik.message)
+    def _ray_result(
+        self, start: np.ndarray, u: np.ndarray, dist: float, normal: np.ndarray
+    ) -> TouchResult:
         if dist < 0 or dist > self.max_travel:
             return self._fail(
                 "miss",
@@ -246,11 +206,115 @@ class TouchExecutor:
                 f"no contact within max_travel={self.max_travel} m",
                 path=self.max_travel,
             )
-        normal = self._normal.copy()
+        normal = np.array(normal, dtype=np.float64)
         normal /= np.linalg.norm(normal)
         return TouchResult(
             "contact", start + dist * u, normal, 0.0, "f3", _TIP_CELL, dist, dist, 0.0, ""
         )
+
+
+class RayTouch(_LineTouch):
+    """Ray touches on an object alone, without a robot scene (the exploration env's default).
+
+    The same protocol and results as :class:`TouchExecutor` in ``"ray"`` mode (the same hits and
+    normals as :func:`mujoco.mj_rayMesh` on the same triangles, to float32 rounding), cast by
+    the object's :class:`~tactile_envs.objects.raycast.MeshRayCaster` in its own frame: nothing
+    is compiled, so a new object or pose costs nothing here.
+
+    Args:
+        caster: the object's :class:`~tactile_envs.objects.raycast.MeshRayCaster` (resting frame).
+        pose: (4, 4) rigid world pose of the object's resting frame.
+        standoff, max_travel, noise_std: as for :class:`TouchExecutor`.
+    """
+
+    def __init__(
+        self,
+        caster: MeshRayCaster,
+        pose: np.ndarray,
+        standoff: float = 0.05,
+        max_travel: float = 0.15,
+        noise_std: float = 0.0,
+    ) -> None:
+        super().__init__(standoff, max_travel, noise_std)
+        self.caster = caster
+        self.pose = np.asarray(pose, dtype=np.float64)
+
+    def _cast(self, start: np.ndarray, u: np.ndarray) -> tuple[float, np.ndarray | None]:
+        return self.caster.cast_world(start, u, self.pose)
+
+
+class TouchExecutor(_LineTouch):
+    """Execute touches on ``scene``'s object (see the module docstring).
+
+    Args:
+        scene: a :class:`~tactile_envs.sim.scene.Scene`.
+        mode: ``"ray"`` (fast, default) or ``"physics"``.
+        standoff: distance ``d`` (m) before ``p`` where the approach starts.
+        max_travel: longest travel (m) from the standoff point before a miss is reported.
+        force_threshold: pad force (N) that counts as a touch (physics mode).
+        noise_std: standard deviation (m) of isotropic Gaussian noise added to contact points; needs
+            an ``rng`` in :meth:`touch` when > 0.
+        speed: approach speed (m/s, physics mode). The force at detection is dominated by the
+            impact and grows with it (about 70 N per m/s on the sphere: 7 N at 0.1 m/s, 1.4 N at
+            0.02 m/s); the contact point does not change measurably.
+        check_reach: in ray mode, also solve the IK for the standoff pose and report unreachable
+            targets as physics mode does (slower).
+    """
+
+    def __init__(
+        self,
+        scene,
+        mode: str = "ray",
+        standoff: float = 0.05,
+        max_travel: float = 0.15,
+        force_threshold: float = 0.2,
+        noise_std: float = 0.0,
+        *,
+        speed: float = 0.1,
+        check_reach: bool = False,
+    ) -> None:
+        if mode not in TOUCH_MODES:
+            raise ValueError(f"mode must be one of {TOUCH_MODES}, got {mode!r}")
+        for name, val in (("force_threshold", force_threshold), ("speed", speed)):
+            positive_float(val, name)
+        super().__init__(standoff, max_travel, noise_std)
+        self.scene = scene
+        self.mode = mode
+        self.force_threshold = float(force_threshold)
+        self.speed = float(speed)
+        self.check_reach = bool(check_reach)
+        m = scene.model
+        self._tip = scene.site_id("fingertip")
+        self._obj_geom = scene.object_geom_id
+        self._obj_col = scene.object_collision_geom_id
+        self._robot_geoms = set(int(g) for g in scene.robot_geom_ids)
+        self._col_bits = (
+            int(m.geom_contype[self._obj_col]),
+            int(m.geom_conaffinity[self._obj_col]),
+        )
+        self._normal = np.zeros(3)
+        self._f3_adr = scene._pad_sensor_adr["f3"]
+        self._jacp = np.zeros((3, m.nv))
+        self._jacr = np.zeros((3, m.nv))
+        self._force6 = np.zeros(6)
+
+    # ------------------------------------------------------------------ helpers
+    def _cast(self, start: np.ndarray, u: np.ndarray) -> tuple[float, np.ndarray]:
+        dist = mujoco.mj_rayMesh(
+            self.scene.model, self.scene.data, self._obj_geom, start, u, self._normal
+        )
+        return float(dist), self._normal
+
+    def _approach(
+        self, start: np.ndarray, u: np.ndarray, dist: float, normal: np.ndarray
+    ) -> TouchResult:
+        if self.mode == "physics":
+            return self._touch_physics(start, u)
+        if self.check_reach:
+            ik = solve_ik(self.scene, "fingertip", start, u, roll_dir=default_roll(u, start))
+            if not ik.success:
+                return self._fail("unreachable", 0.0, ik.message)
+        return self._ray_result(start, u, dist, normal)
 
     def _set_object_contacts(self, on: bool) -> None:
         m = self.scene.model

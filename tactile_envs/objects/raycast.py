@@ -1,0 +1,116 @@
+"""Ray casting against an object's triangle mesh, without a simulator.
+
+A ray touch (the exploration env's default touch model) only asks where a line first meets the
+object's surface and with which face normal. Building a MuJoCo scene of the whole robot for that
+(model compile, pad sensors, collision octree: hundreds of milliseconds per object) is what made
+every reset on a new object slow. :class:`MeshRayCaster` answers the same question from the mesh
+alone, with the Moller-Trumbore test vectorised over all triangles (O(F) per ray, no build
+step beyond three (F, 3) arrays):
+
+* ``distance`` is the smallest ``t >= 0`` with ``origin + t u`` on a triangle (``-1`` when the
+  line meets none), in units of ``|u|``;
+* ``normal`` is that triangle's unit geometric normal ``(v1 - v0) x (v2 - v0)``, outward for an
+  outward-wound mesh; so ``dot(normal, u) > 0`` means the ray left the solid through that face,
+  i.e. its origin lies inside (the "standoff inside the object" check).
+
+Both faces of a triangle count (no back-face culling), as in :func:`mujoco.mj_rayMesh`, and the
+results agree with it on the same mesh to float32 rounding of MuJoCo's vertices (``tests/``
+compares them on random rays). Rays are given in the mesh's own frame; a caller with a placed
+object maps the ray by the inverse pose (:meth:`cast_world`), so one caster serves every pose.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["MeshRayCaster"]
+
+# Triangles whose |det| is below this (relative to the edge lengths) are parallel to the ray.
+_PARALLEL = 1e-12
+
+
+class MeshRayCaster:
+    """First hit of a ray on a triangle mesh (see the module docstring).
+
+    Parameters
+    ----------
+    vertices:
+        (V, 3) mesh vertices.
+    faces:
+        (F, 3) vertex indices, wound outward.
+    """
+
+    def __init__(self, vertices: np.ndarray, faces: np.ndarray) -> None:
+        v = np.asarray(vertices, dtype=np.float64)
+        f = np.asarray(faces, dtype=np.int64)
+        if v.ndim != 2 or v.shape[1] != 3 or f.ndim != 2 or f.shape[1] != 3 or len(f) == 0:
+            raise ValueError(
+                "a ray caster needs (V, 3) vertices and a non-empty (F, 3) face array, got "
+                f"shapes {v.shape} and {f.shape}"
+            )
+        if f.min() < 0 or f.max() >= len(v):
+            raise ValueError(f"face indices must lie in [0, {len(v)}), got {f.min()}..{f.max()}")
+        tri = v[f]
+        self.v0 = np.ascontiguousarray(tri[:, 0])
+        self.e1 = np.ascontiguousarray(tri[:, 1] - tri[:, 0])
+        self.e2 = np.ascontiguousarray(tri[:, 2] - tri[:, 0])
+        n = np.cross(self.e1, self.e2)
+        self.face_normals = n / np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-300)
+        self._eps = _PARALLEL * float(np.mean(np.linalg.norm(self.e1, axis=1))) ** 2
+
+    @property
+    def n_faces(self) -> int:
+        """Number of triangles."""
+        return len(self.v0)
+
+    def distances(self, origin: np.ndarray, direction: np.ndarray) -> np.ndarray:
+        """Ray parameter ``t >= 0`` of every triangle the ray meets (``inf`` where it misses):
+        the Moller-Trumbore test, vectorised over the triangles."""
+        o = np.asarray(origin, dtype=np.float64)
+        d = np.asarray(direction, dtype=np.float64)
+        # pvec = d x e2 and qvec = tvec x e1, written out per component (no (F, 3) temporaries
+        # from np.cross's moveaxis): about 2x faster on 5,000 triangles.
+        e1, e2 = self.e1, self.e2
+        px = d[1] * e2[:, 2] - d[2] * e2[:, 1]
+        py = d[2] * e2[:, 0] - d[0] * e2[:, 2]
+        pz = d[0] * e2[:, 1] - d[1] * e2[:, 0]
+        det = e1[:, 0] * px + e1[:, 1] * py + e1[:, 2] * pz
+        tx = o[0] - self.v0[:, 0]
+        ty = o[1] - self.v0[:, 1]
+        tz = o[2] - self.v0[:, 2]
+        ok = np.abs(det) > self._eps
+        with np.errstate(divide="ignore", invalid="ignore"):
+            inv = np.where(ok, 1.0 / det, 0.0)
+            u = (tx * px + ty * py + tz * pz) * inv
+            ok &= (u >= 0.0) & (u <= 1.0)
+            qx = ty * e1[:, 2] - tz * e1[:, 1]
+            qy = tz * e1[:, 0] - tx * e1[:, 2]
+            qz = tx * e1[:, 1] - ty * e1[:, 0]
+            v = (d[0] * qx + d[1] * qy + d[2] * qz) * inv
+            ok &= (v >= 0.0) & (u + v <= 1.0)
+            t = (e2[:, 0] * qx + e2[:, 1] * qy + e2[:, 2] * qz) * inv
+        ok &= t >= 0.0
+        return np.where(ok, t, np.inf)
+
+    def cast(self, origin: np.ndarray, direction: np.ndarray) -> tuple[float, np.ndarray | None]:
+        """``(distance, normal)`` of the first hit of the ray ``origin + t direction``, ``t >= 0``.
+
+        ``distance`` is in units of ``|direction|`` (``-1.0`` and ``None`` for no hit); ``normal``
+        is the hit triangle's unit normal (a fresh array), in the mesh's frame.
+        """
+        t = self.distances(origin, direction)
+        i = int(np.argmin(t))
+        if not np.isfinite(t[i]):
+            return -1.0, None
+        return float(t[i]), self.face_normals[i].copy()
+
+    def cast_world(
+        self, origin: np.ndarray, direction: np.ndarray, pose: np.ndarray
+    ) -> tuple[float, np.ndarray | None]:
+        """:meth:`cast` for a ray in world coordinates on the mesh placed at ``pose`` (4, 4,
+        rigid); the normal is returned in world coordinates."""
+        rot, pos = pose[:3, :3], pose[:3, 3]
+        o = (np.asarray(origin, dtype=np.float64) - pos) @ rot
+        d = np.asarray(direction, dtype=np.float64) @ rot
+        dist, normal = self.cast(o, d)
+        return dist, (None if normal is None else rot @ normal)
