@@ -99,12 +99,14 @@ def _keep_enclosing(
     idx = _voxel_index(grid, seeds)
     keep = set(labels[tuple(idx.T)].tolist()) - {0}
     if touches is not None and len(touches):
-        hi = np.asarray(grid.shape)
-        for t in _voxel_index(grid, touches):
-            lo_t = np.maximum(t - radius, 0)
-            hi_t = np.minimum(t + radius + 1, hi)
-            block = labels[lo_t[0] : hi_t[0], lo_t[1] : hi_t[1], lo_t[2] : hi_t[2]]
-            keep.update(np.unique(block).tolist())
+        # Every voxel of each touch's (2 radius + 1)^3 block at once: an offset clipped to the
+        # grid lands on a voxel of the same (boundary-clipped) block, so the label set is the
+        # blocks' union.
+        r = np.arange(-radius, radius + 1)
+        offsets = np.stack(np.meshgrid(r, r, r, indexing="ij"), -1).reshape(-1, 3)
+        vox = _voxel_index(grid, touches)[:, None, :] + offsets[None, :, :]
+        vox = np.clip(vox.reshape(-1, 3), 0, np.asarray(grid.shape) - 1)
+        keep.update(np.unique(labels[vox[:, 0], vox[:, 1], vox[:, 2]]).tolist())
         keep.discard(0)
     missing = [i for i, s in enumerate(idx) if labels[tuple(s)] == 0]
     if missing:
