@@ -4,8 +4,9 @@ A ray touch (the exploration env's default touch model) only asks where a line f
 object's surface and with which face normal. Building a MuJoCo scene of the whole robot for that
 (model compile, pad sensors, collision octree: hundreds of milliseconds per object) is what made
 every reset on a new object slow. :class:`MeshRayCaster` answers the same question from the mesh
-alone, with the Moller-Trumbore test vectorised over all triangles (O(F) per ray, no build
-step beyond three (F, 3) arrays):
+alone, with the Moller-Trumbore test vectorised over the triangles of the leaf boxes the ray
+crosses (the triangles grouped into boxes of 64 by median splits once per object; a few
+milliseconds to build):
 
 * ``distance`` is the smallest ``t >= 0`` with ``origin + t u`` on a triangle (``-1`` when the
   line meets none), in units of ``|u|``;
@@ -27,6 +28,8 @@ __all__ = ["MeshRayCaster"]
 
 # Triangles whose |det| is below this (relative to the edge lengths) are parallel to the ray.
 _PARALLEL = 1e-12
+# Triangles per leaf box of the two-level cull in :meth:`MeshRayCaster.cast`.
+_LEAF_SIZE = 64
 
 
 class MeshRayCaster:
@@ -57,6 +60,35 @@ class MeshRayCaster:
         n = np.cross(self.e1, self.e2)
         self.face_normals = n / np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-300)
         self._eps = _PARALLEL * float(np.mean(np.linalg.norm(self.e1, axis=1))) ** 2
+        self._build_leaves(tri)
+
+    def _build_leaves(self, tri: np.ndarray) -> None:
+        """Group the triangles into spatially compact leaves of at most :data:`_LEAF_SIZE`
+        (median splits of the centroids along their widest axis), each with its bounding box:
+        a ray is tested against the boxes first and only the triangles of the boxes it crosses
+        go through Moller-Trumbore (the same per-triangle arithmetic, so the same hits)."""
+        centroids = tri.mean(axis=1)
+        leaves = [np.arange(len(tri))]
+        done: list[np.ndarray] = []
+        while leaves:
+            idx = leaves.pop()
+            if len(idx) <= _LEAF_SIZE:
+                done.append(idx)
+                continue
+            c = centroids[idx]
+            axis = int(np.argmax(np.ptp(c, axis=0)))
+            half = len(idx) // 2
+            part = np.argpartition(c[:, axis], half)
+            leaves += [idx[part[:half]], idx[part[half:]]]
+        self._order = np.concatenate(done)
+        self._sizes = np.array([len(d) for d in done])
+        lo = np.array([tri[d].reshape(-1, 3).min(axis=0) for d in done])
+        hi = np.array([tri[d].reshape(-1, 3).max(axis=0) for d in done])
+        pad = 1e-9 * (1.0 + float(np.max(np.abs(tri))))  # boxes never cut off a hit by rounding
+        self._box_lo, self._box_hi = lo - pad, hi + pad
+        self._leaf_v0 = self.v0[self._order]
+        self._leaf_e1 = self.e1[self._order]
+        self._leaf_e2 = self.e2[self._order]
 
     @property
     def n_faces(self) -> int:
@@ -68,16 +100,20 @@ class MeshRayCaster:
         the Moller-Trumbore test, vectorised over the triangles."""
         o = np.asarray(origin, dtype=np.float64)
         d = np.asarray(direction, dtype=np.float64)
+        return self._moller_trumbore(o, d, self.v0, self.e1, self.e2)
+
+    def _moller_trumbore(
+        self, o: np.ndarray, d: np.ndarray, v0: np.ndarray, e1: np.ndarray, e2: np.ndarray
+    ) -> np.ndarray:
         # pvec = d x e2 and qvec = tvec x e1, written out per component (no (F, 3) temporaries
         # from np.cross's moveaxis): about 2x faster on 5,000 triangles.
-        e1, e2 = self.e1, self.e2
         px = d[1] * e2[:, 2] - d[2] * e2[:, 1]
         py = d[2] * e2[:, 0] - d[0] * e2[:, 2]
         pz = d[0] * e2[:, 1] - d[1] * e2[:, 0]
         det = e1[:, 0] * px + e1[:, 1] * py + e1[:, 2] * pz
-        tx = o[0] - self.v0[:, 0]
-        ty = o[1] - self.v0[:, 1]
-        tz = o[2] - self.v0[:, 2]
+        tx = o[0] - v0[:, 0]
+        ty = o[1] - v0[:, 1]
+        tz = o[2] - v0[:, 2]
         ok = np.abs(det) > self._eps
         with np.errstate(divide="ignore", invalid="ignore"):
             inv = np.where(ok, 1.0 / det, 0.0)
@@ -98,11 +134,28 @@ class MeshRayCaster:
         ``distance`` is in units of ``|direction|`` (``-1.0`` and ``None`` for no hit); ``normal``
         is the hit triangle's unit normal (a fresh array), in the mesh's frame.
         """
-        t = self.distances(origin, direction)
-        i = int(np.argmin(t))
-        if not np.isfinite(t[i]):
+        o = np.asarray(origin, dtype=np.float64)
+        d = np.asarray(direction, dtype=np.float64)
+        # Slab test of the leaf boxes; a leaf the ray's line misses (or passes behind the
+        # origin) holds no hit with t >= 0.
+        with np.errstate(divide="ignore", invalid="ignore"):
+            inv = 1.0 / d
+            t0 = (self._box_lo - o) * inv
+            t1 = (self._box_hi - o) * inv
+        near = np.nanmax(np.minimum(t0, t1), axis=1)
+        far = np.nanmin(np.maximum(t0, t1), axis=1)
+        crossed = (far >= np.maximum(near, 0.0)) | np.isnan(far)
+        if not crossed.any():
             return -1.0, None
-        return float(t[i]), self.face_normals[i].copy()
+        take = np.repeat(crossed, self._sizes)
+        t = self._moller_trumbore(
+            o, d, self._leaf_v0[take], self._leaf_e1[take], self._leaf_e2[take]
+        )
+        j = int(np.argmin(t))
+        if not np.isfinite(t[j]):
+            return -1.0, None
+        i = int(self._order[take][j])
+        return float(t[j]), self.face_normals[i].copy()
 
     def cast_world(
         self, origin: np.ndarray, direction: np.ndarray, pose: np.ndarray
