@@ -66,6 +66,7 @@ def _same(a, b) -> bool:
     return a == b
 
 
+@pytest.mark.determinism
 @pytest.mark.parametrize("action_type", ["candidate", "point"])
 def test_same_seed_same_trajectory(action_type: str) -> None:
     kw = dict(action_type=action_type, randomize_pose=True, contact_noise=0.002)

@@ -75,6 +75,7 @@ def test_step_returns_plain_types_and_reward_parts(env):
     assert frame.shape == (120, 160, 3) and frame.dtype == np.uint8 and frame.std() > 1.0
 
 
+@pytest.mark.determinism
 def test_seeded_determinism():
     a, b = _env(mugs="novel"), _env(mugs="novel")
     for seed in (0, 7):

@@ -201,6 +201,7 @@ def test_cost_sensitive_cloning_captures_more_of_the_oracles_gain(with_gains) ->
         clone(model, train, loss="hinge")
 
 
+@pytest.mark.determinism
 def test_label_jobs_give_the_same_states_in_worker_processes() -> None:
     oracle = {"max_evaluations": None}
     jobs = [

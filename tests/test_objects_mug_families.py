@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import pickle
 import time
 
@@ -10,17 +11,57 @@ import pytest
 
 from tactile_envs.objects import make_object
 from tactile_envs.objects import mug_families as F
-from tactile_envs.objects.suite import mesh_digest
 
 COARSE = {"spacing": 0.002, "max_faces": None, "n_points": 300}
 
 
+#: The thesis mugs as the generator made them before the families were added (same options;
+#: then pinned by the SHA-256 digests 691e61f62d20778d and c8d2004936af2bf9 of the vertices
+#: rounded to 1e-9 m, which the numbers below reproduce): vertex and face counts, and per-axis
+#: sums, L1 and L2 norms and extremes of the vertices (m).
+THESIS_MUGS = {
+    "mug_thermos": {
+        "counts": (20400, 40800),
+        "sum": (-224.26276055456037, -1.165186178433911, 1107.9490385280255),
+        "l1": 2091.6703504612774,
+        "l2": 10.861724957264975,
+        "min": (-0.053748003439977765, -0.03949499549344182, -2.6021518795527036e-18),
+        "max": (0.053748003439977765, 0.03949499549344182, 0.11599994770105156),
+    },
+    "mug_stormtrooper": {
+        "counts": (21496, 42992),
+        "sum": (-289.36289817784177, 2.964203859701831, 909.6011783562603),
+        "l1": 2161.6322144597043,
+        "l2": 10.32869284623973,
+        "min": (-0.06737741269171238, -0.04599327593683755, -2.6021518795527036e-18),
+        "max": (0.06737741269171238, 0.04599327593683755, 0.09399999252374443),
+    },
+}
+#: Allowed move of one vertex on another machine (m): the rounding the recorded digests had. The
+#: vertices are marching-cubes interpolations of a field built with NumPy's vectorised sin, cos
+#: and sqrt, whose last bits may differ between CPUs (float64, so ~1e-17 m for a 0.1 m mug;
+#: measured identical without NumPy's AVX-512 and AVX2 loops and with OpenBLAS's Sandybridge and
+#: Prescott kernels); a sum or L1 norm of n vertices may move by n times the bound, the L2 norm
+#: by sqrt(n) times. A real change of a mug moves thousands of vertices by 0.1 mm or more, its
+#: L1 norm by ~0.1 m or more, far beyond n * 1e-9 (2e-5 m).
+VERTEX_ATOL = 1e-9
+
+
+@pytest.mark.determinism
 def test_thesis_mugs_are_unchanged() -> None:
-    # digests recorded from the generator before the families were added (same options)
-    golden = {"mug_thermos": "691e61f62d20778d", "mug_stormtrooper": "c8d2004936af2bf9"}
-    for name, digest in golden.items():
+    for name, want in THESIS_MUGS.items():
         mug = make_object(name, spacing=0.002, max_faces=None, n_points=200)
-        assert mesh_digest(mug.vertices, mug.faces) == digest
+        v = np.asarray(mug.vertices, dtype=np.float64)
+        assert (len(v), len(mug.faces)) == want["counts"], name
+        n = len(v)
+        np.testing.assert_allclose(
+            [math.fsum(v[:, k]) for k in range(3)], want["sum"], rtol=0, atol=n * VERTEX_ATOL
+        )
+        assert math.fsum(np.abs(v).ravel()) == pytest.approx(want["l1"], rel=0, abs=n * VERTEX_ATOL)
+        l2 = math.sqrt(math.fsum((v * v).ravel()))
+        assert l2 == pytest.approx(want["l2"], rel=0, abs=math.sqrt(n) * VERTEX_ATOL)
+        np.testing.assert_allclose(v.min(axis=0), want["min"], rtol=0, atol=VERTEX_ATOL)
+        np.testing.assert_allclose(v.max(axis=0), want["max"], rtol=0, atol=VERTEX_ATOL)
 
 
 def test_split_rule_holds_on_every_sampled_id() -> None:

@@ -160,6 +160,16 @@ def test_bad_grasp_inputs_raise_clear_errors(black):
         build_grasp_scene(make_object("mug_black"), n_wall=3)
 
 
+#: Strain-gauge agreement (N m) of a replayed demonstration with the one recorded in the shipped
+#: dataset, on another machine. The replay is a contact simulation of thousands of steps: the
+#: last bits of its inputs (the arm's IK through BLAS, NumPy's and libm's vector loops) grow to
+#: 4e-8 (measured between OpenBLAS's Haswell, Sandybridge and Prescott kernels, with and without
+#: NumPy's AVX-512 loops and glibc's FMA/AVX2 libm). 1e-6 is 25 times that, and 14-65 times
+#: less than the 1.4e-5 - 6.5e-5 that turning the mug by 1e-4 rad (4 um at its wall) makes.
+REPLAY_STRAIN_ATOL = 1e-6
+
+
+@pytest.mark.determinism
 def test_shipped_demonstrations_replay_as_recorded():
     from policies.som import load_grasp_dataset
     from tactile_envs._paths import assets_dir
@@ -179,5 +189,5 @@ def test_shipped_demonstrations_replay_as_recorded():
         # push; success now also needs the mug upright (some side grasps tilt it 20-25 deg)
         assert out.lifted and out.task_ok and out.disturbance_resisted.all(), (name, task)
         assert out.success == out.upright_ok
-        np.testing.assert_allclose(out.strain_gauge, rec[22:25], atol=1e-9)
+        np.testing.assert_allclose(out.strain_gauge, rec[22:25], rtol=0, atol=REPLAY_STRAIN_ATOL)
         scene.close()

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import re
+
 import mujoco
 import numpy as np
 import pytest
@@ -68,9 +70,29 @@ def test_dh_rejects_bad_input():
         dh_forward_kinematics(np.full(7, np.nan))
 
 
+#: A number in an attribute value ("0.55", "-3.3677787e-17"), not a digit inside a name ("link1").
+_NUMBER = re.compile(r"(?<![\w.])-?\d+(?:\.\d*)?(?:e[-+]?\d+)?(?![\w.])")
+
+
+def _assert_same_mjcf(committed: str, generated: str, name: str) -> None:
+    """The committed MJCF file is the generator's output: the same text between the numbers, and
+    the same numbers to the precision the generator prints. The committed file was written on
+    another machine: its sines, cosines and matrix products may differ in the last bit, which
+    moves a printed value by one unit of its last digit where it lies on a rounding boundary.
+    The coarsest format is ``%g`` (6 significant digits): 1e-5 relative; values that are zero up
+    to rounding (``cos(pi / 2)`` = 6.1e-17) within 1e-12. A real change of the model (a link
+    1 mm longer, a gram more mass) moves a value by 1e-3 relative or more."""
+    assert _NUMBER.split(committed) == _NUMBER.split(generated), f"{name}: text differs"
+    want = [float(v) for v in _NUMBER.findall(committed)]
+    got = [float(v) for v in _NUMBER.findall(generated)]
+    assert len(got) == len(want) > 100, name
+    np.testing.assert_allclose(got, want, rtol=1e-5, atol=1e-12, err_msg=name)
+
+
+@pytest.mark.determinism
 def test_committed_assets_equal_generator():
-    assert (assets_dir() / "wam7.xml").read_text() == generate_wam_xml()
-    assert (assets_dir() / "bhand.xml").read_text() == generate_bhand_xml()
+    for name, generate in (("wam7.xml", generate_wam_xml), ("bhand.xml", generate_bhand_xml)):
+        _assert_same_mjcf((assets_dir() / name).read_text(), generate(), name)
 
 
 def test_model_masses_limits_and_couplings(scene):

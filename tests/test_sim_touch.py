@@ -144,6 +144,7 @@ def test_a_line_that_misses_reports_a_miss(sphere_scene, mode):
     assert res.status == "miss" and res.point is None and res.travel == pytest.approx(0.15)
 
 
+@pytest.mark.determinism
 def test_same_inputs_same_result(sphere_scene):
     scene, obj = sphere_scene
     c = scene.object_to_world(obj.bounds.mean(axis=0))
