@@ -10,6 +10,12 @@ and the arguments) and PNGs (reconstructions and error curves).
     tactile-explore                               # defaults
     tactile-explore --object path/to/bunny.obj --up-axis y --out outputs/bunny   # a y-up mesh
     python -m tactile_scripts.explore --policy multi_fidelity --touch-model physics --budget 5
+    tactile-explore --save-mesh --rerun outputs/explore/episodes.rrd   # meshes, a Rerun recording
+
+``--save-mesh`` writes each policy's final estimate as ``estimate_POLICY.ply`` (or ``.glb``:
+``--mesh-format glb``) beside the other outputs; ``--rerun FILE.rrd`` logs every touch of every
+policy (object, estimate, contacts, scored candidates, metrics; the arm with physics touches) for
+``rerun FILE.rrd`` (:mod:`tactile_envs.viz_rerun`; needs ``pip install 'tactile-envs[viz]'``).
 """
 
 from __future__ import annotations
@@ -79,6 +85,24 @@ def _parser() -> argparse.ArgumentParser:
         "--out", default="outputs/explore", help="output folder for the CSV, JSON and PNGs"
     )
     p.add_argument("--no-plots", action="store_true", help="skip the PNGs")
+    p.add_argument(
+        "--save-mesh",
+        action="store_true",
+        help="also write each policy's final estimated surface as estimate_POLICY.FORMAT",
+    )
+    p.add_argument(
+        "--mesh-format",
+        choices=("ply", "glb"),
+        default="ply",
+        help="file format of --save-mesh (world coordinates, metres)",
+    )
+    p.add_argument(
+        "--rerun",
+        metavar="FILE.rrd",
+        default=None,
+        help="also log every touch of every policy to a Rerun recording (open it with "
+        "`rerun FILE.rrd`; needs rerun-sdk: pip install 'tactile-envs[viz]')",
+    )
     p.add_argument("--no-progress", action="store_true", help="no progress bars")
     return p
 
@@ -109,6 +133,15 @@ def _check_args(parser: argparse.ArgumentParser, args: argparse.Namespace) -> No
     out = Path(args.out)
     if out.exists() and not out.is_dir():
         parser.error(f"argument --out: {str(out)!r} is a file, not a folder")
+    if args.rerun is not None:
+        from tactile_envs.viz_rerun import require_rerun
+
+        try:
+            require_rerun()
+        except ImportError as exc:
+            parser.error(f"argument --rerun: {exc}")
+        if Path(args.rerun).is_dir():
+            parser.error(f"argument --rerun: {args.rerun!r} is a folder, not a file")
     from tactile_envs.objects import make_object
 
     kwargs = {"up_axis": args.up_axis} if args.up_axis else {}
@@ -131,6 +164,20 @@ def write_csv(path: Path, results: dict[str, list[dict[str, Any]]]) -> Path:
         for r in rows:
             writer.writerow({"policy": name, **r})
     return atomic_write_text(path, buf.getvalue())
+
+
+def write_mesh(path: Path, mesh: Any, file_type: str) -> Path:
+    """Export a ``trimesh.Trimesh`` (``"ply"`` or ``"glb"``) through an atomic write."""
+    from tactile_envs.io import atomic_write
+
+    with atomic_write(path, "wb") as fh:
+        fh.write(mesh.export(file_type=file_type))
+    return path
+
+
+def file_stem(name: str) -> str:
+    """A policy name as part of a file name (``learned:a/b.zip`` -> ``learned_a_b.zip``)."""
+    return "".join(c if c.isalnum() or c in "._-" else "_" for c in name)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -164,6 +211,12 @@ def main(argv: list[str] | None = None) -> int:
         max_episode_steps=args.budget,
     )
     results: dict[str, list[dict]] = {}
+    recorder = None
+    if args.rerun is not None:
+        from tactile_envs.viz_rerun import EpisodeRecorder
+
+        Path(args.rerun).parent.mkdir(parents=True, exist_ok=True)
+        recorder = EpisodeRecorder(args.rerun)
     try:
         for name in policies:
             try:
@@ -183,8 +236,14 @@ def main(argv: list[str] | None = None) -> int:
                     bar.update(1)
                     bar.set_postfix(chamfer=f"{info['chamfer_norm']:.4f}", refresh=False)
 
-                rows = run_episode(env, policy, seed=args.seed, on_step=progress)
+                episode_env = env if recorder is None else recorder.wrap(env, name, policy)
+                rows = run_episode(episode_env, policy, seed=args.seed, on_step=progress)
             results[name] = rows
+            if args.save_mesh:
+                mesh = env.unwrapped.task.estimated_mesh()
+                write_mesh(
+                    out / f"estimate_{file_stem(name)}.{args.mesh_format}", mesh, args.mesh_format
+                )
             if not args.no_plots:
                 env.unwrapped.save_reconstruction(
                     str(out / f"reconstruction_{name}.png"), policy=name
@@ -195,8 +254,14 @@ def main(argv: list[str] | None = None) -> int:
                 f"Chamfer {last['chamfer_norm']:.4f} (normalised by the bbox diagonal)",
                 flush=True,
             )
+    except BaseException:
+        if recorder is not None:
+            recorder.abort()
+        raise
     finally:
         env.close()
+    if recorder is not None:
+        print(f"wrote the Rerun recording {recorder.close()}", flush=True)
 
     at = [s for s in REPORT_AT if s <= args.budget] or [args.budget]
     print()
@@ -228,7 +293,8 @@ def main(argv: list[str] | None = None) -> int:
         ):
             curves = {n: np.array([[r[key] for r in rows]]) for n, rows in results.items()}
             plot_error_curves(out / f"curve_{key}.png", curves, ylabel=label, title=args.object)
-    written = "explore_results.csv, explore_results.json" + ("" if args.no_plots else " and PNGs")
+    written = "explore_results.csv, explore_results.json" + ("" if args.no_plots else ", PNGs")
+    written += f", {args.mesh_format.upper()} meshes" if args.save_mesh else ""
     print(f"wrote {written} to {out}/", flush=True)
     return 0
 

@@ -136,6 +136,14 @@ class TactileExplorationEnv(gym.Env):
     ``info["is_success"]`` is True when the normalised Hausdorff distance is below
     ``success_threshold``.
 
+    ## Batched episodes
+    ``gymnasium.make_vec("TactileExploration-v0", num_envs=N, vectorization_mode=
+    "vector_entry_point", **kwargs)`` steps N episodes in one process
+    (:class:`~tactile_envs.envs.TactileExplorationVectorEnv`): slot i seeded ``s + i`` equals this
+    env seeded ``s + i``; same-step autoreset by default. For stable-baselines3 wrap it in
+    :class:`~tactile_envs.envs.sb3_vec_env.SB3VecEnv`. Ray touches build no robot scene: a reset
+    on a new object costs a read of its cached mesh and the initial touches.
+
     ## Arguments
     ``gymnasium.make("TactileExploration-v0", **kwargs)`` with
 
@@ -175,9 +183,15 @@ class TactileExplorationEnv(gym.Env):
     BLAS on a loaded machine (vector envs, parallel evaluation) was measured 100x slower on them.
 
     ## Version History
-    * v0: initial release. Later in v0: ``obs["last_touch"]``, repeated and unreachable targets
-      leave the candidate sets, ``info["repeat"]``; ``step`` after termination raises;
-      ``contact_normals``, ``normal_noise_deg``, ``approach_evidence``, ``obs["touch_normals"]``.
+    * v0: the first release. What changed since is not a kwarg, so ``TactileExploration-v0`` is
+      now v1 under the old id and ``make`` warns, naming the differences
+      (:mod:`tactile_envs.env_versions`); make ``TactileExploration-v1``.
+    * v1: the env as documented here. Since v0: ``obs["last_touch"]``; repeated and unreachable
+      targets leave the candidate sets, ``info["repeat"]``; ``step`` after termination raises;
+      an estimate with no surface counts as one bounding-box diagonal in the reward (it gave
+      -inf); ``contact_normals``, ``normal_noise_deg``, ``approach_evidence``,
+      ``obs["touch_normals"]``, ``metric_points``, ``object_kwargs`` (their defaults keep v0's
+      behaviour).
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 4}
@@ -384,13 +398,18 @@ class TactileExplorationEnv(gym.Env):
         return self._obs(), reward, bool(terminated), False, info
 
     def render(self) -> np.ndarray | None:
-        """The MuJoCo scene (``rgb_array``) with the contacts as small red markers."""
+        """An ``rgb_array`` frame of ``render_size``: left half the MuJoCo scene (contacts as
+        small red markers), right half the estimated surface over the true object's outline, seen
+        from the same camera direction (layout: :mod:`tactile_envs.estimate_frame`)."""
         if not can_render(self.render_mode, self._task is not None):
             return None
+        from tactile_envs.estimate_frame import EstimateFrame
+
         scene = self._scene()
         scene.set_markers(self._task.estimator.touches, radius=0.004)
-        w, h = self.render_size
-        return scene.render(w, h, camera=self.render_camera)
+        if getattr(self, "_estimate_frame", None) is None:
+            self._estimate_frame = EstimateFrame()  # made lazily: the outline cache
+        return self._estimate_frame.render(scene, self._task, self.render_size, self.render_camera)
 
     def close(self) -> None:
         """Release the renderers and MuJoCo scenes."""

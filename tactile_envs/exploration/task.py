@@ -305,6 +305,42 @@ class ExplorationTask:
         """Metrics of any estimator on this task's grid (e.g. one a user built) vs the truth."""
         return estimator.metrics(self.reference, reference_occupancy=self.occupancy)
 
+    def estimated_mesh(self) -> Any:
+        """The current estimate (Eq. 3.9) as a ``trimesh.Trimesh`` in world coordinates (metres).
+
+        The vertices, outward vertex normals and faces of the estimator's level set
+        (:attr:`ShapeEstimator.surface`, the components its ``surface_keep`` keeps), faces wound
+        counter-clockwise seen from outside; ``mesh.export("estimate.ply")`` (or ``.glb``) writes
+        it. Marching cubes closes the surface wherever the kept inside region stays off the
+        boundary of the grid (the region of interest), so the mesh is then watertight. Where a
+        kept region reaches that boundary, the mean is padded by one outside layer and the surface
+        extracted again with its vertices clamped onto the region's box: the mesh is capped
+        there, closed and inside the region. No estimated surface: an empty mesh.
+        """
+        from ..gpis import EstimatedSurface, RegularGrid, estimate_surface
+
+        est = self.estimator
+        surface = est.surface
+        mesh = surface.to_world(self.region).to_trimesh()
+        if surface.is_empty or mesh.is_watertight:
+            return mesh
+        grid, post = est.posterior.grid, est.posterior
+        field = np.asarray(self.mean_grid(), dtype=np.float64)
+        padded = np.pad(field, 1, constant_values=max(float(field.max()), surface.level + 1.0))
+        step = grid.spacing
+        outer = RegularGrid(grid.lo - step, grid.hi + step, tuple(np.add(grid.shape, 2)))
+        capped = estimate_surface(
+            padded,
+            outer,
+            level=surface.level,
+            keep=est.config.surface_keep,
+            interior_points=post.interior_points,
+            contact_points=post.contact_points,
+        )
+        verts = np.clip(capped.vertices, grid.lo, grid.hi)
+        capped = EstimatedSurface(verts, capped.normals, capped.faces, capped.level)
+        return capped.to_world(self.region).to_trimesh()
+
     def observation(self, max_touches: int, max_variance: float) -> dict[str, np.ndarray]:
         """The episode as ``TactileExploration-v0``'s observation dict (its docstring's table).
 
