@@ -102,6 +102,40 @@ def _check_zip(zpath: Path) -> None:
         raise ValueError(f"{damaged}truncated: the archive member {bad!r} fails its CRC check)")
 
 
+def _rl_zoo3_schedules(zpath: Path) -> dict[str, Any] | None:
+    """Stand-ins for a model's pickled rl-zoo3 schedules where rl-zoo3 is not installed.
+
+    A hyperparameter file's ``lin_3e-4`` is saved in the model as ``rl_zoo3.utils`` code, which an
+    install without the ``train`` extra cannot unpickle. Acting does not use the schedules: they
+    are loaded as constants (0.0; ``clip_range_vf``: None) with a warning, and training the model
+    further needs rl-zoo3. None when nothing needs replacing.
+    """
+    import importlib.util
+
+    if importlib.util.find_spec("rl_zoo3") is not None:
+        return None
+    import base64
+    import json
+    import warnings
+
+    with zipfile.ZipFile(zpath) as zf:
+        data = json.loads(zf.read("data"))
+    keys = sorted(
+        key
+        for key, item in data.items()
+        if isinstance(item, dict)
+        and b"rl_zoo3" in base64.b64decode(str(item.get(":serialized:", "")))
+    )
+    if not keys:
+        return None
+    warnings.warn(
+        f"{zpath.name}: rl-zoo3 is not installed: its schedules {keys} load as constants "
+        "(acting is unaffected; to train this model further install the 'train' extra)",
+        stacklevel=3,
+    )
+    return {key: None if key == "clip_range_vf" else 0.0 for key in keys}
+
+
 def load_sb3_model(
     path: str | os.PathLike,
     *,
@@ -120,13 +154,14 @@ def load_sb3_model(
         raise ValueError(f"no saved model at {str(zpath)!r}")
     manifest = read_manifest(zpath, verify=verify)
     _check_zip(zpath)
+    custom_objects = _rl_zoo3_schedules(zpath)
     algos = sb3_algorithms()
     name = algo or (manifest or {}).get("algo")
     if name is not None:
         if name not in algos:
             raise ValueError(f"algo must be one of {sorted(algos)}, got {name!r}")
         try:
-            return algos[name].load(zpath, device=device), manifest
+            return algos[name].load(zpath, device=device, custom_objects=custom_objects), manifest
         except (AssertionError, KeyError, ValueError, zipfile.BadZipFile, EOFError) as exc:
             raise ValueError(
                 f"could not load model file {str(zpath)!r} as {name!r}: {type(exc).__name__}: {exc}"
@@ -134,7 +169,7 @@ def load_sb3_model(
     errors = []
     for key, cls in algos.items():
         try:
-            return cls.load(zpath, device=device), manifest
+            return cls.load(zpath, device=device, custom_objects=custom_objects), manifest
         except Exception as e:
             errors.append(f"{key}: {type(e).__name__}")
     raise ValueError(f"could not load {str(zpath)!r} with any of {sorted(algos)} ({errors})")
@@ -363,20 +398,16 @@ class LearnedGraspPlanner(GraspPlanner):
     ) -> LearnedGraspPlanner:
         """Load a model (``NAME.zip`` / ``NAME.json``); env kwargs default to the manifest's.
 
-        The manifest's ``mugs`` (the training mugs) is replaced by ``env_kwargs``' (default
-        ``"novel"``): only the codebook and the task set matter for planning.
+        The manifest's ``env_id`` (any version of ``TaskGrasp``) gives the kwargs its id
+        registers (``TaskGrasp-v0``: the thesis codebook), its ``env_kwargs`` those it was made
+        with; the training ``mugs`` is replaced by ``env_kwargs``' (default ``"novel"``): only
+        the codebook and the task set matter for planning.
         """
         policy = LearnedPolicy.load(path, **kwargs)
         manifest = policy.manifest or {}
-        if manifest.get("env_id") not in (None, "TaskGrasp-v0"):
-            raise ValueError(
-                f"{str(path)!r} was trained on {manifest['env_id']!r}, not TaskGrasp-v0"
-            )
-        base = {
-            k: v
-            for k, v in (manifest.get("env_kwargs") or {}).items()
-            if k in ("codebook", "tasks")
-        }
+        trained = _registered_kwargs(manifest.get("env_id"), path)
+        trained.update(manifest.get("env_kwargs") or {})
+        base = {k: v for k, v in trained.items() if k in ("codebook", "tasks")}
         planner = cls(policy, {**base, **(env_kwargs or {})})
         planner._source = (str(path), env_kwargs, kwargs)
         return planner
@@ -415,6 +446,20 @@ class LearnedGraspPlanner(GraspPlanner):
 
     def __repr__(self) -> str:
         return f"LearnedGraspPlanner({self.policy!r}, codebook={self.env.action_space.n} grasps)"
+
+
+def _registered_kwargs(env_id: Any, path: str | os.PathLike) -> dict[str, Any]:
+    """The kwargs a manifest's ``env_id`` registers (a ``TaskGrasp-vN`` id; none: ``{}``)."""
+    if env_id is None:
+        return {}
+    import gymnasium as gym
+
+    import tactile_envs  # noqa: F401  (registers the ids)
+
+    versions = sorted(i for i in gym.registry if i.startswith("TaskGrasp-v"))
+    if env_id not in versions:
+        raise ValueError(f"{str(path)!r} was trained on {env_id!r}, not {' or '.join(versions)}")
+    return dict(gym.spec(env_id).kwargs)
 
 
 def _load_grasp_planner(

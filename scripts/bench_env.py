@@ -28,6 +28,16 @@ candidates).
     python scripts/bench_env.py --quick --steps 0 --oracle-agreement 6   # shortlist agreement
     python scripts/bench_env.py --quick --R 24 --K 64 --metric-points 1000 --compare-with DIR
 
+``--vector N ...`` measures the training setting instead (``object="suite:train"``, a new object
+and random placement every 40-touch episode, ``metric_points=1000``, R = 24, K = 64 unless
+given): env steps/s of one env (with its step and reset ms), of ``gymnasium.vector.
+AsyncVectorEnv`` of N single envs (one process each) and of the batched env of N
+(``vectorization_mode="vector_entry_point"``, each of ``--workers`` thread counts), side by side
+in one run, with their ratios to the first row; ``--compare-with DIR`` puts DIR's single env
+(e.g. a worktree of an older commit) first, measured in a fresh process:
+
+    python scripts/bench_env.py --vector 16 --K 64 --compare-with ../old-checkout
+
 ``--policies NAME ...`` times each policy's decisions (``act(obs)``, median ms over
 ``--policy-decisions`` states of one duck episode at ``--K`` and the first ``--R``, each policy on
 the same states, the thesis sampler first as the baseline) and prints the ratio to the thesis
@@ -45,6 +55,7 @@ import subprocess
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -133,6 +144,116 @@ module = importlib.util.module_from_spec(spec)
 spec.loader.exec_module(module)
 print(json.dumps(getattr(module, name)(*json.loads(sys.argv[4]))))
 """
+
+
+#: The training setting of ``--vector``: a new suite object and placement every episode.
+TRAINING_KWARGS = dict(
+    object="suite:train",
+    touch_budget=40,
+    randomize_pose=True,
+    metric_points=1000,
+)
+
+
+def _random_valid(rng: np.random.Generator, masks: np.ndarray) -> np.ndarray:
+    return np.array([rng.choice(np.flatnonzero(m)) for m in np.atleast_2d(masks)])
+
+
+def bench_training(mode: str, n: int, steps: int, r: int, k: int, workers: int = 1) -> dict:
+    """Env steps/s in the training setting (:data:`TRAINING_KWARGS`, random valid actions,
+    episodes restarting): ``mode`` "single" (one env; also step and reset ms), "async"
+    (``gymnasium.vector.AsyncVectorEnv`` of ``n`` single envs, one process each) or "batched"
+    (the batched env of ``n``, ``workers`` threads). ``steps`` counts env steps in all. The same
+    episodes run twice, untimed then timed: the timed pass reads every object from the warm
+    disk cache (a first visit builds the object's mesh, ~0.3 s, once per machine)."""
+    import gymnasium as gym
+
+    import tactile_envs  # noqa: F401
+
+    kw = {**TRAINING_KWARGS, "R": r, "K": k}
+
+    def run(timed: bool) -> dict:
+        rng = np.random.default_rng(0)
+        if mode == "single":
+            env = gym.make("TactileExploration-v0", **kw)
+            obs, _ = env.reset(seed=0)
+            t_step = t_reset = 0.0
+            resets = 0
+            start = time.perf_counter()
+            for _ in range(steps):
+                a = int(_random_valid(rng, obs["candidate_mask"])[0])
+                t = time.perf_counter()
+                obs, _, term, trunc, _ = env.step(a)
+                t_step += time.perf_counter() - t
+                if term or trunc:
+                    t = time.perf_counter()
+                    obs, _ = env.reset()
+                    t_reset += time.perf_counter() - t
+                    resets += 1
+            total = time.perf_counter() - start
+            env.close()
+            return {
+                "steps_per_s": steps / total,
+                "step_ms": 1e3 * t_step / steps,
+                "reset_ms": 1e3 * t_reset / max(resets, 1),
+            }
+        if mode == "async":
+            env = gym.make_vec(
+                "TactileExploration-v0", num_envs=n, vectorization_mode="async", **kw
+            )
+        else:
+            env = gym.make_vec(
+                "TactileExploration-v0",
+                num_envs=n,
+                vectorization_mode="vector_entry_point",
+                workers=workers,
+                **kw,
+            )
+        obs, _ = env.reset(seed=0)
+        batches = max(1, steps // n)
+        start = time.perf_counter()
+        for _ in range(batches):
+            obs, *_ = env.step(_random_valid(rng, obs["candidate_mask"]))
+        total = time.perf_counter() - start
+        env.close()
+        return {"steps_per_s": batches * n / total}
+
+    run(timed=False)
+    return run(timed=True)
+
+
+def print_vector_table(args: Any) -> None:
+    """``--vector``: single env, AsyncVectorEnv and the batched env side by side (one run)."""
+    r, k = (args.R or [24])[0], args.K
+    steps = args.vector_steps
+    print(
+        f"training setting: TactileExploration-v0, object='suite:train', R={r}, K={k}, "
+        f"touch_budget=40, randomize_pose=True, metric_points=1000, random valid actions, "
+        f"{steps} env steps per row (warm disk cache)"
+    )
+    rows: list[tuple[str, dict]] = []
+    if args.compare_with is not None:
+        rows.append(
+            (
+                f"single env, {args.compare_with} (before)",
+                run_in(args.compare_with.resolve(), "bench_training", "single", 1, steps, r, k),
+            )
+        )
+    rows.append(("single env (this checkout)", bench_training("single", 1, steps, r, k)))
+    for n in args.vector:
+        rows.append((f"AsyncVectorEnv, N={n}", bench_training("async", n, steps, r, k)))
+        for w in args.workers:
+            rows.append(
+                (f"batched env, N={n}, workers={w}", bench_training("batched", n, steps, r, k, w))
+            )
+    base = rows[0][1]["steps_per_s"]
+    print(f"{'':>46s} {'steps/s':>9s} {'ratio':>7s} {'step ms':>8s} {'reset ms':>9s}")
+    for name, row in rows:
+        extra = ""
+        if "step_ms" in row:
+            extra = f" {row['step_ms']:8.2f} {row['reset_ms']:9.1f}"
+        print(f"{name:>46s} {row['steps_per_s']:9.1f} {row['steps_per_s'] / base:6.1f}x{extra}")
+    print(f"(ratio: to '{rows[0][0]}')")
 
 
 def run_in(root: Path, name: str, *args: object) -> object:
@@ -337,9 +458,27 @@ def main(argv: list[str] | None = None) -> int:
         help="also time these policies' decisions (names or learned:PATH) beside the sampler",
     )
     p.add_argument("--policy-decisions", type=int, default=20, help="states timed by --policies")
+    p.add_argument(
+        "--vector",
+        type=int,
+        nargs="+",
+        default=None,
+        metavar="N",
+        help="training-setting throughput: single env, AsyncVectorEnv and the batched env of N "
+        "(with --compare-with DIR, DIR's single env first); R from --R (default 24), --K",
+    )
+    p.add_argument(
+        "--vector-steps", type=int, default=640, help="env steps per --vector row (all envs)"
+    )
+    p.add_argument(
+        "--workers", type=int, nargs="+", default=[1, 2], help="batched env threads (--vector)"
+    )
     args = p.parse_args(argv)
     if args.compare_with is not None and not (args.compare_with / "tactile_envs").is_dir():
         p.error(f"--compare-with {str(args.compare_with)!r} is not a tactile-envs checkout")
+    if args.vector:
+        print_vector_table(args)
+        return 0
     rs = (16, 32) if args.quick else (16, 32, 41)
     if args.R is not None:
         rs = tuple(args.R)

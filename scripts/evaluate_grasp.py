@@ -1,9 +1,10 @@
 """Evaluate task-oriented grasp planners on unknown mugs in MuJoCo (thesis Section 4.7.4).
 
 The mugs: the thesis's three novel mugs (default), or a split of the mug families
-(``--mugs suite:test --mug-count N``: held-out shapes and sizes). What the planner is told: the
-true dims and handle direction (the thesis's assumption), or with ``--perception tactile`` what
-the robot estimated by touch before the grasp, at each of ``--touch-budgets``.
+(``--mugs suite:test --mug-count N``: held-out shapes and sizes), or several names, paths and
+splits together (``--mugs novel suite:test``: their mugs in that order). What the planner is
+told: the true dims and handle direction (the thesis's assumption), or with ``--perception
+tactile`` what the robot estimated by touch before the grasp, at each of ``--touch-budgets``.
 
 Planners (all fitted on the same grasp training set, all asked the same queries):
 
@@ -99,6 +100,7 @@ from tactile_envs.grasp_records import (
 )
 from tactile_envs.io import atomic_savefig
 from tactile_envs.objects import NOVEL_MUGS, grasp_mug
+from tactile_envs.objects.grasp_mugs import mug_label
 from tactile_envs.sim.mug_presentation import check_azimuth_range, mug_yaw, presentation_range
 
 PLANNERS = ("som", "kmeans", "nearest", "random")
@@ -794,9 +796,11 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--trials", type=int, default=10, help="trials per mug and task")
     p.add_argument(
         "--mugs",
-        default="novel",
+        nargs="+",
+        default=["novel"],
         help="the mugs of the trials: 'novel' (the thesis's three), 'training', a mug name or "
-        "path, or a split of the mug families ('suite:test': its first --mug-count mugs)",
+        "path, or a split of the mug families ('suite:test': its first --mug-count mugs); "
+        "several are combined in order (a mug named twice is evaluated once)",
     )
     p.add_argument(
         "--mug-count",
@@ -903,9 +907,18 @@ def _parser() -> argparse.ArgumentParser:
     return p
 
 
-def trial_mugs(spec: str, count: int | None = None) -> tuple[Any, ...]:
+def trial_mugs(spec: str | Sequence[str], count: int | None = None) -> tuple[Any, ...]:
     """The mugs evaluated for ``--mugs`` (as TaskGrasp-v0's ``mugs`` would sample them); of a
-    mug-family split (``suite:test``) its first ``count`` ids, as ``suite:<id>`` names."""
+    mug-family split (``suite:test``) its first ``count`` ids, as ``suite:<id>`` names. Several
+    specs: their mugs in order, each mug once."""
+    if not isinstance(spec, str | os.PathLike):
+        specs = list(spec)
+        if not specs:
+            raise ValueError("--mugs needs at least one mug, mug set or split")
+        mugs: dict[str, Any] = {}
+        for m in (m for s in specs for m in trial_mugs(s, count)):
+            mugs.setdefault(mug_label(m), m)  # 'suite:7' of a split and of its own spec alike
+        return tuple(mugs.values())
     env = TaskGraspEnv(action_type="raw", mugs=spec)
     try:
         pool = env.mug_pool
@@ -937,8 +950,11 @@ def _azimuth_arg(text: str) -> Any:
 
 
 def _run(a: argparse.Namespace) -> int:
+    mugs = trial_mugs(a.mugs, a.mug_count)
+    # one --mugs value as given; several: the resolved mugs, a list TaskGraspEnv accepts
+    mugs_arg = a.mugs[0] if len(a.mugs) == 1 else [mug_label(m) for m in mugs]
     env_kwargs: dict[str, Any] = {
-        "mugs": a.mugs,
+        "mugs": mugs_arg,
         "disturbance_scale": a.disturbance_scale,
         "friction_range": tuple(a.friction_range),
         "mass_range": tuple(a.mass_range),
@@ -951,16 +967,14 @@ def _run(a: argparse.Namespace) -> int:
     codebook = GraspCodebook.load(a.codebook)
     planners = fit_planners(dataset, codebook, a.seed, a.planners, not a.no_adapt_grasps)
     budgets = tuple(a.touch_budgets) if a.perception == "tactile" else (None,)
-    trials = make_trials(
-        trial_mugs(a.mugs, a.mug_count), TASK_NAMES, a.trials, a.seed, budgets, azimuths
-    )
+    trials = make_trials(mugs, TASK_NAMES, a.trials, a.seed, budgets, azimuths)
     results_file = None
     if a.out is not None:
         from tactile_envs.results import ResultsFile
 
         config = {
             "seed": a.seed,
-            "mugs": a.mugs,
+            "mugs": a.mugs[0] if len(a.mugs) == 1 else list(a.mugs),
             "mug_count": a.mug_count,
             "perception": a.perception,
             "friction_range": list(a.friction_range),
@@ -1031,7 +1045,7 @@ def _run(a: argparse.Namespace) -> int:
             print(f"{name}: {att.sum()} grasps executed, {att.mean():.1f} per trial")
     if a.curve_trials:
         # the evaluated mugs (the thesis's novel ones by default), as the trials present them
-        curve_mugs = trial_mugs(a.mugs, a.mug_count)
+        curve_mugs = mugs
         curve = learning_curve(
             codebook,
             a.curve_trials,

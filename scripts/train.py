@@ -12,7 +12,12 @@ run). This script runs that same training in-process and adds what rl-zoo3 does 
   the manifest records the parent's file, SHA-256, timesteps and command and the parent's own
   lineage (``init_from``), and the total timesteps;
 * ``final_eval``: the trained model against random actions on the same seeds (final normalised
-  Chamfer/Hausdorff on ``TactileExploration-v0``, mean return on ``TaskGrasp-v0``).
+  Chamfer/Hausdorff on ``TactileExploration-v0``, mean return on ``TaskGrasp-v0``);
+* ``--batched [MODE]``: train ``TactileExploration-v0`` on the batched env (one Gymnasium
+  ``VectorEnv`` of ``n_envs`` envs; ``sync``: a ``SyncVectorEnv`` of single envs) through
+  :class:`tactile_envs.envs.sb3_vec_env.BatchedTactileExplorationVecEnv` (rl-zoo3's
+  ``ExperimentManager.default_vec_env_cls``). ``scripts/configs/ppo_batched.yml`` chooses the
+  batched env by itself (its ``vec_env_wrapper``), also under ``python -m rl_zoo3.train``.
 
 Any argument this script does not know is passed on to ``rl_zoo3.train`` unchanged
 (``-n 20000``, ``--eval-freq 4096``, ``--save-freq 4096``, ``--env-kwargs``, ``--device``,
@@ -23,14 +28,19 @@ Any argument this script does not know is passed on to ``rl_zoo3.train`` unchang
         --vec-env subproc --eval-env-kwargs mugs:"'novel'"
     python scripts/train.py --env TactileExploration-v0 \\
         --init-from assets/checkpoints/exploration_ppo.zip -n 60000 --name more
+    python scripts/train.py --env TactileExploration-v0 --conf-file scripts/configs/ppo_batched.yml
+    python scripts/train.py --env TactileExploration-v0 --batched sync -n 4096
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
+import functools
 import os
 import shlex
 import sys
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -43,12 +53,16 @@ from tactile_scripts.training.lineage import parent_model
 from tactile_scripts.training.manifest import jsonable, model_timesteps, write_pair
 from tactile_scripts.training.zoo import ZooRun, import_zoo, run_zoo
 
-__all__ = ["ALGOS", "CONFIG_DIR", "TrainResult", "main", "parse_args", "train"]
+__all__ = ["ALGOS", "BATCHED_MODES", "CONFIG_DIR", "TrainResult", "main", "parse_args", "train"]
 
 #: The hyperparameter files shipped with the project.
 CONFIG_DIR = Path(__file__).resolve().parent / "configs"
 #: Algorithms that rl-zoo3 trains and :class:`policies.learned.LearnedPolicy` loads.
 ALGOS = ("ppo", "a2c", "dqn", "sac", "td3")
+#: ``--batched`` modes (:data:`tactile_envs.envs.sb3_vec_env.VECTORIZATION_MODES`).
+BATCHED_MODES = ("vector_entry_point", "sync")
+#: The env family ``--batched`` has a batched env for (``TactileExploration-vN``).
+BATCHED_ENV = "TactileExploration-"
 
 
 class TrainResult(dict):
@@ -81,6 +95,47 @@ def _check_conf(conf_file: Path, env_id: str) -> None:
         raise ValueError(f"--env: {env_id!r} is not in {str(conf_file)!r}; it has {has}")
 
 
+def _check_batched(batched: str | None, env_id: str, zoo_args: list[str]) -> None:
+    if batched is None:
+        return
+    if batched not in BATCHED_MODES:
+        raise ValueError(f"--batched must be one of {list(BATCHED_MODES)}, got {batched!r}")
+    if not env_id.startswith(BATCHED_ENV):
+        raise ValueError(f"--batched: only {BATCHED_ENV}vN has a batched env, got --env {env_id!r}")
+    if "--vec-env" in zoo_args:
+        raise ValueError("--batched replaces rl-zoo3's --vec-env; give one of them, not both")
+    if batched == "vector_entry_point":
+        import gymnasium as gym
+
+        import tactile_envs  # noqa: F401 - registers the env ids
+
+        if gym.spec(env_id).vector_entry_point is None:
+            raise ValueError(
+                f"--batched: {env_id!r} has no vector_entry_point registered (the batched env is "
+                "not available); allowed: --batched sync"
+            )
+
+
+@contextlib.contextmanager
+def _batched_vec_env(batched: str | None) -> Iterator[None]:
+    """rl-zoo3 builds its vec envs (training and evaluation) as the batched env meanwhile."""
+    if batched is None:
+        yield
+        return
+    from rl_zoo3.exp_manager import ExperimentManager
+
+    from tactile_envs.envs.sb3_vec_env import BatchedTactileExplorationVecEnv
+
+    old = ExperimentManager.default_vec_env_cls
+    ExperimentManager.default_vec_env_cls = functools.partial(
+        BatchedTactileExplorationVecEnv, vectorization_mode=batched
+    )
+    try:
+        yield
+    finally:
+        ExperimentManager.default_vec_env_cls = old
+
+
 def train(
     env_id: str,
     *,
@@ -95,11 +150,14 @@ def train(
     final_eval_episodes: int = 5,
     zoo_args: list[str] | tuple[str, ...] = (),
     command: str | None = None,
+    batched: str | None = None,
 ) -> TrainResult:
     """Train with rl-zoo3, then write ``OUT/NAME.zip`` + ``OUT/NAME.json``; returns the manifest.
 
     ``zoo_args`` are extra ``rl_zoo3.train`` arguments. ``verify=False`` (``--no-verify``) skips
-    checking ``init_from`` against its manifest's SHA-256 (with a loud warning).
+    checking ``init_from`` against its manifest's SHA-256 (with a loud warning). ``batched``
+    (``--batched``: one of :data:`BATCHED_MODES`) trains on the batched env; the manifest then
+    records it (``"batched"``).
     """
     if algo not in ALGOS:
         raise ValueError(f"--algo must be one of {list(ALGOS)}, got {algo!r}")
@@ -109,6 +167,7 @@ def train(
         raise ValueError(f"--final-eval-episodes must be >= 0, got {final_eval_episodes!r}")
     conf = Path(conf_file) if conf_file is not None else CONFIG_DIR / f"{algo}.yml"
     _check_conf(conf, env_id)
+    _check_batched(batched, env_id, [str(a) for a in zoo_args])
     parent = None
     if init_from is not None:
         if not verify:
@@ -120,15 +179,16 @@ def train(
         parent = parent_model(init_from, algo, verify=verify)
     import_zoo()  # the one-line ImportError naming the extra, before anything runs
 
-    run: ZooRun = run_zoo(
-        algo,
-        env_id,
-        conf,
-        seed=seed,
-        log_folder=log_folder,
-        trained_agent=init_from,
-        extra=list(zoo_args),
-    )
+    with _batched_vec_env(batched):
+        run: ZooRun = run_zoo(
+            algo,
+            env_id,
+            conf,
+            seed=seed,
+            log_folder=log_folder,
+            trained_agent=init_from,
+            extra=list(zoo_args),
+        )
     done = model_timesteps(run.model_path)
     requested = int(run.args.get("n_timesteps") or -1)
     if requested <= 0:
@@ -158,6 +218,8 @@ def train(
         "config": jsonable(run.hyperparams),
         "final_eval": None,
     }
+    if batched is not None:
+        manifest["batched"] = batched
     model_path = out / f"{name}.zip"
     manifest = write_pair(run.model_path, manifest, model_path)
     if final_eval_episodes:
@@ -223,6 +285,16 @@ def _parser() -> argparse.ArgumentParser:
         default=5,
         help="seeded episodes of the final learned-vs-random comparison (0: none)",
     )
+    p.add_argument(
+        "--batched",
+        nargs="?",
+        const="vector_entry_point",
+        default=None,
+        choices=BATCHED_MODES,
+        metavar="MODE",
+        help=f"train {BATCHED_ENV}vN on the batched env (MODE vector_entry_point, the default) or "
+        "on a SAME_STEP SyncVectorEnv of single envs (sync), through the SB3 adapter",
+    )
     return p
 
 
@@ -253,6 +325,7 @@ def main(argv: list[str] | None = None) -> int:
             final_eval_episodes=args.final_eval_episodes,
             zoo_args=zoo_args,
             command=command,
+            batched=args.batched,
         )
     except (ValueError, FileNotFoundError, ImportError) as exc:
         parser.error(str(exc).splitlines()[0])

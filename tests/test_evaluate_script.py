@@ -313,3 +313,37 @@ def test_a_suite_split_expands_to_its_first_ids_one_object_each() -> None:
     ]
     with pytest.raises(SystemExit):  # argparse's error: the count names the allowed range
         parse_args(["--objects", "suite:test", "--suite-count", str(len(test_ids) + 1)])
+
+
+def test_grasp_mugs_takes_several_names_paths_and_splits(tmp_path: Path, monkeypatch) -> None:
+    from tactile_envs.objects import NOVEL_MUGS
+    from tactile_envs.objects.mug_families import mug_suite_ids
+    from tactile_scripts import evaluate_grasp as eg
+
+    a = eg._parser().parse_args(["--mugs", "novel", "suite:test", "--mug-count", "2"])
+    assert a.mugs == ["novel", "suite:test"]
+    first = [f"suite:{i}" for i in mug_suite_ids("test")[:2]]
+    assert eg.trial_mugs(a.mugs, a.mug_count) == (*NOVEL_MUGS, *first)
+    # combined in order, a mug named twice (also as a split's member) evaluated once
+    assert eg.trial_mugs([NOVEL_MUGS[1], "novel"]) == (NOVEL_MUGS[1], NOVEL_MUGS[0], NOVEL_MUGS[2])
+    assert eg.trial_mugs(["suite:test", first[1]], 2) == tuple(first)
+    mesh = tmp_path / "mug.stl"
+    mesh.write_bytes(b"")  # a path names a mug file (read when the mug is first built)
+    assert eg.trial_mugs([str(mesh), "novel"]) == (("file", str(mesh)), *NOVEL_MUGS)
+    assert eg._parser().parse_args([]).mugs == ["novel"]
+
+    seen: dict = {}
+
+    class Stop(Exception):
+        pass
+
+    def evaluate(planners, trials, workers, env_kwargs, *args, **kwargs):
+        seen.update(trials=trials, env_kwargs=env_kwargs)
+        raise Stop
+
+    monkeypatch.setattr(eg, "evaluate", evaluate)
+    with pytest.raises(Stop):
+        eg.main(["--mugs", NOVEL_MUGS[0], "suite:test", "--mug-count", "1", "--trials", "1",
+                 "--planners", "random"])  # fmt: skip
+    assert [t["mug"] for t in seen["trials"][::2]] == [NOVEL_MUGS[0], first[0]]
+    assert seen["env_kwargs"]["mugs"] == [NOVEL_MUGS[0], first[0]]  # the workers' env pool

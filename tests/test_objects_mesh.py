@@ -105,6 +105,48 @@ def test_a_mesh_that_looks_y_up_warns_unless_the_up_axis_is_given(tmp_path: Path
         load_mesh_object(path, up_axis="z", **kw)  # said explicitly: no warning
 
 
+def _peanut(rings: int) -> trimesh.Trimesh:
+    """Two overlapping unit spheres 1 apart along y (z-up, lying along y): 2 x 3 x 2."""
+    h = np.linspace(-1.5, 1.5, rings)
+    r = np.sqrt(np.clip(np.maximum(1 - (h - 0.5) ** 2, 1 - (h + 0.5) ** 2), 0.0, None))
+    mesh = trimesh.creation.revolve(np.column_stack([r, h]), sections=48)  # about z
+    return mesh.apply_transform(trimesh.transformations.rotation_matrix(-np.pi / 2, [1, 0, 0]))
+
+
+@pytest.mark.parametrize("suffix", ["obj", "stl"])
+def test_a_shape_merely_long_along_y_loads_z_up_without_a_warning(
+    tmp_path: Path, suffix: str
+) -> None:
+    """Its extents match the y-up rule, but it has no base at min y to stand on (round ends);
+    the upright box of the test above has one, and the Stanford bunny's y-up file too."""
+    import warnings
+
+    from tactile_envs.objects.benchmark import benchmark_mesh
+    from tactile_envs.objects.mesh_io import MIN_BASE_SHARE, UpAxisWarning, base_share, looks_y_up
+
+    for rings in (21, 61, 121):  # coarse to fine tessellations of the round ends
+        peanut = _peanut(rings)
+        assert peanut.is_watertight
+        np.testing.assert_allclose(np.ptp(peanut.vertices, axis=0), [2.0, 3.0, 2.0], atol=0.01)
+        assert looks_y_up(np.ptp(peanut.vertices, axis=0))  # by its extents alone
+        assert base_share(peanut.vertices) < MIN_BASE_SHARE / 5
+        path = tmp_path / f"peanut{rings}.{suffix}"
+        peanut.export(path)
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            obj = load_mesh_object(path, size=0.15, sdf_resolution=24, n_points=50)
+        assert not [w for w in caught if issubclass(w.category, UpAxisWarning)]
+        assert obj.info["up_axis"] == "z"
+        np.testing.assert_allclose(obj.extent, [0.1, 0.15, 0.1], atol=2e-3)  # still along y
+    upright = trimesh.creation.box(extents=(1.0, 1.5, 0.8))
+    assert base_share(upright.vertices) == pytest.approx(1.0)
+    assert base_share(upright.vertices, axis=2) == pytest.approx(1.0)
+    bunny = benchmark_mesh("bunny")
+    if bunny is not None:  # the real y-up mesh, where the benchmark meshes are installed
+        with pytest.warns(UpAxisWarning, match="looks y-up"):
+            load_mesh_object(bunny, size=0.15, sdf_resolution=24, n_points=50)
+
+
 def test_bad_files_get_clear_errors(tmp_path: Path) -> None:
     missing = tmp_path / "nope.obj"
     with pytest.raises(MeshFileNotFoundError, match="nope.obj") as err:

@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 import os
 from collections import OrderedDict
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -283,6 +283,7 @@ class TaskGraspEnv(gym.Env):
     | action_type | "codebook" | "codebook" or "raw" |
     | disturbance_scale | 2.0 | disturbance force / mug weight (0 disables the test) |
     | grasp_config | None | a :class:`~tactile_envs.sim.grasp.GraspConfig` (overrides timing) |
+    |  |  | or a mapping of its fields |
     | render_mode | None | "rgb_array" |
     | render_size | (480, 360) | width, height of rendered frames |
     | scene_cache_size | 8 | mugs (MuJoCo scene + object) kept per env, least recently used go |
@@ -338,13 +339,22 @@ class TaskGraspEnv(gym.Env):
     joints to their limits along the path, rad; infinite with the floating wrist).
 
     ## Version History
-    * v0: initial version (free-floating wrist, primitive mug collision, codebook from 576 scripted
-      demonstrations); then per-episode friction and mass, the upright test, the analytic grasp
-      quality, mug-table collisions of wall and handle, the mug families and their codebook (the
-      default; ``codebook="thesis"`` is the earlier one), tactile perception, and the WAM as the
-      default executor (the mug presented with its handle to the side; ``arm="floating"`` is the
-      earlier executor), and codebook grasps fitted to the observed mug (``adapt_grasps``).
-      Results under the new defaults are not comparable with the first release's.
+    * v0: the first release: the free-floating wrist at any yaw, primitive mug collision, the
+      codebook of 576 scripted demonstrations on the thesis mugs, friction 1.0, the nominal mug
+      mass, no upright test, grasps executed as demonstrated. ``TaskGrasp-v0`` registers these
+      settings as kwargs (:data:`tactile_envs.env_versions.TASK_GRASP_V0_KWARGS`:
+      ``arm="floating"``, ``handle_azimuth_range=None``, ``codebook="thesis"``,
+      ``friction_range=(1.0, 1.0)``, ``mass_range=(1.0, 1.0)``, ``adapt_grasps=False`` and a
+      ``grasp_config`` whose 180 deg tilt limits turn the upright test off); no kwarg restores
+      the primitive mug collision (wall and handle now collide with the table). A
+      ``grasp_config`` given to ``make`` replaces the registered one (and the upright test is
+      back unless its tilt limits are 180 deg).
+    * v1: today's defaults: friction and mass drawn per episode, the upright test, the analytic
+      grasp quality, mug-table collisions of wall and handle, the mug families and their
+      codebook (``codebook="thesis"`` is v0's), tactile perception, the WAM as the executor (the
+      mug presented with its handle to the side; ``arm="floating"`` is v0's executor) and
+      codebook grasps fitted to the observed mug (``adapt_grasps``). Results are not comparable
+      with v0's.
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 4}
@@ -422,8 +432,16 @@ class TaskGraspEnv(gym.Env):
                 f"weight; no grasp resists even 100), got {disturbance_scale!r}"
             )
         cfg = DEFAULT_GRASP_CONFIG if grasp_config is None else grasp_config
+        if isinstance(cfg, Mapping):  # fields of a GraspConfig (a registered spec, a YAML file)
+            unknown = sorted(set(cfg) - set(DEFAULT_GRASP_CONFIG.__dict__))
+            if unknown:
+                raise ValueError(f"grasp_config: {unknown} are not GraspConfig fields")
+            cfg = GraspConfig(**cfg)
         if not isinstance(cfg, GraspConfig):
-            raise TypeError(f"grasp_config must be a GraspConfig, got {type(cfg).__name__}")
+            raise TypeError(
+                f"grasp_config must be a GraspConfig or a mapping of its fields, got "
+                f"{type(cfg).__name__}"
+            )
         self.grasp_config = GraspConfig(
             **{**cfg.__dict__, "disturbance_scale": float(disturbance_scale)}
         )

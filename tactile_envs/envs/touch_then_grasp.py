@@ -93,8 +93,19 @@ class TouchThenGraspEnv(gym.Env):
     | adapt_grasps | True | as ``TaskGrasp-v0``: fit the grasp to the estimated mug |
 
     ## Version History
-    * v0: initial version; the grasp then moved to the WAM, ``TaskGrasp-v0``'s default, and is
-      fitted to the estimated mug (``adapt_grasps``).
+    * v0: the first release: the grasp by the free-floating wrist at any yaw with the thesis
+      mugs' codebook, executed as demonstrated, friction 1.0, the nominal mug mass, no upright
+      test; the first mug perception's initial touches and body fit. ``TouchThenGrasp-v0``
+      registers the settings that are kwargs
+      (:data:`tactile_envs.env_versions.TOUCH_THEN_GRASP_V0_KWARGS`: ``codebook="thesis"``,
+      ``arm="floating"``, ``handle_azimuth_range=None``, ``adapt_grasps=False``, a
+      ``grasp_config`` with 180 deg tilt limits) and ``make`` warns that the rest is v1's: the
+      perception, friction and mass drawn per reset (this env has no kwargs for them) and the
+      mug-table collisions of wall and handle.
+    * v1: today's: the initial touches of :class:`~tactile_envs.perception.MugPerception`
+      (profile rings, lip search, tangent lines), the grasp by the WAM (``TaskGrasp-v1``'s
+      default) with the mug families' codebook, fitted to the estimated mug (``adapt_grasps``),
+      friction and mass drawn per reset, the upright test.
     """
 
     metadata = {"render_modes": [], "render_fps": 4}

@@ -55,7 +55,9 @@ from tactile_envs.objects.shape import ShapeObject
 FloatArray = NDArray[np.float64]
 
 __all__ = [
+    "MIN_BASE_SHARE",
     "UpAxisWarning",
+    "base_share",
     "looks_y_up",
     "MESH_SUFFIXES",
     "collapse_degenerate_faces",
@@ -400,14 +402,46 @@ class UpAxisWarning(UserWarning):
     """A mesh file read as z-up looks as if it were y-up (see :func:`looks_y_up`)."""
 
 
-def looks_y_up(extent: np.ndarray) -> bool:
-    """The rule for a y-up file: y is (within 5%) its largest extent and z its smallest, between
-    30% and 85% of y. An upright object stored y-up (the Stanford bunny: x 0.156, y 0.154,
-    z 0.121; the armadillo) has its height along y; a slab lying flat (2 x 1 x 0.5) or a thin
-    plate (1 x 1 x 0.1), stored z-up, does not match.
+#: Share of the footprint across y that a base at min y covers in a file that looks y-up.
+MIN_BASE_SHARE = 0.1
+
+
+def base_share(vertices: np.ndarray, axis: int = 1, max_tilt_deg: float = 5.0) -> float:
+    """How much of a base a mesh has at the low end of ``axis``: the area of its convex hull's
+    faces that face ``-axis`` (normals within ``max_tilt_deg``) over its bounding box's footprint
+    across ``axis``.
+
+    1 for a box; what an object stands on, the hull of its feet included (along y in their y-up
+    files: the Stanford bunny 0.30, Spot 0.20, the armadillo 0.16); near 0 for a round end (two
+    overlapping spheres along y, a capsule: below 0.01), whose tessellated pole faces tilt by
+    more than ``max_tilt_deg`` or cover little.
+    """
+    v = np.asarray(vertices, dtype=np.float64).reshape(-1, 3)
+    across = np.delete(np.ptp(v, axis=0), axis)
+    footprint = float(across[0] * across[1])
+    if footprint <= 0:
+        return 0.0
+    hull = trimesh.convex.convex_hull(v)
+    facing = hull.face_normals @ -np.eye(3)[axis] >= np.cos(np.radians(max_tilt_deg))
+    return float(hull.area_faces[facing].sum()) / footprint
+
+
+def looks_y_up(extent: np.ndarray, vertices: np.ndarray | None = None) -> bool:
+    """The rule for a y-up file: an object stored standing up along y, so that read as z-up it
+    lies on its side.
+
+    Its extents: y is (within 5%) the largest and z the smallest, between 30% and 85% of y. An
+    upright object stored y-up (the Stanford bunny: x 0.156, y 0.154, z 0.121; the armadillo)
+    has its height along y; a slab lying flat (2 x 1 x 0.5) or a thin plate (1 x 1 x 0.1), stored
+    z-up, does not match. With ``vertices``, it must also stand on a base at min y
+    (:func:`base_share` along y at least :data:`MIN_BASE_SHARE`): extents alone cannot tell up
+    from down for a shape merely long along y with round ends (two overlapping spheres, a
+    capsule), which lies on the table as it is read.
     """
     x, y, z = (float(v) for v in np.asarray(extent, dtype=np.float64).reshape(3))
-    return y >= 0.95 * max(x, z) and z <= min(x, y) and 0.3 * y <= z < 0.85 * y
+    if not (y >= 0.95 * max(x, z) and z <= min(x, y) and 0.3 * y <= z < 0.85 * y):
+        return False
+    return vertices is None or base_share(vertices, axis=1) >= MIN_BASE_SHARE
 
 
 def load_mesh_object(
@@ -457,12 +491,14 @@ def load_mesh_object(
     mesh = _read(p)
     if up_axis is None:
         up_axis = "z"
-        extent = np.ptp(np.asarray(mesh.vertices), axis=0)
-        if looks_y_up(extent):
+        vertices = np.asarray(mesh.vertices)
+        extent = np.ptp(vertices, axis=0)
+        if looks_y_up(extent, vertices):
             warnings.warn(
                 f"mesh {str(p)!r} looks y-up (extent x {extent[0]:.3g}, y {extent[1]:.3g}, "
-                f"z {extent[2]:.3g}: y is the largest, z the smallest), so read as z-up it lies "
-                "on its side; load it with up_axis='y' (--up-axis y), or up_axis='z' to keep it",
+                f"z {extent[2]:.3g}: y is the largest, z the smallest, and it has a base at min "
+                "y), so read as z-up it lies on its side; load it with up_axis='y' (--up-axis y), "
+                "or up_axis='z' to keep it",
                 UpAxisWarning,
                 stacklevel=2,
             )
