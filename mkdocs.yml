@@ -37,6 +37,7 @@ nav:
   - Datasets: datasets.md
   - Thesis reproductions: reproductions.md
   - Results:
+      - Measured results: results.md
       - Learned baselines: results_learned.md
   - Design: design.md
   - API reference:
