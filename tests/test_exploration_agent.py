@@ -85,10 +85,18 @@ def test_the_agent_beats_random_touches_on_unseen_objects(manifest: dict) -> Non
                 finals[name].append(rows[-1]["chamfer_norm"])
     finally:
         env.close()
-    agent, random = np.mean(finals["agent"]), np.mean(finals["random"])
-    print(f"20-touch chamfer_norm over {SEEDS} seeds: agent {agent:.4f}, random {random:.4f}")
-    # measured: agent 0.0319, random 0.0586 (suite:test, seeds 0-5, 20 touches)
-    assert agent < 0.9 * random, finals
+    agent, random = np.asarray(finals["agent"]), np.asarray(finals["random"])
+    wins = int(np.sum(agent < random))
+    print(
+        f"20-touch chamfer_norm over {SEEDS} seeds: agent {agent.mean():.4f}, random "
+        f"{random.mean():.4f}; the agent lower on {wins}"
+    )
+    # Paired by seed (the same object and placement), not by the mean: one episode whose estimate
+    # nearly loses its surface (0.08-0.23 for both policies on seed 1) dominates a mean of a few,
+    # and rounding-level differences between machines move it by 3x. Measured: lower on 11 of 12
+    # (suite:test, seeds 0-11, 20 touches; means 0.0266 vs 0.0415); a policy no better than
+    # random is lower on 9 or more of 12 with probability 0.07.
+    assert wins >= 9, finals
 
 
-SEEDS = 6
+SEEDS = 12

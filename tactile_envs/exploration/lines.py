@@ -62,8 +62,11 @@ def approach_line(region: Region, target: np.ndarray, direction: np.ndarray) -> 
     t_in, t_out = line_box(p, u, region.lo, region.hi)
     standoff = max(-t_in, 1e-3)
     length = standoff + max(t_out, 1e-3)
-    # p - standoff u lands on the boundary up to rounding, and one last bit outside it would
-    # drop the start's free-space evidence (the estimate keeps only points inside the region),
-    # on some machines and not others: clip it into the (closed) region.
-    start = np.clip(p - standoff * u, region.lo, region.hi)
+    start = p - standoff * u
+    if standoff == -t_in:
+        # The start is the line's entry into the region, on its boundary up to rounding; one
+        # last bit outside would drop the start's free-space evidence (the estimate keeps only
+        # points inside the region) on some machines and not others: clip it onto the boundary.
+        # (The 1 mm standoff of a target on the near face starts outside, as it always did.)
+        start = np.clip(start, region.lo, region.hi)
     return ApproachLine(target=p.copy(), direction=u, start=start, standoff=standoff, length=length)
