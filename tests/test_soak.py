@@ -13,6 +13,7 @@ import json
 import subprocess
 import sys
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -35,8 +36,8 @@ def rss_mb() -> float:
     raise RuntimeError("no VmRSS in /proc/self/status")
 
 
-def in_fresh_process(growth, *args, **kwargs) -> tuple[float, float]:
-    """``growth(*args, **kwargs)`` (RSS before, after in MB) run in a new Python process."""
+def in_fresh_process(growth, *args, **kwargs) -> Any:
+    """``growth(*args, **kwargs)`` (RSS readings in MB, JSON) run in a new Python process."""
     code = (
         f"import json, sys; sys.path.insert(0, {str(Path(__file__).parent)!r}); "
         f"import {Path(__file__).stem} as m; "
@@ -46,26 +47,32 @@ def in_fresh_process(growth, *args, **kwargs) -> tuple[float, float]:
         [sys.executable, "-c", code], capture_output=True, text=True, timeout=900, check=False
     )
     assert done.returncode == 0, done.stderr[-2000:]
-    before, after = json.loads(done.stdout.strip().splitlines()[-1])
-    return before, after
+    return json.loads(done.stdout.strip().splitlines()[-1])
 
 
-def grasp_growth(episodes: int, warmup: int, cache: int) -> tuple[float, float]:
+def grasp_rss(episodes: int, warmup: int, cache: int) -> list[float]:
+    """RSS (MB) after each procedural TaskGrasp episode from ``warmup`` on."""
     from tactile_envs.envs.task_grasp import TaskGraspEnv
 
     env = TaskGraspEnv(
         mugs="procedural", grasp_config=FAST, disturbance_scale=0.0, scene_cache_size=cache
     )
+    series = []
     try:
         for i in range(episodes):
             env.reset(seed=i)  # a new procedural mug (and MuJoCo scene) every episode
             env.step(i % env.action_space.n)
-            if i + 1 == warmup:
-                before = rss_mb()
+            if i + 1 >= warmup:
+                series.append(rss_mb())
             assert len(env._scenes) <= cache and len(env._objects) <= cache
-        return before, rss_mb()
+        return series
     finally:
         env.close()
+
+
+def grasp_growth(episodes: int, warmup: int, cache: int) -> tuple[float, float]:
+    series = grasp_rss(episodes, warmup, cache)
+    return series[0], series[-1]
 
 
 def exploration_growth(
@@ -93,10 +100,13 @@ def exploration_growth(
 
 
 def test_procedural_task_grasp_memory_is_bounded_short() -> None:
-    # Unbounded caches grew ~11 MB per procedural episode; two cached scenes cap it.
-    # (RSS rises over the first ~6 episodes as the allocator warms up, then stays flat.)
-    before, after = in_fresh_process(grasp_growth, 20, warmup=8, cache=2)
-    assert after - before < 40.0, f"RSS {before:.0f} -> {after:.0f} MB over 12 episodes"
+    # Unbounded caches grew ~11 MB per procedural episode; two cached scenes cap it. RSS rises
+    # over the first ~6 episodes as the allocator warms up; after that single readings jump by
+    # +-30 MB (measured), so the test fits the trend of 25 readings instead of comparing two.
+    # Measured slope: -0.14 MB per episode with two cached scenes, 9.95 with 50 (unbounded here).
+    series = np.asarray(in_fresh_process(grasp_rss, 32, warmup=8, cache=2))
+    slope = float(np.polyfit(np.arange(len(series)), series, 1)[0])
+    assert slope < 2.0, f"RSS grows {slope:.2f} MB per episode: {np.round(series).tolist()}"
 
 
 def test_exploration_memory_is_bounded_short() -> None:
