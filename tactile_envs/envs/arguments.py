@@ -16,11 +16,16 @@ REWARD_METRICS = ("chamfer_norm", "hausdorff_norm", "featured_hausdorff_norm", "
 MEMORY_LIMIT = 8 * 2**30
 
 
-def check_grid_memory(r: int, n_obs: int) -> None:
-    """Refuse an ``R`` whose grids would not fit: about 120 bytes per grid point (mean, variance,
-    grid coordinates, observation copies, marching-cubes scratch) plus the per-observation kernel
+def grid_memory(r: int, n_obs: int) -> int:
+    """Bytes one episode's grids take: about 120 per grid point (mean, variance, grid
+    coordinates, observation copies, marching-cubes scratch) plus the per-observation kernel
     factors (n R^2 floats)."""
-    need = 120 * r**3 + 8 * 4 * n_obs * (r * r + r)
+    return 120 * r**3 + 8 * 4 * n_obs * (r * r + r)
+
+
+def check_grid_memory(r: int, n_obs: int) -> None:
+    """Refuse an ``R`` whose grids (:func:`grid_memory`) would not fit in :data:`MEMORY_LIMIT`."""
+    need = grid_memory(r, n_obs)
     if need > MEMORY_LIMIT:
         max_r = int((MEMORY_LIMIT / 120) ** (1 / 3))
         raise ValueError(

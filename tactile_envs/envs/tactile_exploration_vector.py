@@ -45,6 +45,7 @@ from gymnasium.vector.utils import batch_space
 from tactile_envs.threads import blas_limit
 from tactile_envs.validation import positive_int
 
+from .arguments import grid_memory
 from .tactile_exploration import TactileExplorationEnv
 
 __all__ = ["MAX_BATCH_MEMORY", "TactileExplorationVectorEnv"]
@@ -58,13 +59,6 @@ except (ValueError, OSError, AttributeError):  # pragma: no cover - non-POSIX
 
 
 _AUTORESET_MODES = {"samestep": AutoresetMode.SAME_STEP, "nextstep": AutoresetMode.NEXT_STEP}
-
-
-def episode_memory(r: int, n_obs: int) -> int:
-    """Bytes one episode's grids take at resolution ``r`` with up to ``n_obs`` observations:
-    the float32 V rows (n_obs R^3), mean and variance grids, the observation copies and
-    marching-cubes scratch (about 120 bytes per grid point)."""
-    return 120 * r**3 + 4 * n_obs * r**3
 
 
 class TactileExplorationVectorEnv(VectorEnv):
@@ -128,10 +122,10 @@ class TactileExplorationVectorEnv(VectorEnv):
         self.blas_threads = blas_threads
         # The batch enters the BLAS limit once per step; the slots run inside it.
         first = TactileExplorationEnv(render_mode=render_mode, blas_threads=None, **kwargs)
-        need = int(num_envs) * episode_memory(first.R, first.max_touches)
+        need = int(num_envs) * grid_memory(first.R, first.max_touches)
         if need > MAX_BATCH_MEMORY:
             first.close()
-            per = episode_memory(first.R, first.max_touches)
+            per = grid_memory(first.R, first.max_touches)
             raise ValueError(
                 f"num_envs={num_envs} at R={first.R} needs about {need / 2**30:.1f} GiB for the "
                 f"posterior grids ({per / 2**20:.0f} MiB per episode); the limit is "
