@@ -35,6 +35,7 @@ nav:
   - Training: training.md
   - Evaluation: evaluation.md
   - Datasets: datasets.md
+  - Learned shape prior: shape_prior.md
   - Thesis reproductions: reproductions.md
   - Results:
       - Measured results: results.md

@@ -45,6 +45,11 @@ sampler's time:
 
     python scripts/bench_env.py --steps 0 --R 24 --K 64 \
         --policies learned:assets/checkpoints/exploration_ppo.zip
+
+``--priors sphere learned`` times the single env's step in the training setting with each GPIS
+prior mean (alternating runs, best of ``--repeats``), with the ratio to the first:
+
+    python scripts/bench_env.py --priors sphere learned --vector-steps 400
 """
 
 from __future__ import annotations
@@ -159,7 +164,9 @@ def _random_valid(rng: np.random.Generator, masks: np.ndarray) -> np.ndarray:
     return np.array([rng.choice(np.flatnonzero(m)) for m in np.atleast_2d(masks)])
 
 
-def bench_training(mode: str, n: int, steps: int, r: int, k: int, workers: int = 1) -> dict:
+def bench_training(
+    mode: str, n: int, steps: int, r: int, k: int, workers: int = 1, prior_mean: Any = "sphere"
+) -> dict:
     """Env steps/s in the training setting (:data:`TRAINING_KWARGS`, random valid actions,
     episodes restarting): ``mode`` "single" (one env; also step and reset ms), "async"
     (``gymnasium.vector.AsyncVectorEnv`` of ``n`` single envs, one process each) or "batched"
@@ -170,7 +177,7 @@ def bench_training(mode: str, n: int, steps: int, r: int, k: int, workers: int =
 
     import tactile_envs  # noqa: F401
 
-    kw = {**TRAINING_KWARGS, "R": r, "K": k}
+    kw = {**TRAINING_KWARGS, "R": r, "K": k, "prior_mean": prior_mean}
 
     def run(timed: bool) -> dict:
         rng = np.random.default_rng(0)
@@ -222,15 +229,21 @@ def bench_training(mode: str, n: int, steps: int, r: int, k: int, workers: int =
     return run(timed=True)
 
 
-def print_vector_table(args: Any) -> None:
-    """``--vector``: single env, AsyncVectorEnv and the batched env side by side (one run)."""
+def _training_header(args: Any, per_row: str) -> tuple[int, int, int]:
+    """Print what the training-setting tables measure; return their (R, K, steps)."""
     r, k = (args.R or [24])[0], args.K
     steps = args.vector_steps
     print(
-        f"training setting: TactileExploration-v0, object='suite:train', R={r}, K={k}, "
+        f"training setting: TactileExploration-v1, object='suite:train', R={r}, K={k}, "
         f"touch_budget=40, randomize_pose=True, metric_points=1000, random valid actions, "
-        f"{steps} env steps per row (warm disk cache)"
+        f"{steps} {per_row}"
     )
+    return r, k, steps
+
+
+def print_vector_table(args: Any) -> None:
+    """``--vector``: single env, AsyncVectorEnv and the batched env side by side (one run)."""
+    r, k, steps = _training_header(args, "env steps per row (warm disk cache)")
     rows: list[tuple[str, dict]] = []
     if args.compare_with is not None:
         rows.append(
@@ -254,6 +267,29 @@ def print_vector_table(args: Any) -> None:
             extra = f" {row['step_ms']:8.2f} {row['reset_ms']:9.1f}"
         print(f"{name:>46s} {row['steps_per_s']:9.1f} {row['steps_per_s'] / base:6.1f}x{extra}")
     print(f"(ratio: to '{rows[0][0]}')")
+
+
+def print_prior_table(args: Any) -> None:
+    """``--priors``: the single env's step in the training setting with each GPIS prior mean,
+    alternating ``--repeats`` times (best of each), with the ratio to the first prior."""
+    r, k, steps = _training_header(
+        args, f"env steps per run, best of {args.repeats} alternating runs"
+    )
+    best: dict[str, dict] = {}
+    for _ in range(args.repeats):
+        for prior in args.priors:
+            res = bench_training("single", 1, steps, r, k, prior_mean=prior)
+            if prior not in best or res["step_ms"] < best[prior]["step_ms"]:
+                best[prior] = res
+    base = best[args.priors[0]]["step_ms"]
+    print(f"{'prior_mean':>40s} {'step ms':>8s} {'ratio':>6s} {'steps/s':>8s} {'reset ms':>9s}")
+    for prior in args.priors:
+        row = best[prior]
+        print(
+            f"{prior:>40s} {row['step_ms']:8.2f} {row['step_ms'] / base:5.2f}x "
+            f"{row['steps_per_s']:8.1f} {row['reset_ms']:9.1f}"
+        )
+    print(f"(ratio: step time to prior_mean={args.priors[0]!r})")
 
 
 def run_in(root: Path, name: str, *args: object) -> object:
@@ -473,7 +509,18 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument(
         "--workers", type=int, nargs="+", default=[1, 2], help="batched env threads (--vector)"
     )
+    p.add_argument(
+        "--priors",
+        nargs="+",
+        default=None,
+        metavar="PRIOR",
+        help="step cost per GPIS prior mean in the training setting (e.g. sphere learned); the "
+        "first is the baseline",
+    )
     args = p.parse_args(argv)
+    if args.priors:
+        print_prior_table(args)
+        return 0
     if args.compare_with is not None and not (args.compare_with / "tactile_envs").is_dir():
         p.error(f"--compare-with {str(args.compare_with)!r} is not a tactile-envs checkout")
     if args.vector:

@@ -46,6 +46,9 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 
 import numpy as np
 
+CALIBRATION_STEPS = (10, 20, 50)
+"""Touch counts at which an episode records ``calibration``
+(:meth:`~tactile_envs.exploration.ExplorationTask.surface_calibration`)."""
 METRICS = ("hausdorff_norm", "featured_hausdorff_norm", "chamfer_norm", "fscore", "iou")
 
 
@@ -92,6 +95,12 @@ def _parser() -> argparse.ArgumentParser:
         default="miss",
         help="free-space evidence: miss (a missed line and each line start) or segment (also "
         "points along the free part of every approach)",
+    )
+    p.add_argument(
+        "--prior-mean",
+        default="sphere",
+        help="GPIS prior mean: sphere, learned (the shape basis learned on the object suite), "
+        "learned:PATH (a model of scripts/train_prior.py) or a number (0 = the thesis's)",
     )
     p.add_argument("--env-kwargs", default="{}", help="extra env kwargs as JSON")
     add_backend_flags(p, "episode", min(2, os.cpu_count() or 1))
@@ -155,6 +164,7 @@ def run_config(args: argparse.Namespace) -> dict[str, Any]:
         "initial": args.initial,
         "touch_model": args.touch_model,
         "randomize_pose": args.randomize_pose,
+        "prior_mean": args.prior_mean,
         "env_kwargs": _env_kwargs_json(args),
     }
 
@@ -229,6 +239,8 @@ def env_kwargs(args: argparse.Namespace, obj: str, noise: float) -> dict[str, An
         randomize_pose=args.randomize_pose,
         max_episode_steps=args.budget,
     )
+    if args.prior_mean != "sphere":
+        kw["prior_mean"] = _prior_mean(args.prior_mean)
     if args.contact_normals or args.approach_evidence != "miss":
         kw.update(
             contact_normals=args.contact_normals,
@@ -239,6 +251,14 @@ def env_kwargs(args: argparse.Namespace, obj: str, noise: float) -> dict[str, An
         kw["object_kwargs"] = {"up_axis": args.up_axis}
     kw.update(json.loads(args.env_kwargs))
     return kw
+
+
+def _prior_mean(text: str) -> float | str:
+    """``--prior-mean``: a number or a name (checked by the env)."""
+    try:
+        return float(text)
+    except ValueError:
+        return text
 
 
 def run_one(job: tuple[str, str, int, float, dict[str, Any], bool]) -> dict[str, Any]:
@@ -255,7 +275,16 @@ def run_one(job: tuple[str, str, int, float, dict[str, Any], bool]) -> dict[str,
     env = gym.make("TactileExploration-v0", **kwargs)
     try:
         policy = make_policy(policy_name, env, seed=seed)
-        rows = run_episode(env, policy, seed=seed)
+        calibration: dict[int, float] = {}
+
+        def on_step(step: int, info: dict[str, Any]) -> None:
+            if step in CALIBRATION_STEPS:
+                calibration[step] = env.unwrapped.task.surface_calibration()
+
+        rows = run_episode(env, policy, seed=seed, on_step=on_step)
+        for row in rows:
+            if row["step"] in calibration:
+                row["calibration"] = calibration[row["step"]]
         base = env.unwrapped
         geometry = None
         if want_geometry:
@@ -321,6 +350,7 @@ def write_outputs(out: Path, results: list[dict[str, Any]], summary: dict[str, A
         "chamfer",
         "nu",
         "alpha",
+        "calibration",
         "miss",
         "cx",
         "cy",

@@ -43,7 +43,16 @@ import numpy as np
 
 from tactile_scripts.cli import script_parser
 
-__all__ = ["iqm_curves", "iqm_table", "load_runs", "metric_table", "reach_table", "main"]
+__all__ = [
+    "calibration_table",
+    "iqm_curves",
+    "iqm_table",
+    "load_runs",
+    "main",
+    "metric_table",
+    "prior_label",
+    "reach_table",
+]
 
 METRIC_TITLES = {
     "chamfer_norm": "Normalised Chamfer distance (lower is better)",
@@ -67,8 +76,32 @@ def _object_label(obj: str) -> str:
     return p.stem if p.suffix else obj
 
 
+def prior_label(prior: Any) -> str:
+    """Short name of an ``evaluate.py --prior-mean`` setting (``learned:PATH`` -> its stem)."""
+    text = str(prior)
+    if text.startswith("learned:"):
+        return "learned:" + Path(text[len("learned:") :]).stem
+    return text
+
+
+def _folder_prior(csv_path: Path) -> str:
+    """The ``prior_mean`` of the run whose ``runs.csv`` this is (``"sphere"`` if not recorded)."""
+    import json
+
+    results = csv_path.parent / "results.jsonl"
+    try:
+        with open(results) as f:
+            header = json.loads(f.readline())
+        return str(header.get("config", {}).get("prior_mean", "sphere"))
+    except (OSError, ValueError, AttributeError):
+        return "sphere"
+
+
 def load_runs(folders: Sequence[str | Path], noise: float = 0.0) -> Runs:
     """Curves per (policy, object) and seed from the ``runs.csv`` of each folder.
+
+    A run with another GPIS prior than the sphere (``evaluate.py --prior-mean``) names its
+    policies ``"POLICY [PRIOR]"``, so runs of one policy with several priors form several rows.
 
     Raises ``FileNotFoundError`` for a folder without ``runs.csv`` and ``ValueError`` naming the
     file and the problem for a malformed one or a run present in two folders.
@@ -81,6 +114,8 @@ def load_runs(folders: Sequence[str | Path], noise: float = 0.0) -> Runs:
         if not path.is_file():
             raise FileNotFoundError(f"no evaluate.py output at {str(path)!r}")
         rows: dict[tuple[str, str, int], list[dict[str, str]]] = {}
+        prior = _folder_prior(path)
+        suffix = "" if prior == "sphere" else f" [{prior_label(prior)}]"
         with open(path, newline="") as f:
             reader = csv.DictReader(f)
             need = {"policy", "object", "seed", "noise", "step"}
@@ -91,7 +126,7 @@ def load_runs(folders: Sequence[str | Path], noise: float = 0.0) -> Runs:
                 try:
                     if not math.isclose(float(row["noise"]), noise, abs_tol=1e-12):
                         continue
-                    key = (row["policy"], _object_label(row["object"]), int(row["seed"]))
+                    key = (row["policy"] + suffix, _object_label(row["object"]), int(row["seed"]))
                 except ValueError:
                     raise ValueError(f"{path}: bad seed or noise in row {row}") from None
                 rows.setdefault(key, []).append(row)
@@ -104,7 +139,7 @@ def load_runs(folders: Sequence[str | Path], noise: float = 0.0) -> Runs:
             origin[key] = path
             rs.sort(key=lambda r: int(r["step"]))
             curves = {}
-            for metric in METRIC_TITLES:
+            for metric in (*METRIC_TITLES, "calibration"):
                 if metric in rs[0]:
                     curves[metric] = np.array(
                         [float(r[metric]) if r[metric] != "" else np.nan for r in rs]
@@ -346,6 +381,38 @@ def iqm_table(
     return "\n".join(lines)
 
 
+def calibration_table(
+    runs: Runs,
+    steps: Sequence[int],
+    policies: Sequence[str] | None = None,
+    labels: dict[str, str] | None = None,
+) -> str:
+    """Markdown: per policy and touch count, the mean over episodes of the share of true-surface
+    points whose posterior mean is within two posterior standard deviations of zero, and the
+    lowest episode's share (``evaluate.py`` records it at 10, 20 and 50 touches)."""
+    labels = labels or {}
+    pols = list(policies) if policies else list(dict.fromkeys(p for p, _ in runs))
+    lines = [
+        "| policy | " + " | ".join(f"{s} touches" for s in steps) + " |",
+        "|---|" + "---|" * len(steps),
+    ]
+    for pol in pols:
+        cells = []
+        for step in steps:
+            vals = [
+                c["calibration"][step]
+                for (q, _), seeds in runs.items()
+                if q == pol
+                for c in seeds.values()
+                if "calibration" in c
+                and len(c["calibration"]) > step
+                and np.isfinite(c["calibration"][step])
+            ]
+            cells.append(f"{np.mean(vals):.3f} (min {np.min(vals):.3f})" if vals else "—")
+        lines.append(f"| {labels.get(pol, pol)} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
 def iqm_curves(
     runs: Runs,
     path: Path,
@@ -435,6 +502,11 @@ def main(argv: list[str] | None = None) -> int:
     )
     p.add_argument("--curves", type=Path, default=None, help="PNG of the IQM curves with CI bands")
     p.add_argument("--reps", type=int, default=2000, help="bootstrap resamples of the CIs")
+    p.add_argument(
+        "--calibration",
+        action="store_true",
+        help="also the share of true-surface points within 2 posterior std of the estimate",
+    )
     a = p.parse_args(argv)
     if any(s < 0 for s in a.steps):
         p.error(f"--steps must be >= 0, got {a.steps}")
@@ -449,6 +521,12 @@ def main(argv: list[str] | None = None) -> int:
                     iqm_table(runs, metric, a.steps, a.policies, a.reference, a.reps, labels)
                     + "\n\n"
                 )
+        if a.calibration:
+            parts.append(
+                "### Calibration: share of true-surface points with |mean| <= 2 std\n\n"
+                + calibration_table(runs, [s for s in a.steps if s > 0], a.policies, labels)
+                + "\n\n"
+            )
         if a.curves is not None:
             iqm_curves(runs, a.curves, a.policies, a.metrics, min(a.reps, 1000), labels)
         for metric in a.metrics if not a.iqm else ():

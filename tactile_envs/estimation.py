@@ -32,6 +32,7 @@ from .gpis import (
     surface_variation,
 )
 from .sampling import farthest_point_sampling
+from .shape_prior.prior import resolve_prior_mean
 
 __all__ = ["EstimatorConfig", "ReferenceSurface", "ShapeEstimator", "farthest_point_sampling"]
 
@@ -48,8 +49,10 @@ class EstimatorConfig:
     sigma_0, sigma_l, noise_var:
         SE kernel of Eq. (3.4) in normalised units; ``noise_var`` is sigma_eps^2.
     prior_mean:
-        ``0.0`` (the thesis's zero mean with Williams-Fitzgibbon anchors) or ``"sphere"`` (a sphere
-        fitted to the touches; removes most spurious far level-set pieces).
+        ``0.0`` (the thesis's zero mean with Williams-Fitzgibbon anchors), ``"sphere"`` (a sphere
+        fitted to the touches; removes most spurious far level-set pieces), ``"learned"`` (the
+        shipped shape basis learned on the object suite, refitted to the touches; see
+        :mod:`tactile_envs.shape_prior`) or ``"learned:PATH"`` (a model file of your own).
     surface_keep:
         Which level-set components form the estimated surface: ``"supported"`` (default) keeps the
         inside regions that hold the interior anchor or lie within 2 voxels of a touch, dropping
@@ -72,7 +75,7 @@ class EstimatorConfig:
     sigma_0: float = 1.0
     sigma_l: float = 0.25
     noise_var: float = 0.05
-    prior_mean: float | Literal["sphere"] = "sphere"
+    prior_mean: float | str = "sphere"
     surface_keep: Literal["supported", "enclosing", "largest", "all"] = "supported"
     k_neighbours: int = 16
     free_space: bool = True
@@ -109,6 +112,9 @@ class ShapeEstimator:
     interior_anchor:
         World point known to be inside the object (Williams & Fitzgibbon's y = -1 anchor); default
         the region's centre.
+    region_margin:
+        The margin the region was built with (fraction of the object's largest extent), checked
+        against a learned prior's (``None``: not checked).
     """
 
     def __init__(
@@ -117,6 +123,7 @@ class ShapeEstimator:
         config: EstimatorConfig | None = None,
         *,
         interior_anchor: np.ndarray | None = None,
+        region_margin: float | None = None,
     ) -> None:
         if not isinstance(region, Region):
             raise TypeError(
@@ -140,11 +147,12 @@ class ShapeEstimator:
             )
         self.kernel = self.config.kernel()
         anchor = None if interior_anchor is None else region.to_normalised(interior_anchor)
+        prior = resolve_prior_mean(self.config.prior_mean, margin=region_margin)
         self.posterior = GPISPosterior.for_region(
             region,
             self.config.resolution,
             self.kernel,
-            prior_mean=self.config.prior_mean,
+            prior_mean=prior,
             interior_anchor=anchor,
             grid_dtype=np.dtype(self.config.grid_dtype),
         )

@@ -22,6 +22,7 @@ from tactile_envs.exploration import (
 )
 from tactile_envs.exploration.placement import ObjectSampler
 from tactile_envs.gpis import surface_error
+from tactile_envs.shape_prior.prior import check_prior_mean, resolve_prior_mean
 from tactile_envs.sim import DEFAULT_OBJECT_POSITION
 from tactile_envs.sim.scene_cache import SceneCache
 from tactile_envs.sim.touch import RayTouch
@@ -159,7 +160,7 @@ class TactileExplorationEnv(gym.Env):
     | touch_budget | 50 | touches per episode (after the initial ones) |
     | initial_touches | "axes" | "axes" or "extremes" |
     | sigma_0, sigma_l, noise_var | 1, 0.25, 0.05 | SE kernel (Eq. 3.4), normalised units |
-    | prior_mean | "sphere" | GPIS prior mean (0.0 = thesis zero mean) |
+    | prior_mean | "sphere" | GPIS prior mean: 0.0 (thesis), "sphere", "learned", "learned:PATH" |
     | contact_noise | 0.0 | std (m) of Gaussian noise on contact positions |
     | contact_normals | False | contact normals as GPIS gradient observations |
     | normal_noise_deg | 0.0 | angular noise (deg, [0, 90)) of the measured normal |
@@ -211,7 +212,7 @@ class TactileExplorationEnv(gym.Env):
         sigma_0: float = 1.0,
         sigma_l: float = 0.25,
         noise_var: float = 0.05,
-        prior_mean: float | Literal["sphere"] = "sphere",
+        prior_mean: float | str = "sphere",
         contact_noise: float = 0.0,
         contact_normals: bool = False,
         normal_noise_deg: float = 0.0,
@@ -252,9 +253,11 @@ class TactileExplorationEnv(gym.Env):
             sigma_0=float(sigma_0),
             sigma_l=float(sigma_l),
             noise_var=float(noise_var),
-            prior_mean=prior_mean,
+            prior_mean=check_prior_mean(prior_mean),
         )
         self.config.kernel()  # validates the hyperparameters
+        # a learned model is read (and its margin checked) here, not at the first reset
+        resolve_prior_mean(prior_mean, margin=float(region_margin))
         self.contact_noise = positive_float(contact_noise, "contact_noise", allow_zero=True)
         self.reward_metric = check_choice(reward_metric, "reward_metric", REWARD_METRICS)
         self.travel_cost = positive_float(travel_cost, "travel_cost", allow_zero=True)

@@ -10,9 +10,11 @@ import numpy as np
 from gymnasium import spaces
 
 from tactile_envs.exploration import CANDIDATE_FEATURES, TOUCH_OUTCOMES, feature_bounds
+from tactile_envs.exploration.task import TaskSettings
 from tactile_envs.grasp_query import DIRECTION_TOLERANCE_DEG, codebook_choice
 from tactile_envs.grasp_records import TASK_NAMES
 from tactile_envs.perception import DEFAULT_PERCEPTION_CONFIG, MugPerception
+from tactile_envs.shape_prior.prior import check_prior_mean, resolve_prior_mean
 from tactile_envs.sim.grasp import GraspConfig
 from tactile_envs.sim.scene_cache import SceneCache
 from tactile_envs.validation import check_choice, positive_float, positive_int
@@ -91,6 +93,7 @@ class TouchThenGraspEnv(gym.Env):
     | arm | "wam" | as ``TaskGrasp-v0``: the WAM or "floating" (mocap-welded wrist) |
     | handle_azimuth_range | "auto" | as ``TaskGrasp-v0``: how the mug is presented |
     | adapt_grasps | True | as ``TaskGrasp-v0``: fit the grasp to the estimated mug |
+    | prior_mean | "sphere" | perception's GPIS prior: number, "sphere", "learned[:PATH]" |
 
     ## Version History
     * v0: the first release: the grasp by the free-floating wrist at any yaw with the thesis
@@ -126,8 +129,13 @@ class TouchThenGraspEnv(gym.Env):
         arm: str = "wam",
         handle_azimuth_range: Any = "auto",
         adapt_grasps: bool = True,
+        prior_mean: float | str = "sphere",
     ) -> None:
         self.K = positive_int(K, "K", minimum=2)
+        self.perception_config = DEFAULT_PERCEPTION_CONFIG.replace(
+            prior_mean=check_prior_mean(prior_mean)
+        )
+        resolve_prior_mean(prior_mean, margin=TaskSettings().region_margin)  # reads a model now
         self.touch_budget = positive_int(touch_budget, "touch_budget", minimum=1)
         self.touch_cost = positive_float(touch_cost, "touch_cost", allow_zero=True)
         self.touch_model = check_choice(touch_model, "touch_model", TOUCH_MODELS)
@@ -195,6 +203,7 @@ class TouchThenGraspEnv(gym.Env):
             touch_model=self.touch_model,
             n_candidates=self.K,
             scene=scene,
+            config=self.perception_config,
         )
         self._perception.initial_touches()
         self._done = False

@@ -235,7 +235,9 @@ class ExplorationTask:
         lo, hi = self.bounds
         margin = float(settings.region_margin) * float(np.max(hi - lo))
         region = Region(lo - margin, hi + margin)
-        self.estimator = ShapeEstimator(region, config, interior_anchor=0.5 * (lo + hi))
+        self.estimator = ShapeEstimator(
+            region, config, interior_anchor=0.5 * (lo + hi), region_margin=settings.region_margin
+        )
         self.gradient_scale = settings.gradient_scale
         if self.gradient_scale is None:
             self.gradient_scale = float(np.clip(1.0 / max(margin * region.scale, 1e-9), 1.0, 10.0))
@@ -304,6 +306,15 @@ class ExplorationTask:
     def evaluate(self, estimator: ShapeEstimator) -> dict[str, float]:
         """Metrics of any estimator on this task's grid (e.g. one a user built) vs the truth."""
         return estimator.metrics(self.reference, reference_occupancy=self.occupancy)
+
+    def surface_calibration(self, k: float = 2.0) -> float:
+        """Share of the true surface's points where the posterior mean lies within ``k``
+        posterior standard deviations (latent, Eq. 3.8) of zero: how often the GPIS's variance
+        covers the error of its estimate (the metric reference points; the truth is read here,
+        for scoring only)."""
+        pts = self.region.to_normalised(self.metric_reference.points)
+        mean, var = self.estimator.posterior.predict(pts)
+        return float(np.mean(np.abs(mean) <= float(k) * np.sqrt(np.maximum(var, 0.0))))
 
     def estimated_mesh(self) -> Any:
         """The current estimate (Eq. 3.9) as a ``trimesh.Trimesh`` in world coordinates (metres).

@@ -42,7 +42,7 @@ from .metrics import (
     voxel_iou,
 )
 from .posterior import DEFAULT_ANCHORS, GPISPosterior, robust_cholesky
-from .prior import ConstantMean, PriorMean, SphereMean, fit_sphere
+from .prior import ConstantMean, PriorMean, PriorModel, SphereMean, fit_sphere
 from .region import Region, RegularGrid
 from .sequential import SequentialGPR, sequential_mean_update, sequential_variance_update
 from .surface import EstimatedSurface, estimate_surface, surface_variation
@@ -53,6 +53,7 @@ __all__ = [
     "EstimatedSurface",
     "GPISPosterior",
     "PriorMean",
+    "PriorModel",
     "ReferenceSurface",
     "Region",
     "RegularGrid",

@@ -78,6 +78,12 @@ def _batched_refits(post: GPISPosterior, blocks: list) -> dict[int, PriorMean]:
     :func:`~tactile_envs.gpis.fit_sphere`'s least-squares (Kasa) fit; the fit's fallbacks and
     the refit tolerance are the posterior's. Equal to the one-block rule to rounding.
     """
+    if post._model is not None:  # a learned model: each block's own fit
+        fits = {
+            b: post._model_refit(blk[0], blk[1], blk[3], commit=False)
+            for b, blk in enumerate(blocks)
+        }
+        return {b: m for b, m in fits.items() if m is not None}
     if not post._auto_sphere:
         return {}
     n = post._n
@@ -213,14 +219,14 @@ def fantasy_predict(
     refit_priors = _batched_refits(post, checked) if refit_prior else {}
     if refit_priors:
         cols = list(refit_priors)
-        r = np.column_stack([ys - post._prior_values(refit_priors[b], xs, kinds) for b in cols])
+        r = np.column_stack([post._residuals(refit_priors[b], xs, ys, kinds) for b in cols])
         w_all[:, cols] = scipy.linalg.solve_triangular(chol, r, lower=True, check_finite=False)
     priors = [refit_priors.get(b, post._prior) for b in range(nb)]
     # Residuals of the new rows under each block's prior (one call for all unrefitted blocks).
-    r_p = p_y - post._prior_values(post._prior, p_x, p_kind)
+    r_p = post._residuals(post._prior, p_x, p_y, p_kind)
     for b, prior in refit_priors.items():
         sl = slice(ends[b] - sizes[b], ends[b])
-        r_p[sl] = p_y[sl] - post._prior_values(prior, p_x[sl], p_kind[sl])
+        r_p[sl] = post._residuals(prior, p_x[sl], p_y[sl], p_kind[sl])
     coef_p = np.zeros((len(p_x), nb))
     rhs = w_all.copy()
     # Blocks of equal size are solved together (batched k x k factors).

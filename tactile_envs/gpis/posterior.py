@@ -47,7 +47,7 @@ import scipy.linalg
 
 from ..validation import point_array, points_array, positive_float, positive_int, values_array
 from .kernel import GRADIENT_KINDS, VALUE, SquaredExponentialKernel
-from .prior import ConstantMean, PriorMean, SphereMean, fit_sphere
+from .prior import ConstantMean, PriorMean, PriorModel, SphereMean, fit_sphere
 from .region import Region, RegularGrid
 
 __all__ = ["DEFAULT_ANCHORS", "GPISPosterior", "robust_cholesky"]
@@ -162,7 +162,7 @@ class GPISPosterior:
         kernel: SquaredExponentialKernel | None = None,
         grid: RegularGrid | None = None,
         *,
-        prior_mean: float | PriorMean | Literal["sphere"] | None = "sphere",
+        prior_mean: float | PriorMean | PriorModel | Literal["sphere"] | None = "sphere",
         anchors: Literal["williams-fitzgibbon"] | None = DEFAULT_ANCHORS,
         interior_anchor: np.ndarray | None = None,
         boundary_per_axis: int = 3,
@@ -197,7 +197,14 @@ class GPISPosterior:
         )
         self.gradient_scale = positive_float(gradient_scale, "gradient_scale")
         self._auto_sphere = False
-        if isinstance(prior_mean, str):
+        self._model: PriorModel | None = None
+        # a PriorModel's hypotheses of the last refit and their prequential scores
+        self._hypotheses: tuple[PriorMean | None, ...] = ()
+        self._evidence = np.zeros(0)
+        if isinstance(prior_mean, PriorModel):
+            self._model = prior_mean
+            prior_mean = prior_mean.initial()
+        elif isinstance(prior_mean, str):
             if prior_mean != "sphere":
                 raise ValueError(f"prior_mean string must be 'sphere', got {prior_mean!r}")
             self._auto_sphere = True
@@ -208,7 +215,8 @@ class GPISPosterior:
             prior_mean = ConstantMean(float(prior_mean))
         elif not isinstance(prior_mean, PriorMean):
             raise TypeError(
-                f"prior_mean must be a number, a PriorMean, 'sphere' or None, got {prior_mean!r}"
+                "prior_mean must be a number, a PriorMean, a PriorModel, 'sphere' or None, got "
+                f"{prior_mean!r}"
             )
         self._prior: PriorMean = prior_mean
 
@@ -498,11 +506,13 @@ class GPISPosterior:
         # may change is saved here and put back if any chunk fails.
         n0 = self._n
         saved = (self._prior, self._w[:n0].copy(), self._mean, self._var, self._dual_coef)
+        model_state = (self._hypotheses, self._evidence)
         try:
             self._apply(pts, vals, noise, kinds)
         except BaseException:
             self._n = n0
             self._prior, w, self._mean, self._var, self._dual_coef = saved
+            self._hypotheses, self._evidence = model_state
             self._w[:n0] = w
             raise
         self._pending = []
@@ -522,8 +532,11 @@ class GPISPosterior:
     def _refitted_prior(
         self, pts: np.ndarray, vals: np.ndarray, kinds: np.ndarray
     ) -> PriorMean | None:
-        """The sphere prior refitted for a batch of rows (``None``: keep the current prior)."""
+        """The sphere prior (or the :class:`PriorModel`) refitted for a batch of rows
+        (``None``: keep the current prior)."""
         is_surf = (vals == 0.0) & (kinds == VALUE)
+        if self._model is not None:
+            return self._model_refit(pts, vals, kinds)
         if not (self._auto_sphere and np.any(is_surf)):
             return None
         n = self._n
@@ -541,6 +554,77 @@ class GPISPosterior:
         ):
             return fitted
         return None
+
+    def _model_refit(
+        self, pts: np.ndarray, vals: np.ndarray, kinds: np.ndarray, *, commit: bool = True
+    ) -> PriorMean | None:
+        """The :class:`PriorModel`'s fit to every row so far plus a batch that adds surface or
+        free-space points (``None`` for a batch of gradient or interior rows only).
+
+        A model that offers several hypotheses (a list from :meth:`PriorModel.fit`) is scored
+        prequentially: before a batch's contacts are conditioned on, each hypothesis of the
+        last refit predicts them (its GP posterior mean and variance at them, from the rows so
+        far), and ``mu^2 / (sigma^2 + noise)`` accumulates per hypothesis (the negative log
+        predictive density up to a term common to all: the variance does not depend on the
+        mean). The hypothesis with the lowest score is the prior; the first on a tie. A
+        hypothesis may be ``None`` (not yet available): scoring starts once none is. With
+        ``commit=False`` (a look-ahead) the scores are not updated.
+        """
+        if not np.any((vals >= 0.0) & (kinds == VALUE)):
+            return None
+        n = self._n
+        x = np.concatenate([self._x[:n], pts])
+        y = np.concatenate([self._y[:n], vals])
+        kind = np.concatenate([self._kind[:n], kinds])
+        value = kind == VALUE
+        surface = x[value & (y == 0.0)]
+        free = x[value & (y > 0.0)]
+        normals = None
+        if np.any(kind != VALUE):
+            # a touch with a normal is a block of 4 rows at one point: value, d/dx, d/dy, d/dz
+            normals = np.zeros_like(surface)
+            at = {tuple(p): i for i, p in enumerate(surface)}
+            g = np.stack([y[kind == c] for c in (1, 2, 3)], axis=1) / self.gradient_scale
+            for p, v in zip(x[kind == 1], g):
+                i = at.get(tuple(p))
+                if i is not None:
+                    normals[i] = v / max(float(np.linalg.norm(v)), 1e-12)
+        fitted = self._model.fit(surface, normals, free)
+        if isinstance(fitted, PriorMean):
+            return fitted
+        hyps = tuple(fitted)
+        evidence = self._evidence
+        if len(evidence) != len(hyps):
+            evidence = np.zeros(len(hyps))
+        new_surf = pts[(vals == 0.0) & (kinds == VALUE)]
+        old = self._hypotheses
+        # scored once every hypothesis exists (a model may offer one only from some contacts on)
+        if len(old) == len(hyps) and all(h is not None for h in old) and n and len(new_surf):
+            evidence = evidence + self._predictive_scores(old, new_surf)
+        if commit:
+            self._hypotheses, self._evidence = hyps, evidence
+        ready = [j for j, h in enumerate(hyps) if h is not None]
+        return hyps[min(ready, key=lambda j: evidence[j])]
+
+    def _predictive_scores(self, hyps: tuple, points: np.ndarray) -> np.ndarray:
+        """Per hypothesis, the sum over ``points`` of ``mu^2 / (sigma^2 + noise)``: the GP
+        posterior with that prior mean, from the stored rows, predicting surface points."""
+        n = self._n
+        chol = self._chol[:n, :n]
+        kpx = self._cov(points, np.zeros(len(points), np.int8), self._x[:n], self._kind[:n])
+        b = scipy.linalg.solve_triangular(chol, kpx.T, lower=True, check_finite=False)
+        var = self.kernel.signal_var - np.einsum("ij,ij->j", b, b) + self.kernel.noise_var
+        out = np.empty(len(hyps))
+        for j, h in enumerate(hyps):
+            w = scipy.linalg.solve_triangular(
+                chol,
+                self._residuals(h, self._x[:n], self._y[:n], self._kind[:n]),
+                lower=True,
+                check_finite=False,
+            )
+            mu = np.asarray(h(points), dtype=np.float64) + b.T @ w
+            out[j] = float(np.sum(mu**2 / np.maximum(var, 1e-12)))
+        return out
 
     def pending_observations(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """The queued (not yet applied) rows: points (k, 3), values, noise variances, kinds."""
@@ -572,7 +656,7 @@ class GPISPosterior:
         w = self._w[:n].copy()
         alpha = None
         if n:
-            r = self._y[:n] - self._prior_values(prior_mean, self._x[:n], self._kind[:n])
+            r = self._residuals(prior_mean, self._x[:n], self._y[:n], self._kind[:n])
             w = scipy.linalg.solve_triangular(self._chol[:n, :n], r, lower=True, check_finite=False)
             alpha = scipy.linalg.solve_triangular(
                 self._chol[:n, :n], w, lower=True, trans="T", check_finite=False
@@ -671,7 +755,7 @@ class GPISPosterior:
         if new_prior is not None and n:
             w_old = scipy.linalg.solve_triangular(
                 self._chol[:n, :n],
-                self._y[:n] - self._prior_values(new_prior, self._x[:n], self._kind[:n]),
+                self._residuals(new_prior, self._x[:n], self._y[:n], self._kind[:n]),
                 lower=True,
                 check_finite=False,
             )
@@ -688,7 +772,7 @@ class GPISPosterior:
             s = k22
         s = 0.5 * (s + s.T)
         l22, jit = robust_cholesky(s, scale=kern.signal_var)
-        r = vals - self._prior_values(prior, pts, kinds)
+        r = self._residuals(prior, pts, vals, kinds)
         w_new = scipy.linalg.solve_triangular(l22, r - a.T @ w_old, lower=True, check_finite=False)
 
         self._x[n : n + k] = pts
@@ -749,6 +833,30 @@ class GPISPosterior:
         if not (np.any(kinds_a) or np.any(kinds_b)):
             return self.kernel.cross(a, b)  # the point-only path
         return self.kernel.joint_cross(a, kinds_a, b, kinds_b)
+
+    @classmethod
+    def _residuals(
+        cls, prior: PriorMean, pts: np.ndarray, vals: np.ndarray, kinds: np.ndarray
+    ) -> np.ndarray:
+        """``y - m`` of each row, the residual the GP models.
+
+        Under a prior whose values are signed distances (``prior.signed_distance``, e.g. a
+        learned shape basis), an exterior row (``y > 0``) or interior row (``y < 0``) states a
+        sign, not a value: its residual is ``max(d - m, 0)`` (``min(-d - m, 0)`` inside), ``d``
+        the prior's ``sign_margin``; zero where the prior already has the sign. The +-1 labels
+        of Williams & Fitzgibbon would otherwise pull a signed-distance mean towards +-1 a
+        length scale around every anchor and free-space point.
+        """
+        r = vals - cls._prior_values(prior, pts, kinds)
+        if getattr(prior, "signed_distance", False):
+            sign_rows = (kinds == VALUE) & (vals != 0.0)
+            if np.any(sign_rows):
+                d = float(prior.sign_margin)
+                m = vals[sign_rows] - r[sign_rows]
+                r[sign_rows] = np.where(
+                    vals[sign_rows] > 0, np.maximum(d - m, 0.0), np.minimum(-d - m, 0.0)
+                )
+        return r
 
     @staticmethod
     def _prior_values(prior: PriorMean, pts: np.ndarray, kinds: np.ndarray) -> np.ndarray:

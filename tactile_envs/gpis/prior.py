@@ -14,7 +14,7 @@ import numpy as np
 
 from ..validation import finite_float, point_array, points_array, positive_float
 
-__all__ = ["ConstantMean", "PriorMean", "SphereMean", "fit_sphere"]
+__all__ = ["ConstantMean", "PriorMean", "PriorModel", "SphereMean", "fit_sphere"]
 
 
 class PriorMean:
@@ -24,6 +24,30 @@ class PriorMean:
         raise NotImplementedError
 
     def gradient(self, points: np.ndarray) -> np.ndarray:  # pragma: no cover - interface
+        raise NotImplementedError
+
+
+class PriorModel:
+    """A prior mean refitted from the touches, as the sphere is (e.g. a learned shape model).
+
+    :class:`~tactile_envs.gpis.GPISPosterior` starts from :meth:`initial` and, after each batch
+    of observations that adds surface or free-space points, replaces its mean by
+    :meth:`fit` of all of them (normalised coordinates): ``surface`` (n, 3) contacts,
+    ``normals`` (n, 3) their unit outward normals (``None`` when no touch sensed one; rows of
+    touches without a normal are zero) and ``free`` (m, 3) points known to be outside.
+    The GP models the residual ``f - m``, so the update stays exact (:meth:`set_prior_mean`).
+    :meth:`fit` may return several hypotheses (a list, always of the same length, ``None`` for
+    one not available yet, never all): the posterior
+    then keeps the one that has predicted the contacts best before they were made (a
+    prequential score, :meth:`GPISPosterior._model_refit`).
+    """
+
+    def initial(self) -> PriorMean | list[PriorMean | None]:  # pragma: no cover - interface
+        raise NotImplementedError
+
+    def fit(
+        self, surface: np.ndarray, normals: np.ndarray | None, free: np.ndarray
+    ) -> PriorMean | list[PriorMean | None]:  # pragma: no cover - interface
         raise NotImplementedError
 
 
