@@ -179,6 +179,9 @@
     <position name="f1" joint="f1_prox" kp="3" kv="0.03" ctrlrange="0 2.443" forcerange="-2 2"/>
     <position name="f2" joint="f2_prox" kp="3" kv="0.03" ctrlrange="0 2.443" forcerange="-2 2"/>
     <position name="f3" joint="f3_prox" kp="3" kv="0.03" ctrlrange="0 2.443" forcerange="-2 2"/>
+    <position name="f1_dist" joint="f1_dist" kp="0" kv="0" ctrlrange="0 0.8378" forcerange="-2 2"/>
+    <position name="f2_dist" joint="f2_dist" kp="0" kv="0" ctrlrange="0 0.8378" forcerange="-2 2"/>
+    <position name="f3_dist" joint="f3_dist" kp="0" kv="0" ctrlrange="0 0.8378" forcerange="-2 2"/>
   </actuator>
   <sensor>
     <touch name="f1_pad_00" site="f1_pad_00"/>

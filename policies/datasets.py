@@ -269,8 +269,8 @@ def build_dataset(
     env = gym.make(recipe.env_id, **kwargs)
     collector = minari.DataCollector(env, record_infos=False, jpeg_encoding=False)
     try:
-        collect = _collect_grasps if recipe.kind == "grasp" else _collect_exploration
-        extras = collect(collector, recipe, n, int(seed), pkw, progress)
+        trials = _grasp_trials if recipe.kind == "grasp" else _exploration_trials
+        extras = _run_trials(trials(collector, recipe, int(seed), pkw), n, int(seed), progress)
         if dataset_exists(dataset_id):  # if_exists == "overwrite"
             shutil.rmtree(datasets_root() / dataset_id)
         with warnings.catch_warnings():
@@ -305,21 +305,36 @@ def build_dataset(
     return load_dataset(dataset_id)
 
 
-def _collect_exploration(
-    collector: Any,
-    recipe: DatasetRecipe,
+#: Records one episode: ``trial(i, s)`` runs episode ``i`` (reset seed ``s``), returns its row.
+_Trial = Callable[[int, int], dict[str, Any]]
+
+
+def _run_trials(
+    trial: _Trial,
     n: int,
     seed: int,
-    policy_kwargs: dict[str, Any],
     progress: Callable[[int, int, dict[str, Any]], None] | None,
 ) -> list[dict[str, Any]]:
-    from .rollout import make_policy
-
-    policy = make_policy(recipe.policy, collector, seed=seed, **policy_kwargs)
+    """Run episodes ``0..n-1`` (seeds ``seed + i``) and return their rows; ``progress(i, n, row)``
+    after each (the row with its ``seconds``)."""
     extras = []
     for i in range(n):
         t = time.perf_counter()
-        s = seed + i
+        row = trial(i, seed + i)
+        extras.append(dict(row))
+        if progress is not None:
+            progress(i + 1, n, {**row, "seconds": time.perf_counter() - t})
+    return extras
+
+
+def _exploration_trials(
+    collector: Any, recipe: DatasetRecipe, seed: int, policy_kwargs: dict[str, Any]
+) -> _Trial:
+    from .rollout import make_policy
+
+    policy = make_policy(recipe.policy, collector, seed=seed, **policy_kwargs)
+
+    def trial(i: int, s: int) -> dict[str, Any]:
         policy.reset(s)
         obs, info = collector.reset(seed=s)
         row: dict[str, Any] = {"object": str(info["object"]), "steps": 0, "return": 0.0}
@@ -335,10 +350,9 @@ def _collect_exploration(
             final_hausdorff_norm=float(info["hausdorff_norm"]),
             is_success=bool(info["is_success"]),
         )
-        extras.append(dict(row))
-        if progress is not None:
-            progress(i + 1, n, {**row, "seconds": time.perf_counter() - t})
-    return extras
+        return row
+
+    return trial
 
 
 def _raw_action(grasp: dict[str, np.ndarray]) -> np.ndarray:
@@ -346,14 +360,9 @@ def _raw_action(grasp: dict[str, np.ndarray]) -> np.ndarray:
     return np.concatenate([np.asarray(grasp[k], dtype=np.float64) for k in keys]).astype(np.float32)
 
 
-def _collect_grasps(
-    collector: Any,
-    recipe: DatasetRecipe,
-    n: int,
-    seed: int,
-    policy_kwargs: dict[str, Any],
-    progress: Callable[[int, int, dict[str, Any]], None] | None,
-) -> list[dict[str, Any]]:
+def _grasp_trials(
+    collector: Any, recipe: DatasetRecipe, seed: int, policy_kwargs: dict[str, Any]
+) -> _Trial:
     from tactile_envs.objects.grasp_mugs import grasp_mug, mug_key
 
     from .grasping import demonstration_trial
@@ -367,10 +376,8 @@ def _collect_grasps(
     base = collector.unwrapped
     if getattr(base, "action_type", None) != "raw":
         raise ValueError("the demonstrator dataset records raw grasps: action_type='raw'")
-    extras = []
-    for i in range(n):
-        t = time.perf_counter()
-        s = seed + i
+
+    def trial(i: int, s: int) -> dict[str, Any]:
         rng = np.random.default_rng([seed, i])  # the demonstrator's draws for this trial
         best: tuple[float, np.ndarray] | None = None
         success = False
@@ -405,12 +412,11 @@ def _collect_grasps(
                 f"{recipe.dataset_id} trial {i} (seed {s}): the recorded grasp scored "
                 f"{reward:.3f}, its attempt {best[0]:.3f} (physics not repeatable?)",
                 RuntimeWarning,
-                stacklevel=2,
+                stacklevel=3,  # attributed to build_dataset (trial < _run_trials < build_dataset)
             )
-        extras.append(dict(row))
-        if progress is not None:
-            progress(i + 1, n, {**row, "seconds": time.perf_counter() - t})
-    return extras
+        return row
+
+    return trial
 
 
 # ------------------------------------------------------------------------------------ reading

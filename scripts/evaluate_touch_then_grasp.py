@@ -18,8 +18,8 @@ import time
 
 import numpy as np
 
+from policies.grasping.evaluation import wilson_interval
 from tactile_scripts.cli import script_parser
-from tactile_scripts.evaluate_grasp import wilson_interval
 
 
 def main(argv: list[str] | None = None) -> int:

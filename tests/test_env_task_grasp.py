@@ -327,7 +327,8 @@ def test_friction_and_mass_are_drawn_per_episode_and_reported():
     ("kwargs", "exc", "match"),
     [
         ({"friction_range": (1.0, 0.5)}, ValueError, r"friction_range must be a \(low, high\)"),
-        ({"friction_range": (0.0, 0.5)}, ValueError, "0 < low <= high <= 5"),
+        ({"friction_range": (0.0, 0.5)}, ValueError, "0 < low <= high <= 2"),
+        ({"friction_range": (0.5, 2.5)}, ValueError, "0 < low <= high <= 2"),
         ({"friction_range": 0.5}, TypeError, "friction_range must be a"),
         ({"mass_range": (0.5, float("nan"))}, ValueError, "mass_range must be finite"),
         ({"mass_range": (0.5, 20.0)}, ValueError, "0 < low <= high <= 10"),

@@ -251,52 +251,50 @@ def test_results_file_locks_its_folder_and_drops_a_torn_line(tmp_path: Path) -> 
 
 # ---------------------------------------------------------------- evaluate_grasp.py trials
 def test_grasp_trials_stream_to_a_results_file_and_resume(tmp_path: Path, monkeypatch) -> None:
-    spec = importlib.util.spec_from_file_location(
-        "evaluate_grasp_under_test", REPO_ROOT / "scripts" / "evaluate_grasp.py"
-    )
-    eg = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(eg)
     from policies.grasping import CodebookPlanner
+    from policies.grasping.evaluation import (
+        engine,
+        evaluate,
+        make_trials,
+        open_results,
+        summary_table,
+    )
     from policies.som import GraspCodebook
     from tactile_envs._paths import assets_dir
     from tactile_envs.grasp_records import TASK_NAMES
     from tactile_envs.objects import NOVEL_MUGS
-    from tactile_envs.results import ResultsFile
     from tactile_envs.sim.grasp import GraspConfig
 
     fast = GraspConfig(approach_time=0.2, close_time_max=0.8, lift_time=0.3, hold_time=0.3)
     env_kwargs = {"mugs": "novel", "disturbance_scale": 0.0, "grasp_config": fast}
     codebook = GraspCodebook.load(assets_dir() / "grasps" / "codebook.npz")
     planners = {"som": CodebookPlanner(codebook, "som")}
-    trials = eg.make_trials(NOVEL_MUGS[:1], TASK_NAMES, 2, seed=3)
-    reference = eg.evaluate(planners, trials, 1, env_kwargs)
+    trials = make_trials(NOVEL_MUGS[:1], TASK_NAMES, 2, seed=3)
+    reference = evaluate(planners, trials, 1, env_kwargs)
 
-    def open_results(resume: bool) -> ResultsFile:
-        return ResultsFile(
-            tmp_path / "results.jsonl", kind=eg.RESULTS_KIND, key_fields=eg.TRIAL_KEY_FIELDS,
-            config={"seed": 3}, resume=resume,
-        )  # fmt: skip
+    def results_file(resume: bool):
+        return open_results(tmp_path / "results.jsonl", {"seed": 3}, resume)
 
-    real = eg._run_planned_trial
+    real = engine._run_planned_trial
 
     def flaky(job):
         if job[0][2] == trials[1]:
             raise RuntimeError("simulated trial failure")
         return real(job)
 
-    monkeypatch.setattr(eg, "_run_planned_trial", flaky)
-    with open_results(False) as rf:
-        res = eg.evaluate(planners, trials, 1, env_kwargs, rf)
+    monkeypatch.setattr(engine, "_run_planned_trial", flaky)
+    with results_file(False) as rf:
+        res = evaluate(planners, trials, 1, env_kwargs, rf)
     assert res["som"][1] is None and all(r is not None for i, r in enumerate(res["som"]) if i != 1)
     lines = [json.loads(x) for x in (tmp_path / "results.jsonl").read_text().splitlines()[1:]]
     assert [r["status"] for r in lines] == ["ok", "error", "ok", "ok"]
     assert lines[1]["error"] == "RuntimeError: simulated trial failure"
     # The summary leaves the failed trial out (its mug x task cell counts 1 trial, not 2).
-    assert "/1 " in eg.summary_table(trials, res)
+    assert "/1 " in summary_table(trials, res)
     ran = []
-    monkeypatch.setattr(eg, "_run_planned_trial", lambda job: ran.append(job) or real(job))
-    with open_results(True) as rf:
-        res = eg.evaluate(planners, trials, 1, env_kwargs, rf)
+    monkeypatch.setattr(engine, "_run_planned_trial", lambda job: ran.append(job) or real(job))
+    with results_file(True) as rf:
+        res = evaluate(planners, trials, 1, env_kwargs, rf)
     assert len(ran) == 1  # only the failed trial ran again
     assert [r["success"] for r in res["som"]] == [r["success"] for r in reference["som"]]
 
@@ -316,6 +314,7 @@ def test_a_suite_split_expands_to_its_first_ids_one_object_each() -> None:
 
 
 def test_grasp_mugs_takes_several_names_paths_and_splits(tmp_path: Path, monkeypatch) -> None:
+    from policies.grasping.evaluation import trial_mugs
     from tactile_envs.objects import NOVEL_MUGS
     from tactile_envs.objects.mug_families import mug_suite_ids
     from tactile_scripts import evaluate_grasp as eg
@@ -323,13 +322,13 @@ def test_grasp_mugs_takes_several_names_paths_and_splits(tmp_path: Path, monkeyp
     a = eg._parser().parse_args(["--mugs", "novel", "suite:test", "--mug-count", "2"])
     assert a.mugs == ["novel", "suite:test"]
     first = [f"suite:{i}" for i in mug_suite_ids("test")[:2]]
-    assert eg.trial_mugs(a.mugs, a.mug_count) == (*NOVEL_MUGS, *first)
+    assert trial_mugs(a.mugs, a.mug_count) == (*NOVEL_MUGS, *first)
     # combined in order, a mug named twice (also as a split's member) evaluated once
-    assert eg.trial_mugs([NOVEL_MUGS[1], "novel"]) == (NOVEL_MUGS[1], NOVEL_MUGS[0], NOVEL_MUGS[2])
-    assert eg.trial_mugs(["suite:test", first[1]], 2) == tuple(first)
+    assert trial_mugs([NOVEL_MUGS[1], "novel"]) == (NOVEL_MUGS[1], NOVEL_MUGS[0], NOVEL_MUGS[2])
+    assert trial_mugs(["suite:test", first[1]], 2) == tuple(first)
     mesh = tmp_path / "mug.stl"
     mesh.write_bytes(b"")  # a path names a mug file (read when the mug is first built)
-    assert eg.trial_mugs([str(mesh), "novel"]) == (("file", str(mesh)), *NOVEL_MUGS)
+    assert trial_mugs([str(mesh), "novel"]) == (("file", str(mesh)), *NOVEL_MUGS)
     assert eg._parser().parse_args([]).mugs == ["novel"]
 
     seen: dict = {}

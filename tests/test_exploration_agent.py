@@ -11,20 +11,16 @@ import gymnasium as gym
 import numpy as np
 import pytest
 import yaml
+from _checkpoints import manifest_fixture
 
 import tactile_envs  # noqa: F401
 from policies import make_policy, run_episode
-from policies.learned import LearnedPolicy, read_manifest
+from policies.learned import LearnedPolicy
 
 REPO = Path(__file__).resolve().parent.parent
 AGENT = REPO / "assets" / "checkpoints" / "exploration_agent.zip"
 
-
-@pytest.fixture(scope="module")
-def manifest() -> dict:
-    data = read_manifest(AGENT)
-    assert data is not None, f"no manifest beside {AGENT}"
-    return data
+manifest = manifest_fixture(AGENT)
 
 
 def test_the_manifest_is_the_recipe_that_made_the_agent(manifest: dict) -> None:

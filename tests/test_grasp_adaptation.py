@@ -159,11 +159,11 @@ def test_the_env_executes_the_codebook_grasp_fitted_to_what_it_observed() -> Non
 def test_fitting_the_retrieved_grasps_raises_the_som_planners_success_on_test_mugs() -> None:
     """The SOM planner on 40 trials of the mug families' test split (10 mugs x 2 tasks x 2 yaws,
     the WAM, friction 1.0), the same trials with and without the fit (measured: 20 vs 15)."""
+    from policies.grasping.evaluation import evaluate, fit_planners, make_trials, trial_mugs
     from policies.som import GraspCodebook
     from tactile_envs._paths import assets_dir
     from tactile_envs.grasp_records import TASK_NAMES
     from tactile_envs.sim.mug_presentation import WAM_HANDLE_AZIMUTH_RANGE
-    from tactile_scripts.evaluate_grasp import evaluate, fit_planners, make_trials, trial_mugs
 
     codebook = GraspCodebook.load(assets_dir() / "grasps" / "codebook.npz")
     mugs = trial_mugs("suite:test", 10)

@@ -5,17 +5,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from policies.grasping.evaluation import evaluate, fit_planners, make_trials, wilson_interval
 from policies.som import GraspCodebook, load_grasp_dataset
 from tactile_envs._paths import assets_dir
 from tactile_envs.grasp_records import TASK_NAMES
 from tactile_envs.objects import NOVEL_MUGS
 from tactile_envs.sim.mug_presentation import WAM_HANDLE_AZIMUTH_RANGE
-from tactile_scripts.evaluate_grasp import (
-    evaluate,
-    fit_planners,
-    make_trials,
-    wilson_interval,
-)
 
 
 def test_wilson_interval_matches_the_formula():
@@ -78,7 +73,7 @@ def test_codebook_oracle_tries_every_task_grasp_and_bounds_the_som():
 
 def test_every_planner_has_the_one_planner_interface():
     from policies.grasping import CodebookOracle, CodebookPlanner, GraspPlanner
-    from tactile_scripts.evaluate_grasp import EXTRA_PLANNERS, PLANNERS
+    from policies.grasping.evaluation import EXTRA_PLANNERS, PLANNERS
 
     dataset = load_grasp_dataset(assets_dir() / "grasps" / "dataset.npz")
     codebook = GraspCodebook.load(assets_dir() / "grasps" / "codebook.npz")
@@ -131,7 +126,7 @@ def test_tactile_trials_are_planned_from_the_touch_estimate(monkeypatch):
     """With a touch budget the worker's env perceives the mug by touch and the planner is asked
     with the estimate it observed (not the truth); the perception errors are in the result."""
     from policies.grasping import CodebookPlanner
-    from tactile_scripts import evaluate_grasp as eg
+    from policies.grasping.evaluation import budget_label
 
     codebook = GraspCodebook.load(assets_dir() / "grasps" / "codebook.npz")
     asked = []
@@ -148,7 +143,7 @@ def test_tactile_trials_are_planned_from_the_touch_estimate(monkeypatch):
     est = np.asarray(r["estimated_dims"])
     np.testing.assert_allclose(asked[0]["object_dims"], est, atol=1e-6)
     assert not np.allclose(est, r["true_dims"], atol=1e-9)  # an estimate, not the truth
-    assert eg.budget_label(trials[0]["touch_budget"]) == "0 touches"
+    assert budget_label(trials[0]["touch_budget"]) == "0 touches"
 
 
 def test_a_random_planner_reseeded_per_trial_does_not_depend_on_the_order():

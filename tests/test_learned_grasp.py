@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from policies.grasping import GraspPlanner, fit_to_trial
+from policies.grasping.evaluation import env_options, evaluate, fit_planners, make_trials
 from policies.learned import LearnedGraspPlanner, LearnedPolicy
 from tactile_envs.envs.task_grasp import TaskGraspEnv
 from tactile_envs.grasp_records import TASK_NAMES
@@ -48,10 +49,10 @@ def test_plans_the_codebook_grasp_the_policy_picks_in_the_env(untrained: Path) -
     env = TaskGraspEnv(mugs="novel", codebook="thesis")  # the codebook of the ppo.yml entry
     try:
         # different tasks and handle directions give the policy different observations
-        trials = evaluate_grasp.make_trials(NOVEL_MUGS, TASK_NAMES, 2, seed=4)
+        trials = make_trials(NOVEL_MUGS, TASK_NAMES, 2, seed=4)
         picked = set()
         for tr in trials:
-            obs, _ = env.reset(seed=0, options=evaluate_grasp.env_options(tr))
+            obs, _ = env.reset(seed=0, options=env_options(tr))
             idx = policy.act(obs)
             assert planner.choose_index(tr) == idx
             # the chosen grasp, fitted to the trial's mug as the env fits it (adapt_grasps)
@@ -66,15 +67,15 @@ def test_plans_the_codebook_grasp_the_policy_picks_in_the_env(untrained: Path) -
 
 
 def test_evaluate_grasp_scores_it_like_the_env_scores_the_index(untrained: Path) -> None:
-    """The raw-action path of evaluate_grasp and the env's codebook action give the same grasp."""
+    """The raw-action path of the evaluation and the env's codebook action give the same grasp."""
     name = f"learned:{untrained}"
-    planners = evaluate_grasp.fit_planners(None, None, 0, (name,))
-    trials = evaluate_grasp.make_trials(NOVEL_MUGS[:1], TASK_NAMES, 1, seed=2)
-    res = evaluate_grasp.evaluate(planners, trials, workers=1, env_kwargs={"mugs": "novel"})
+    planners = fit_planners(None, None, 0, (name,))
+    trials = make_trials(NOVEL_MUGS[:1], TASK_NAMES, 1, seed=2)
+    res = evaluate(planners, trials, workers=1, env_kwargs={"mugs": "novel"})
     env = TaskGraspEnv(mugs="novel", codebook="thesis")  # the codebook of the ppo.yml entry
     try:
         for tr, r in zip(trials, res[name]):
-            env.reset(seed=tr["seed"], options=evaluate_grasp.env_options(tr))
+            env.reset(seed=tr["seed"], options=env_options(tr))
             _, reward, _, _, info = env.step(planners[name].choose_index(tr))
             assert r["reward"] == pytest.approx(reward, abs=1e-9)
             assert r["success"] == info["is_success"]
@@ -96,7 +97,7 @@ def test_bad_models_and_names_raise_clear_errors(tmp_path: Path, untrained: Path
     with pytest.raises(SystemExit):
         evaluate_grasp.main(["--planners", f"learned:{tmp_path / 'missing.zip'}"])
     with pytest.raises(ValueError, match="learned:PATH"):
-        evaluate_grasp.fit_planners(None, None, 0, ("bogus",))
+        fit_planners(None, None, 0, ("bogus",))
 
 
 SHIPPED = REPO / "assets" / "checkpoints" / "taskgrasp_ppo.zip"
@@ -116,8 +117,8 @@ def test_shipped_taskgrasp_agent_beats_random_codebook_grasps_on_novel_mugs() ->
     name = f"learned:{SHIPPED}"
     # the grasps executed as demonstrated, as in the agent's training (fitted to the mug, even
     # random grasps of the right task mostly hold on these mugs: the choice matters less)
-    planners = evaluate_grasp.fit_planners(None, codebook, 0, (name, "random"), adapt_grasps=False)
-    trials = evaluate_grasp.make_trials(NOVEL_MUGS, TASK_NAMES, 3, seed=1)
+    planners = fit_planners(None, codebook, 0, (name, "random"), adapt_grasps=False)
+    trials = make_trials(NOVEL_MUGS, TASK_NAMES, 3, seed=1)
     # at the friction and mass the agent was trained with (the env's defaults then)
     kw = {
         "mugs": "novel",
@@ -125,7 +126,7 @@ def test_shipped_taskgrasp_agent_beats_random_codebook_grasps_on_novel_mugs() ->
         "mass_range": (1.0, 1.0),
         "arm": "floating",
     }
-    res = evaluate_grasp.evaluate(planners, trials, workers=1, env_kwargs=kw)
+    res = evaluate(planners, trials, workers=1, env_kwargs=kw)
     learned = np.array([r["success"] for r in res[name]])
     rnd = np.array([r["success"] for r in res["random"]])
     print(f"successes on 18 novel-mug trials: learned {learned.sum()}, random {rnd.sum()}")
@@ -141,9 +142,9 @@ def test_a_loaded_planner_pickles_as_a_reload_of_its_file(untrained: Path) -> No
     planner = LearnedGraspPlanner.load(untrained)
     copy = pickle.loads(pickle.dumps(planner))
     try:
-        trials = evaluate_grasp.make_trials(NOVEL_MUGS, TASK_NAMES, 2, seed=4)
+        trials = make_trials(NOVEL_MUGS, TASK_NAMES, 2, seed=4)
         assert [copy.choose_index(t) for t in trials] == [planner.choose_index(t) for t in trials]
-        obs, _ = planner.env.reset(seed=0, options=evaluate_grasp.env_options(trials[0]))
+        obs, _ = planner.env.reset(seed=0, options=env_options(trials[0]))
         seen = []
         original = planner.policy.act
         planner.policy.act = lambda o: seen.append(o) or original(o)

@@ -10,6 +10,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 import yaml
+from _checkpoints import manifest_fixture, shipped_manifest
 
 import tactile_envs  # noqa: F401
 from policies import make_policy, run_episode
@@ -18,12 +19,7 @@ from policies.learned import LearnedPolicy, load_sb3_model, read_manifest
 REPO = Path(__file__).resolve().parent.parent
 CHECKPOINT = REPO / "assets" / "checkpoints" / "exploration_ppo.zip"
 
-
-@pytest.fixture(scope="module")
-def manifest() -> dict:
-    data = read_manifest(CHECKPOINT)
-    assert data is not None, f"no manifest beside {CHECKPOINT}"
-    return data
+manifest = manifest_fixture(CHECKPOINT)
 
 
 @pytest.fixture(scope="module")
@@ -45,8 +41,7 @@ CHECKPOINTS = {
 @pytest.mark.parametrize("env_id", sorted(CHECKPOINTS))
 def test_checkpoint_is_small_and_its_manifest_reproducible(env_id: str) -> None:
     path = CHECKPOINTS[env_id]
-    manifest = read_manifest(path)
-    assert manifest is not None, f"no manifest beside {path}"
+    manifest = shipped_manifest(path)
     assert manifest["env_id"] == env_id
     assert path.stat().st_size < 2 * 1024 * 1024
     assert manifest["model_sha256"] == hashlib.sha256(path.read_bytes()).hexdigest()

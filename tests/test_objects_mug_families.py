@@ -8,6 +8,7 @@ import time
 
 import numpy as np
 import pytest
+from _family_mugs import first_family_mug
 
 from tactile_envs.objects import make_object
 from tactile_envs.objects import mug_families as F
@@ -98,22 +99,14 @@ def test_split_rule_holds_on_every_sampled_id() -> None:
     assert profiles == set(F.PROFILES) and handles == set(F.HANDLE_SHAPES)
 
 
-def _first(profile: str, handle: str | None = None) -> int:
-    for i in F.mug_suite_ids("all"):
-        p = F.family_mug_parameters(i)
-        if p["profile"] == profile and (handle is None or p["handle"] == handle):
-            return i
-    raise AssertionError(profile)
-
-
 @pytest.fixture(scope="module")
 def mugs() -> dict[str, F.FamilyMugObject]:
     picks = {
-        "cylinder": _first("cylinder", "ring"),
-        "tapered_wide_top": _first("tapered_wide_top", "square"),
-        "tapered_wide_bottom": _first("tapered_wide_bottom", "C"),
-        "barrel": _first("barrel", "D"),
-        "rounded_square": _first("rounded_square", "C"),
+        "cylinder": first_family_mug("cylinder", "ring"),
+        "tapered_wide_top": first_family_mug("tapered_wide_top", "square"),
+        "tapered_wide_bottom": first_family_mug("tapered_wide_bottom", "C"),
+        "barrel": first_family_mug("barrel", "D"),
+        "rounded_square": first_family_mug("rounded_square", "C"),
     }
     return {k: F.make_family_mug(F.family_mug_parameters(i), **COARSE) for k, i in picks.items()}
 
@@ -168,7 +161,7 @@ def test_rounded_square_is_square_and_barrel_bulges(mugs) -> None:
 
 def test_family_mug_cache_and_bad_ids(tmp_path, monkeypatch) -> None:
     monkeypatch.setenv("TACTILE_ENVS_CACHE", str(tmp_path))
-    i = _first("cylinder", "C")
+    i = first_family_mug("cylinder", "C")
     built = F.family_mug(i)
     assert built.info["source"] == "built" and built.mesh.is_watertight
     assert (F.mug_suite_cache_dir() / f"mug_{i:05d}.npz").is_file()

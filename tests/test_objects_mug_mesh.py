@@ -6,6 +6,7 @@ import mujoco
 import numpy as np
 import pytest
 import trimesh
+from _family_mugs import first_family_mug
 
 from tactile_envs.envs.task_grasp import TaskGraspEnv
 from tactile_envs.objects import mug_families as F
@@ -16,18 +17,10 @@ FAST_LOAD = {"sdf_resolution": 64, "max_faces": 8000, "n_points": 500}
 YAW_DEG = 37.0
 
 
-def _first(profile: str, handle: str) -> int:
-    for i in F.mug_suite_ids("all"):
-        p = F.family_mug_parameters(i)
-        if p["profile"] == profile and p["handle"] == handle:
-            return i
-    raise AssertionError((profile, handle))
-
-
 @pytest.fixture(scope="module")
 def exported(tmp_path_factory):
     """A rounded-square mug with a C handle, turned by 37 deg and moved, written as .obj."""
-    params = F.family_mug_parameters(_first("rounded_square", "C"))
+    params = F.family_mug_parameters(first_family_mug("rounded_square", "C"))
     mug = F.make_family_mug(params, spacing=0.002, max_faces=None, n_points=200)
     c, s = np.cos(np.radians(YAW_DEG)), np.sin(np.radians(YAW_DEG))
     rot = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])

@@ -12,6 +12,9 @@ from pathlib import Path
 import pytest
 import ray
 
+from policies.grasping import evaluation
+from policies.som import GraspCodebook
+from tactile_envs._paths import assets_dir
 from tactile_envs.grasp_records import TASK_NAMES
 from tactile_envs.objects import NOVEL_MUGS
 from tactile_envs.results import MISSING_RAY, ResultsFile, run_jobs
@@ -81,17 +84,15 @@ def test_run_jobs_on_ray_streams_outcomes_and_reports_errors(ray_runtime, tmp_pa
 
 
 def test_evaluate_grasp_on_ray_gives_the_local_results(ray_runtime) -> None:
-    codebook = evaluate_grasp.GraspCodebook.load(
-        evaluate_grasp.assets_dir() / "grasps" / "codebook.npz"
-    )
-    trials = evaluate_grasp.make_trials(NOVEL_MUGS[:1], TASK_NAMES, 1, seed=3)
+    codebook = GraspCodebook.load(assets_dir() / "grasps" / "codebook.npz")
+    trials = evaluation.make_trials(NOVEL_MUGS[:1], TASK_NAMES, 1, seed=3)
     kw = {"mugs": "novel"}
 
     def planners():  # fitted afresh per run: the random planner draws as it plans
-        return evaluate_grasp.fit_planners(None, codebook, 0, ("som", "random"))
+        return evaluation.fit_planners(None, codebook, 0, ("som", "random"))
 
-    local = evaluate_grasp.evaluate(planners(), trials, workers=1, env_kwargs=kw)
-    remote = evaluate_grasp.evaluate(planners(), trials, env_kwargs=kw, backend="ray")
+    local = evaluation.evaluate(planners(), trials, workers=1, env_kwargs=kw)
+    remote = evaluation.evaluate(planners(), trials, env_kwargs=kw, backend="ray")
     assert sorted(remote) == ["random", "som"]
     for name in ("som", "random"):
         assert len(remote[name]) == len(local[name]) == len(trials) == 2

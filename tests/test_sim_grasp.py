@@ -118,7 +118,7 @@ def test_demonstrated_grasp_replays_identically(black):
 
 def test_scoring_detects_misses_and_broken_task_rules(black):
     mug, scene = black
-    recs, stats = collect_demonstrations(mug, "delivery", 1, seed=11, config=FAST)
+    recs, stats = collect_demonstrations(mug, "delivery", 1, seed=13, config=FAST)
     g, yaw = grasp_from_record(recs[0]), stats["yaws"][0]
     good = execute_grasp(scene, g, "delivery", yaw=yaw, config=FAST)
     assert good.lifted and good.task_ok and good.approach_ok

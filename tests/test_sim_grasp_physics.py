@@ -30,11 +30,18 @@ def demo():
     scene.close()
 
 
-def test_held_grasp_quality_is_that_of_the_simulated_contacts(demo):
+@pytest.fixture
+def held_delivery(demo):
+    """The demonstrated delivery grasp executed at friction 1.0, the scene left in the held state:
+    (scene, record, yaw, outcome)."""
     _, scene, grasps = demo
     scene.set_contact_friction(1.0)
     rec, yaw = grasps["delivery"]
-    out = execute_grasp(scene, rec, "delivery", yaw=yaw, config=FAST)
+    return scene, rec, yaw, execute_grasp(scene, rec, "delivery", yaw=yaw, config=FAST)
+
+
+def test_held_grasp_quality_is_that_of_the_simulated_contacts(held_delivery):
+    scene, rec, yaw, out = held_delivery
     assert out.success and out.force_closure and out.epsilon > 0.01 and out.n_contacts >= 4
     # the scene is left in the held state: recompute from its contacts directly
     p, n, mu = scene.hand_object_contacts()
@@ -98,11 +105,8 @@ def test_object_mass_scales_the_weight_on_the_table(demo):
     scene.close()
 
 
-def test_tilt_is_tracked_through_the_hold_and_limits_success(demo):
-    _, scene, grasps = demo
-    scene.set_contact_friction(1.0)
-    rec, yaw = grasps["delivery"]
-    out = execute_grasp(scene, rec, "delivery", yaw=yaw, config=FAST)
+def test_tilt_is_tracked_through_the_hold_and_limits_success(held_delivery):
+    scene, rec, yaw, out = held_delivery
     assert out.success and out.upright_ok and 0.0 < out.max_tilt_deg < 20.0
     _, r = scene.object_pose()  # the held state: its tilt is one of those tracked
     assert np.degrees(np.arccos(r[2, 2])) <= out.max_tilt_deg + 1e-9

@@ -6,6 +6,7 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 import pytest
+from _family_mugs import first_family_mug
 
 from tactile_envs.objects import make_object
 from tactile_envs.objects import mug_families as F
@@ -13,14 +14,6 @@ from tactile_envs.sim.grasp_scene import build_grasp_scene
 from tactile_envs.sim.scene import TABLE_TOP_Z
 
 COARSE = {"spacing": 0.002, "max_faces": None, "n_points": 200}
-
-
-def _first(profile: str, handle: str) -> int:
-    for i in F.mug_suite_ids("all"):
-        p = F.family_mug_parameters(i)
-        if p["profile"] == profile and p["handle"] == handle:
-            return i
-    raise AssertionError((profile, handle))
 
 
 # every profile, every handle shape
@@ -37,7 +30,9 @@ CASES = [
 def scenes():
     out = {}
     for profile, handle in CASES:
-        mug = F.make_family_mug(F.family_mug_parameters(_first(profile, handle)), **COARSE)
+        mug = F.make_family_mug(
+            F.family_mug_parameters(first_family_mug(profile, handle)), **COARSE
+        )
         out[(profile, handle)] = (mug, build_grasp_scene(mug))
     out[("thesis", "C")] = (m := make_object("mug_black", **COARSE), build_grasp_scene(m))
     yield out
@@ -49,14 +44,19 @@ def _geoms(scene, part):
     return [g for g, p in scene.part_of_geom.items() if p == part]
 
 
+def _placed(sc, yaw: float):
+    """Reset ``sc``, place its mug at ``yaw`` and return the mug's pose ``(p, r)``."""
+    mujoco.mj_resetData(sc.model, sc.data)
+    sc.place_object(yaw)
+    mujoco.mj_forward(sc.model, sc.data)
+    return sc.object_pose()
+
+
 @pytest.mark.parametrize("case", [*CASES, ("thesis", "C")])
 def test_mug_left_alone_rests_still_on_its_foot(scenes, case) -> None:
     mug, sc = scenes[case]
     m, d = sc.model, sc.data
-    mujoco.mj_resetData(m, d)
-    sc.place_object(0.7)
-    mujoco.mj_forward(m, d)
-    p0, _ = sc.object_pose()
+    p0, _ = _placed(sc, 0.7)
     for _ in range(int(round(1.0 / m.opt.timestep))):
         mujoco.mj_step(m, d)
     p1, r1 = sc.object_pose()
@@ -77,10 +77,7 @@ def test_mug_left_alone_rests_still_on_its_foot(scenes, case) -> None:
 def test_wall_boxes_lie_on_the_outer_surface_and_capsules_in_the_handle(scenes, case) -> None:
     mug, sc = scenes[case]
     m, d = sc.model, sc.data
-    mujoco.mj_resetData(m, d)
-    sc.place_object(0.0)
-    mujoco.mj_forward(m, d)
-    p, r = sc.object_pose()
+    p, r = _placed(sc, 0.0)
     faces = []
     for g in _geoms(sc, "wall"):
         axes = d.geom_xmat[g].reshape(3, 3)

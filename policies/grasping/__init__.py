@@ -3,7 +3,8 @@
 - :class:`GraspPlanner`: the planner interface, ``plan_trial(trial) -> grasp record psi``;
   :class:`CodebookPlanner` puts any codebook with ``select`` (the multi-step SOM, k-means, nearest
   neighbour, random) behind it and fits the retrieved grasp to the mug (:func:`fit_to_trial`);
-  :class:`CodebookOracle` is the codebook in hindsight.
+  :class:`CodebookOracle` is the codebook in hindsight; :class:`RehearsalPlanner` rehearses the
+  SOM's shortlist on a MuJoCo model of the perceived mug and executes the best.
 - :class:`ScriptedDemonstrator`, :func:`demonstration_trial`, :func:`collect_demonstrations`: the
   scripted MuJoCo trainer that produces the grasp training set (Sections 4.4, 4.7.3) and the
   demonstrations of the codebook update (Section 4.6.2).
@@ -21,12 +22,14 @@ from .planner import (
     handle_direction,
     trial_query,
 )
+from .rehearsal import RehearsalPlanner
 
 __all__ = [
     "CodebookOracle",
     "CodebookPlanner",
     "GraspPlanner",
     "GraspSelector",
+    "RehearsalPlanner",
     "ScriptedDemonstrator",
     "collect_demonstrations",
     "demonstration_trial",

@@ -75,6 +75,9 @@ MAX_DISTURBANCE_SCALE = 100.0
 #: Sliding friction of the hand-mug contacts, drawn per episode: glazed ceramic against the
 #: BarrettHand's rubber pads, dry to slightly greasy (about 0.5-1.0).
 DEFAULT_FRICTION_RANGE = (0.5, 1.0)
+#: Largest friction coefficient accepted in ``friction_range`` (rubber on a rough glaze is about
+#: 1; a range beyond 2 is a typo, not a material).
+MAX_FRICTION = 2.0
 #: Mug mass as a multiple of the nominal one (the mesh volume at 2000 kg/m^3), drawn per episode:
 #: stoneware and porcelain are 1.8-2.5 g/cm^3 and glaze and wall thickness vary, so 0.8-1.25.
 DEFAULT_MASS_RANGE = (0.8, 1.25)
@@ -301,9 +304,11 @@ class TaskGraspEnv(gym.Env):
     With ``perception="tactile"`` ``reset`` explores the mug by touch
     (:class:`tactile_envs.perception.MugPerception`: ray touches, handle-seeking initial touches,
     then ``touch_budget`` touches of ``touch_policy``) and the observation's ``object_dims`` and
-    ``handle_direction`` are the estimates; ``info`` (reset and step) also holds
-    ``estimated_dims``, ``true_dims``, ``dims_error_mm`` (3,), ``handle_angle_error_deg`` and
-    ``n_touches`` (every touch, initial ones included).
+    ``handle_direction`` are the estimates; the grasp is placed relative to the *estimated* body
+    centre (the touches and the grasp act on the mug where it stands); ``info`` (reset and step)
+    also holds ``estimated_dims``, ``true_dims``, ``dims_error_mm`` (3,),
+    ``handle_angle_error_deg``, ``centre_error_mm`` and ``n_touches`` (every touch, initial ones
+    included).
 
     With ``arm="wam"`` (the default) the grasp is executed by the WAM arm (IK along the palm path,
     servoed joints, :mod:`tactile_envs.sim.grasp_scene`); a grasp the arm cannot reach (or only
@@ -407,7 +412,7 @@ class TaskGraspEnv(gym.Env):
             raise ValueError(f"arm must be one of {ARMS}, got {arm!r}")
         self.arm = arm
         self.handle_azimuth_range = presentation_range(arm, handle_azimuth_range)
-        self.friction_range = value_range(friction_range, "friction_range", 0.0, 5.0)
+        self.friction_range = value_range(friction_range, "friction_range", 0.0, MAX_FRICTION)
         self.mass_range = value_range(mass_range, "mass_range", 0.0, 10.0)
         self.scene_cache_size = positive_int(scene_cache_size, "scene_cache_size")
         self._touch_scenes = SceneCache(self.scene_cache_size)  # perception="tactile"
@@ -588,7 +593,12 @@ class TaskGraspEnv(gym.Env):
         }
         if self.perception == "tactile":
             scene = self._touch_scenes.get(mug, obj)[0]
-            per = perceive_mug(obj, yaw, self.touch_budget, self.touch_policy, scene=scene)
+            # the touches and the grasp act on one mug in one world: the mug where the grasp
+            # scene stands it
+            where = self._scene(mug).rest_position
+            per = perceive_mug(
+                obj, yaw, self.touch_budget, self.touch_policy, scene=scene, position=where
+            )
             self._episode.update(estimate=per.estimate(), perception_info=per.errors())
         return self._obs(), self._reset_info()
 
@@ -606,6 +616,16 @@ class TaskGraspEnv(gym.Env):
                 f"estimate needs finite dims (3,) and handle_direction (3,), got {estimate!r}"
             )
         self._episode["estimate"] = estimate
+
+    def _believed_centre(self) -> np.ndarray | None:
+        """Where the grasp is placed: the perceived body centre (body axis, half the perceived
+        height) when the episode's estimate has one (``perception="tactile"``), else None (the
+        true centre: true perception)."""
+        est = self._episode.get("estimate") if self._episode else None
+        base = getattr(est, "body_centre", None)
+        if base is None:
+            return None
+        return np.asarray(base, dtype=float) + np.array([0.0, 0.0, 0.5 * float(est.dims[2])])
 
     def _obs(self) -> dict[str, np.ndarray]:
         ep = self._episode
@@ -685,7 +705,10 @@ class TaskGraspEnv(gym.Env):
         grasp = grasp_from_record(grasp_vec)
         ep = self._episode
         scene = self._scene(ep["mug"])
-        out = execute_grasp(scene, grasp, ep["task"], yaw=ep["yaw"], config=self.grasp_config)
+        centre = self._believed_centre()
+        out = execute_grasp(
+            scene, grasp, ep["task"], yaw=ep["yaw"], config=self.grasp_config, centre=centre
+        )
         ep["done"] = True
         unstable = out.simulation_unstable or simulation_warnings(scene.data)
         reward, parts = self._get_rew(out)
@@ -718,6 +741,8 @@ class TaskGraspEnv(gym.Env):
                 "reachable": bool(out.info["reachable"]),
                 "ik_error": float(out.info["ik_error"]),
                 "joint_limit_margin": float(out.info["joint_limit_margin"]),
+                "breakaway": tuple(bool(b) for b in out.info["breakaway"]),
+                "sim_time": float(out.sim_time),
                 "executed_record": grasp_record(
                     ep["task"], ep["obj"].dims, grasp, out.strain_gauge
                 ),

@@ -204,6 +204,7 @@ class TouchThenGraspEnv(gym.Env):
             n_candidates=self.K,
             scene=scene,
             config=self.perception_config,
+            position=self.grasp_env._scene(ep["mug"]).rest_position,  # where the grasp finds it
         )
         self._perception.initial_touches()
         self._done = False

@@ -51,8 +51,8 @@ from numpy.typing import ArrayLike, NDArray
 
 from tactile_envs.io import atomic_save_npz, load_versioned_npz
 from tactile_envs.objects.builtin import build_analytic_object
-from tactile_envs.objects.mugs import MugObject, _box2d, mug_cavity
-from tactile_envs.objects.sdf import SDF, Transformed, smooth_min
+from tactile_envs.objects.mugs import MugBodyField, MugObject
+from tactile_envs.objects.sdf import Transformed
 from tactile_envs.objects.shape import ShapeObject
 from tactile_envs.objects.suite import mesh_digest, suite_cache_dir
 
@@ -264,7 +264,7 @@ def family_mug_parameters(mug_id: int) -> dict[str, Any]:
 # ---------------------------------------------------------------------------------------------
 
 
-class FamilyMugField(SDF):
+class FamilyMugField(MugBodyField):
     """Signed distance of a family mug in its body frame (axis at x = y = 0, bottom at z = 0).
 
     ``rho(x, y, z) = (g - 1) min(a(z), b(z))`` with ``g = (|x/a|^n + |y/b|^n)^(1/n)`` the gauge of
@@ -348,17 +348,9 @@ class FamilyMugField(SDF):
         return out
 
     def evaluate(self, p: FloatArray) -> FloatArray:
-        x, y, z = p[:, 0], p[:, 1], p[:, 2]
-        t, tb, hgt = self.wall, self.bottom, self.height
-        rho = self.rho(x, y, z)
-        lip = 0.5 * t
-        wall = _box2d(rho, z, -0.5 * t, 0.5 * hgt, 0.5 * t, 0.5 * hgt, lip)
-        span = 2.0 * max(self.a, self.b)
-        plate = _box2d(rho, z, -span, 0.5 * tb, span, 0.5 * tb, min(lip, 0.5 * tb))
-        body = np.minimum(wall, plate)
-        handle = np.maximum(self._handle_tube(p), -(rho + 0.5 * t))
-        solid = smooth_min(body, handle, self.blend)
-        return np.maximum(solid, -mug_cavity(rho, z, t, tb))
+        rho = self.rho(p[:, 0], p[:, 1], p[:, 2])
+        handle = np.maximum(self._handle_tube(p), -(rho + 0.5 * self.wall))
+        return self.solid(rho, p[:, 2], handle, span=2.0 * max(self.a, self.b))
 
 
 def handle_centre_curve(

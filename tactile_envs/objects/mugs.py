@@ -99,7 +99,31 @@ def mug_cavity(rho: FloatArray, z: FloatArray, wall: float, bottom: float) -> Fl
     )
 
 
-class MugField(SDF):
+class MugBodyField(SDF):
+    """Base of the mug fields: a subclass gives ``rho`` (signed distance to its outer
+    cross-section) and its handle's distance, and sets ``wall``, ``bottom``, ``height``, ``blend``.
+    """
+
+    wall: float
+    bottom: float
+    height: float
+    blend: float
+
+    def solid(self, rho: FloatArray, z: FloatArray, handle: FloatArray, span: float) -> FloatArray:
+        """The wall strip ``-t <= rho <= 0, 0 <= z <= H`` with a fully rounded lip (radius t/2) and
+        the bottom plate ``-span <= rho <= span, 0 <= z <= t_b`` with a rounded foot, smoothly
+        united with the handle (blend ``k``); the cavity is cut after the blend, so that no blend
+        material enters it."""
+        t, tb, hgt = self.wall, self.bottom, self.height
+        lip = 0.5 * t
+        wall = _box2d(rho, z, -0.5 * t, 0.5 * hgt, 0.5 * t, 0.5 * hgt, lip)
+        plate = _box2d(rho, z, -span, 0.5 * tb, span, 0.5 * tb, min(lip, 0.5 * tb))
+        body = np.minimum(wall, plate)
+        solid = smooth_min(body, handle, self.blend)
+        return np.maximum(solid, -mug_cavity(rho, z, t, tb))
+
+
+class MugField(MugBodyField):
     """Signed distance of a mug in its body frame (body axis at x = y = 0, bottom at z = 0).
 
     With ``rho`` the signed distance to the outer ellipse (exact for a circle, Quilez bound
@@ -138,24 +162,15 @@ class MugField(SDF):
 
     def evaluate(self, p: FloatArray) -> FloatArray:
         x, y, z = p[:, 0], p[:, 1], p[:, 2]
-        t, tb, hgt = self.wall, self.bottom, self.height
         rho = ellipse_distance_2d(x, y, self.a, self.b)
-        lip = 0.5 * t
-        wall = _box2d(rho, z, -0.5 * t, 0.5 * hgt, 0.5 * t, 0.5 * hgt, lip)
-        span = (
-            2.0 * self.a
-        )  # the plate extends past the axis, so rho >= -min(a, b) never reaches it
-        plate = _box2d(rho, z, -span, 0.5 * tb, span, 0.5 * tb, min(lip, 0.5 * tb))
-        body = np.minimum(wall, plate)
         # Handle: tube around the ellipse ((x - x_h)/h_x)^2 + ((z - z_h)/h_z)^2 = 1, outer half.
         ring = ellipse_distance_2d(
             x - self.handle_x, z - self.handle_z, self.handle_reach, self.handle_half_height
         )
         tube = np.hypot(ring, y) - self.handle_radius
         handle = np.maximum(tube, self.handle_x - x)
-        solid = smooth_min(body, handle, self.blend)
-        # the cavity is cut after the blend
-        return np.maximum(solid, -mug_cavity(rho, z, t, tb))
+        # the plate extends past the axis, so rho >= -min(a, b) never reaches it
+        return self.solid(rho, z, handle, span=2.0 * self.a)
 
 
 class MugObject(ShapeObject):

@@ -6,28 +6,7 @@ query) without the ground truth. Layer: between ``tactile_envs.envs`` and ``tact
 ``tactile_envs.exploration`` (it runs touches in MuJoCo).
 """
 
-from .mug import (
-    DEFAULT_PERCEPTION_CONFIG,
-    PERCEPTION_MODES,
-    BodyModel,
-    MugEstimate,
-    MugPerception,
-    check_perception,
-    estimate_mug,
-    handle_angle_error_deg,
-    perceive_mug,
-    true_handle_direction,
-)
+from . import mug
+from .mug import *  # noqa: F403 - the perception API (mug.__all__)
 
-__all__ = [
-    "DEFAULT_PERCEPTION_CONFIG",
-    "PERCEPTION_MODES",
-    "BodyModel",
-    "MugEstimate",
-    "MugPerception",
-    "check_perception",
-    "estimate_mug",
-    "handle_angle_error_deg",
-    "perceive_mug",
-    "true_handle_direction",
-]
+__all__ = list(mug.__all__)

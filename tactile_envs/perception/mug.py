@@ -84,6 +84,7 @@ from tactile_envs.exploration import (
     ExplorationTask,
     TaskSettings,
     multi_fidelity_touch,
+    transform_points,
     yaw_pose,
 )
 from tactile_envs.sim.scene import DEFAULT_OBJECT_POSITION, build_scene
@@ -806,15 +807,19 @@ class MugPerception:
         return self._estimate
 
     def errors(self) -> dict[str, Any]:
-        """Estimate vs ground truth (scoring only): dims error (mm, (3,)), handle angle (deg)."""
+        """Estimate vs ground truth (scoring only): dims error (mm, (3,)), handle angle (deg),
+        horizontal distance of the estimated body axis from the true one (mm)."""
         est = self.estimate()
         true_dims = np.asarray(self.obj.dims, dtype=float)
         true_h = true_handle_direction(self.obj, self.yaw)
+        axis = np.asarray(getattr(self.obj, "body_center", np.zeros(3)), dtype=float)
+        true_axis = transform_points(axis[None, :], self.pose)[0]
         return {
             "estimated_dims": est.dims.copy(),
             "true_dims": true_dims,
             "dims_error_mm": 1000.0 * (est.dims - true_dims),
             "handle_angle_error_deg": handle_angle_error_deg(est.handle_direction, true_h),
+            "centre_error_mm": float(1000.0 * np.linalg.norm(est.body_centre[:2] - true_axis[:2])),
             "n_touches": int(self.n_touches),
         }
 
@@ -851,9 +856,14 @@ def perceive_mug(
     *,
     touch_model: str = "ray",
     scene: Any = None,
+    position: Any = None,
 ) -> MugPerception:
     """Explore ``obj`` at ``yaw`` by touch: the initial touches, then ``touch_budget`` touches of
-    ``touch_policy``; the episode (``.estimate()``, ``.errors()``) is returned."""
-    per = MugPerception(obj, yaw, touch_model=touch_model, touch_policy=touch_policy, scene=scene)
+    ``touch_policy``; the episode (``.estimate()``, ``.errors()``) is returned. ``position``: the
+    world position of the object's resting-frame origin (:class:`MugPerception`)."""
+    per = MugPerception(
+        obj, yaw, touch_model=touch_model, touch_policy=touch_policy, scene=scene,
+        position=position,
+    )  # fmt: skip
     per.run(touch_budget)
     return per

@@ -8,6 +8,17 @@ main body (world/WAM-base axes). :func:`execute_grasp` runs it in a grasp scene
 velocities (the servo targets ramp; F3, the thumb, is demonstrated slower, Section 4.7.3), lift,
 hold, then push the mug with disturbance forces, and returns a :class:`GraspOutcome`:
 
+* **finger closing**: each distal link is coupled to its proximal link at 1/3 and the proximal
+  servo target ramps at the finger's closing velocity. With ``breakaway_torque > 0`` (off by
+  default; :data:`BREAKAWAY_TORQUE` is the BH8 model's threshold) the **TorqueSwitch breakaway**
+  of the BH8 manual: once the proximal servo's torque reaches ``breakaway_torque`` while its link
+  stands (stopped by the mug), the proximal link stays where it stopped and the distal link
+  closes alone, so a finger stopped at its proximal link wraps the mug; the closing then ends
+  when every finger is at its limit or stalled (at most ``close_time_max``). It is off by default
+  because the shipped demonstrations and codebooks were recorded with the coupled finger, and
+  the scripted demonstrator's grasps do not transfer to the breakaway hand (measured: 21 of 169
+  trials kept against 36 of 97 on eight train-family mug x task pairs; its side wraps curl on to
+  the handle and its top grasps of tapered bodies curl under the bulge and tilt the mug);
 * **finger lock**: after closing, the proximal joints get a brake (dry friction up to
   ``finger_brake_torque``): the BH8-282's worm drives are not back-drivable, so a closed finger
   keeps its angle under load instead of yielding at the servo's 2 N m torque limit;
@@ -36,6 +47,11 @@ hold, then push the mug with disturbance forces, and returns a :class:`GraspOutc
   each contact, give force closure and the Ferrari-Canny L1 epsilon (torques about the mug's
   centre of mass divided by the mug's radius about it, ``GraspScene.object_radius``). They are
   reported, not part of success (the disturbance test is their measured counterpart);
+* **early stop** (``early_stop``): the hold ends once the mug has dropped below the lift
+  threshold and a push once the mug has moved or turned past the disturbance tolerance; both
+  outcomes are then decided, so a trial's success is that of the full-length trial (a mug that
+  is still held always runs the full hold and pushes: a grasp can creep for a second and then
+  slip, which no earlier stop can foresee);
 * **trust**: any MuJoCo warning during the trial (:data:`UNTRUSTED_WARNINGS`: bad qpos / qvel /
   qacc / ctrl, singular inertia, contact or constraint buffer full) or a MuJoCo error means the
   physics cannot be trusted: ``simulation_unstable`` names them and the trial is a failure.
@@ -62,6 +78,7 @@ from tactile_envs.sim.grasp_scene import GraspScene
 from tactile_envs.sim.hand import PROX_MAX
 
 __all__ = [
+    "BREAKAWAY_TORQUE",
     "DEFAULT_GRASP_CONFIG",
     "DISTURBANCE_DIRECTIONS",
     "GraspConfig",
@@ -94,7 +111,13 @@ class GraspConfig:
     (worm-drive lock after closing); ``contact_every``: contacts are classified every this many
     physics steps (10 ms at 5); ``transportation_tilt_limit_deg`` / ``delivery_tilt_limit_deg``:
     largest tilt of the mug's axis from vertical during the hold (module docstring: why 15 and
-    20 deg).
+    20 deg); ``breakaway_torque``: the proximal servo torque (N m) past which a finger whose
+    proximal link is stopped breaks away (the TorqueSwitch, module docstring; 0, the default: no
+    breakaway, the coupled finger whose ramp runs its full time; :data:`BREAKAWAY_TORQUE`: the
+    BH8 model's);
+    ``early_stop``: end the hold once the mug has dropped and a push once the mug has moved past
+    the tolerance, when the outcome is decided (module docstring; False: every phase runs its
+    full time).
     """
 
     approach_distance: float = 0.08
@@ -117,9 +140,15 @@ class GraspConfig:
     contact_every: int = 5
     transportation_tilt_limit_deg: float = 15.0
     delivery_tilt_limit_deg: float = 20.0
+    breakaway_torque: float = 0.0
+    early_stop: bool = True
 
     def __post_init__(self) -> None:
         for name, val in asdict(self).items():
+            if name == "early_stop":
+                if not isinstance(val, bool):
+                    raise ValueError(f"early_stop must be True or False, got {val!r}")
+                continue
             if name == "contact_every":
                 if not (isinstance(val, int) and val >= 1):
                     raise ValueError(f"contact_every must be an int >= 1, got {val!r}")
@@ -373,7 +402,7 @@ def _unreachable_outcome(
         success=False,
         task=task,
         sim_time=0.0,
-        info={"first_touch": None, "disturbance_motion": [], **reach},
+        info={"first_touch": None, "disturbance_motion": [], "breakaway": [False] * 3, **reach},
         max_tilt_deg=0.0,
         upright_ok=False,
         friction=float(scene.contact_friction),
@@ -387,6 +416,141 @@ def _relative_pose(scene: GraspScene) -> tuple[np.ndarray, np.ndarray]:
     return pr.T @ (p - pp), pr.T @ r
 
 
+#: Upper limit of the distal joints (rad, 48 deg; ``bhand.xml``).
+DIST_MAX = 0.8378
+
+
+#: The TorqueSwitch threshold of the BH8 hand model (N m, 60% of the finger servo's 2 N m limit):
+#: ``GraspConfig(breakaway_torque=BREAKAWAY_TORQUE)`` turns the breakaway on.
+BREAKAWAY_TORQUE = 1.2
+#: A finger counts as stopped (for the TorqueSwitch) below this share of its closing velocity.
+STALL_FRACTION = 0.1
+
+
+class _FingerDrive:
+    """The three finger drives of the BH8-282 through closing, holding and release.
+
+    Before breakaway each distal joint follows its proximal joint at 1/3 (the coupling equality
+    of ``bhand.xml``) and the proximal servo target ramps at the finger's closing velocity up to
+    :data:`PROX_MAX`. The TorqueSwitch (BH8 manual): once the proximal servo's torque reaches
+    ``config.breakaway_torque`` (its link stopped by the object), the finger breaks away: the
+    coupling is switched off, the proximal link is held where it stopped (pressing with the
+    breakaway torque) and the distal servo (``f{k}_dist``, zero gain until then) takes over and
+    closes the distal link alone at a third of the finger's velocity, up to :data:`DIST_MAX`.
+    ``breakaway_torque = 0``: no breakaway (the rigidly coupled finger of earlier releases).
+    """
+
+    KP, KV = 3.0, 0.03  # the servos' gains (bhand.xml)
+
+    def __init__(
+        self, scene: GraspScene, prox0: np.ndarray, vel: np.ndarray, config: GraspConfig
+    ) -> None:
+        m, hp = scene.model, scene.hand_prefix
+        self.scene, self.config = scene, config
+        self.prox0, self.vel = np.asarray(prox0, float), np.asarray(vel, float)
+        self.act = [scene.hand_actuator_ids[f"f{k}"] for k in (1, 2, 3)]
+        self.dist_act = [scene.hand_actuator_ids[f"f{k}_dist"] for k in (1, 2, 3)]
+        self.prox_dof = [scene.hand_dof_adr[f"f{k}_prox"] for k in (1, 2, 3)]
+        self.dist_dof = [scene.hand_dof_adr[f"f{k}_dist"] for k in (1, 2, 3)]
+        self.prox_q = [scene.hand_qpos_adr[f"f{k}_prox"] for k in (1, 2, 3)]
+        self.dist_q = [scene.hand_qpos_adr[f"f{k}_dist"] for k in (1, 2, 3)]
+        self.eq = [
+            mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_EQUALITY, f"{hp}f{k}_coupling")
+            for k in (1, 2, 3)
+        ]
+        #: Per finger: (time, proximal angle, distal angle) at breakaway, None before.
+        self.broken: list[tuple[float, float, float] | None] = [None, None, None]
+        self.release()
+
+    def close_steps(self, dt: float) -> int:
+        """Physics steps of the closing ramps: until the slowest finger reaches its limit, at
+        most ``close_time_max`` (all of it when breakaway may follow)."""
+        if self.config.breakaway_torque > 0:
+            return max(1, round(self.config.close_time_max / dt))
+        ramp = float(np.max((PROX_MAX - self.prox0) / self.vel))
+        return max(1, round(min(self.config.close_time_max, ramp) / dt))
+
+    def command(self, tc: float) -> None:
+        """Servo targets at closing time ``tc`` (``math.inf``: the final targets)."""
+        d = self.scene.data
+        for k in range(3):
+            b = self.broken[k]
+            if b is None:
+                ramp = PROX_MAX if math.isinf(tc) else self.prox0[k] + self.vel[k] * tc
+                d.ctrl[self.act[k]] = min(PROX_MAX, ramp)
+            else:
+                ramp = DIST_MAX if math.isinf(tc) else b[2] + self.vel[k] / 3.0 * (tc - b[0])
+                d.ctrl[self.dist_act[k]] = min(DIST_MAX, max(ramp, b[2]))
+
+    def update(self, tc: float) -> bool:
+        """Trip the TorqueSwitch of fingers past the threshold; True when no finger can close
+        further (each at its limit, or broken away with its distal link at its limit or stalled
+        against the object), when the hand stops closing as the BH8's firmware stops a stalled
+        motor. Without breakaway always False: the ramps run their full time."""
+        m, d = self.scene.model, self.scene.data
+        thr = self.config.breakaway_torque
+        if thr <= 0:
+            return False
+        done = 0
+        for k in range(3):
+            q_p, q_d = float(d.qpos[self.prox_q[k]]), float(d.qpos[self.dist_q[k]])
+            force = float(d.actuator_force[self.act[k]])
+            # stopped by the object: the servo's torque past the threshold while the link stands
+            # (a position servo also pushes that hard while it accelerates a free finger, which
+            # the BH8's velocity-driven motor does not)
+            stopped = abs(float(d.qvel[self.prox_dof[k]])) < STALL_FRACTION * self.vel[k]
+            if self.broken[k] is None and force >= thr and stopped:
+                self.broken[k] = (tc, q_p, q_d)
+                d.eq_active[self.eq[k]] = 0
+                d.ctrl[self.act[k]] = min(PROX_MAX, q_p + thr / self.KP)
+                a = self.dist_act[k]
+                m.actuator_gainprm[a, 0] = self.KP
+                m.actuator_biasprm[a, 1:3] = (-self.KP, -self.KV)
+                d.ctrl[a] = q_d
+            if self.broken[k] is None:
+                done += q_p >= PROX_MAX - 0.01
+            else:
+                stalled = float(d.actuator_force[self.dist_act[k]]) >= thr
+                done += q_d >= DIST_MAX - 0.01 or stalled
+        return done == 3
+
+    def breakaway(self) -> list[bool]:
+        """Which fingers broke away."""
+        return [b is not None for b in self.broken]
+
+    def brake(self, torque: float) -> None:
+        """The worm-drive lock: dry friction up to ``torque`` on the proximal joints (and the
+        distal joints of fingers that broke away, which their own drive then holds)."""
+        m = self.scene.model
+        m.dof_frictionloss[self.prox_dof] = torque
+        for k in range(3):
+            if self.broken[k] is not None:
+                m.dof_frictionloss[self.dist_dof[k]] = torque
+
+    def release(self) -> None:
+        """No brake, the distal drives off (the model's state between trials)."""
+        m = self.scene.model
+        m.dof_frictionloss[self.prox_dof] = 0.0
+        m.dof_frictionloss[self.dist_dof] = 0.0
+        m.actuator_gainprm[self.dist_act, 0] = 0.0
+        m.actuator_biasprm[self.dist_act, 1:3] = 0.0
+
+
+def _pose_change(
+    p_ref: np.ndarray, r_ref: np.ndarray, p_now: np.ndarray, r_now: np.ndarray
+) -> tuple[float, float]:
+    """Shift (m) and rotation (deg) of the mug relative to the palm since the reference."""
+    cos = np.clip((np.trace(r_ref.T @ r_now) - 1.0) / 2.0, -1.0, 1.0)
+    return float(np.linalg.norm(p_now - p_ref)), float(np.degrees(np.arccos(cos)))
+
+
+def _push_failed(p_ref, r_ref, scene: GraspScene, config: GraspConfig) -> bool:
+    """Whether the mug already moved or turned past the disturbance tolerance relative to the
+    palm (the push is not resisted; under a constant push it does not come back)."""
+    shift, rot = _pose_change(p_ref, r_ref, *_relative_pose(scene))
+    return shift >= config.disturbance_tolerance or rot >= config.disturbance_max_rotation_deg
+
+
 def execute_grasp(
     scene: GraspScene,
     grasp: Sequence[float] | dict[str, np.ndarray],
@@ -396,12 +560,15 @@ def execute_grasp(
     config: GraspConfig = DEFAULT_GRASP_CONFIG,
     frames: list[np.ndarray] | None = None,
     frame_size: tuple[int, int] = (480, 360),
+    centre: Sequence[float] | np.ndarray | None = None,
 ) -> GraspOutcome:
     """Run one grasp trial in ``scene`` with the mug at ``yaw`` and score it (module docstring).
 
     ``grasp``: a 25-number record, 14 raw numbers or a :func:`grasp_from_record` dict. The palm
-    target is the mug's body centre plus ``hand_position`` (world axes), oriented by
-    ``hand_quaternion``. Deterministic: the same inputs give the same outcome. If ``frames`` is a
+    target is ``centre`` plus ``hand_position`` (world axes), oriented by ``hand_quaternion``:
+    ``centre`` is where the robot believes the mug's body centre (body axis, half height) is, such
+    as a tactile estimate's; None: the true one (the thesis's assumption). The scoring measures the
+    true mug either way. Deterministic: the same inputs give the same outcome. If ``frames`` is a
     list, an RGB image of the held grasp (before the disturbances) is appended to it.
     """
     task = check_task(task)
@@ -416,7 +583,13 @@ def execute_grasp(
     rot = quat_to_mat(g["hand_quaternion"])
     _step(m, d, fatal, mujoco.mj_forward)
     centre0 = scene.object_centre()
-    target = centre0 + g["hand_position"]
+    if centre is None:
+        believed = centre0
+    else:
+        believed = np.asarray(centre, dtype=float).reshape(-1)
+        if believed.shape != (3,) or not np.all(np.isfinite(believed)):
+            raise ValueError(f"centre must be 3 finite world coordinates (m), got {centre!r}")
+    target = believed + g["hand_position"]
     pre = target - config.approach_distance * rot[:, 2]
     spread = float(g["joint_init"][0])
     prox0 = np.asarray(g["joint_init"][1:4], dtype=float)
@@ -435,8 +608,7 @@ def execute_grasp(
         return _unreachable_outcome(scene, rot, task, config, reach)
     path.start()
     _step(m, d, fatal, mujoco.mj_forward)
-    prox_dofs = [scene.hand_dof_adr[f"f{k}_prox"] for k in (1, 2, 3)]
-    m.dof_frictionloss[prox_dofs] = 0.0
+    hand = _FingerDrive(scene, prox0, vel, config)
     mon = _ContactMonitor(scene, config.lip_band)
     t = 0.0
     step = 0
@@ -456,23 +628,20 @@ def execute_grasp(
     for i in range(n_app):
         path.approach(_smoothstep((i + 1) / n_app))
         advance(1)
-    # close: servo targets ramp at the finger velocities up to the joint limit
-    act = [scene.hand_actuator_ids[f"f{k}"] for k in (1, 2, 3)]
-    n_close = max(
-        1, round(min(config.close_time_max, float(np.max((PROX_MAX - prox0) / vel))) / dt)
-    )
+    # close: servo targets ramp at the finger velocities up to the joint limit; a finger whose
+    # proximal link is stopped breaks away and closes its distal link alone
+    n_close = hand.close_steps(dt)
     for i in range(n_close):
-        tc = (i + 1) * dt
-        for k in range(3):
-            d.ctrl[act[k]] = min(PROX_MAX, prox0[k] + vel[k] * tc)
+        hand.command((i + 1) * dt)
         advance(1)
-    for k in range(3):
-        d.ctrl[act[k]] = PROX_MAX
+        if step % config.contact_every == 0 and hand.update((i + 1) * dt):
+            break  # every finger at its limit or stalled: the hand stops closing
+    hand.command(math.inf)
     advance(max(1, round(config.settle_time / dt)))
     strain = scene.strain_gauges()
     # the BH8-282's worm drives cannot be back-driven: once closed, a finger holds its angle
     # (modelled as a joint brake, dry friction up to finger_brake_torque)
-    m.dof_frictionloss[prox_dofs] = config.finger_brake_torque
+    hand.brake(config.finger_brake_torque)
     # lift
     n_lift = max(1, round(config.lift_time / dt))
     for i in range(n_lift):
@@ -488,6 +657,8 @@ def execute_grasp(
         if step % config.contact_every == 0:
             min_h = min(min_h, scene.object_centre()[2] - z0)
             max_tilt = max(max_tilt, _tilt_deg(scene))
+            if config.early_stop and min_h <= config.lift_threshold:
+                break  # dropped: the lift test has failed
     # the held state: poses, contacts and forces of the current positions (after mj_step they
     # are those of the positions one step earlier)
     _step(m, d, fatal, mujoco.mj_forward)
@@ -521,22 +692,26 @@ def execute_grasp(
             d.ctrl[:] = ctrl
             d.mocap_pos[:], d.mocap_quat[:] = mocap
             d.xfrc_applied[b, :3] = force * u
-            for _ in range(n_dist):
+            for i in range(n_dist):
                 if not _step(m, d, fatal):
+                    break
+                if (
+                    config.early_stop
+                    and (i + 1) % config.contact_every == 0
+                    and _push_failed(p_ref, r_ref, scene, config)
+                ):
                     break
             d.xfrc_applied[b, :] = 0.0
             p_now, r_now = _relative_pose(scene)
-            rot_err = np.degrees(
-                np.arccos(np.clip((np.trace(r_ref.T @ r_now) - 1.0) / 2.0, -1.0, 1.0))
-            )
-            motion.append((float(np.linalg.norm(p_now - p_ref)), float(rot_err)))
+            shift, rot_err = _pose_change(p_ref, r_ref, p_now, r_now)
+            motion.append((shift, rot_err))
             resisted[j] = bool(
-                np.linalg.norm(p_now - p_ref) < config.disturbance_tolerance
+                shift < config.disturbance_tolerance
                 and rot_err < config.disturbance_max_rotation_deg
             )
         mujoco.mj_setState(m, d, saved, spec)
         _step(m, d, fatal, mujoco.mj_forward)
-    m.dof_frictionloss[prox_dofs] = 0.0
+    hand.release()
     # task constraint
     approach_ok, thumb_ok = _approach_rules(scene, rot, task, config)
     if task == "delivery":
@@ -562,7 +737,12 @@ def execute_grasp(
         success=success,
         task=task,
         sim_time=t,
-        info={"first_touch": mon.first_touch, "disturbance_motion": motion, **reach},
+        info={
+            "first_touch": mon.first_touch,
+            "disturbance_motion": motion,
+            "breakaway": hand.breakaway(),
+            **reach,
+        },
         max_tilt_deg=float(max_tilt),
         upright_ok=upright_ok,
         force_closure=bool(quality.force_closure),

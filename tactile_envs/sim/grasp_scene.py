@@ -650,7 +650,7 @@ def build_grasp_scene(
         hjid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, "hand_free")
     act = {
         k: mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, f"{hp}{k}")
-        for k in ("spread", "f1", "f2", "f3")
+        for k in ("spread", "f1", "f2", "f3", "f1_dist", "f2_dist", "f3_dist")
     }
     qadr = {
         j: int(model.jnt_qposadr[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, f"{hp}{j}")])

@@ -25,7 +25,9 @@ BarrettHand BH8-282 (``bhand.xml``)
     about the palm normal at ``x = +-25 mm`` and rotate symmetrically by the spread angle (0..pi, F2
     coupled to F1 by an equality constraint); each finger has a proximal joint 50 mm from its spread
     axis (0..140 deg) and a distal joint 70 mm further (0..48 deg) coupled at 1/3 of the proximal
-    angle by an equality constraint (the gear ratios 125:1 and 93.75:1 before breakaway). At zero
+    angle by an equality constraint (the gear ratios 125:1 and 93.75:1 before breakaway; the
+    actuators ``f{k}_dist`` have zero gain in the file and drive the distal joint only after the
+    TorqueSwitch breakaway that :func:`tactile_envs.sim.grasp.execute_grasp` models). At zero
     the fingers point straight out along the palm normal; positive angles curl them towards the palm
     centre. Each distal link ends in a rounded tip 55 mm from the distal joint (site ``f{k}_tip``: z
     = finger axis, x = radial outward, so ``-x`` is the pad normal). Tactile pads are grids of
@@ -347,6 +349,11 @@ def generate_bhand_xml() -> str:
     for k in (1, 2, 3):
         lines.append(
             f'    <position name="f{k}" joint="f{k}_prox" kp="3" kv="0.03" ctrlrange="0 2.443"'
+            ' forcerange="-2 2"/>\n'
+        )
+    for k in (1, 2, 3):  # the distal drive after TorqueSwitch breakaway: off (zero gain) until
+        lines.append(  # tactile_envs.sim.grasp sets its gains when the proximal link is stopped
+            f'    <position name="f{k}_dist" joint="f{k}_dist" kp="0" kv="0" ctrlrange="0 0.8378"'
             ' forcerange="-2 2"/>\n'
         )
     lines += ["  </actuator>\n", "  <sensor>\n"]

@@ -1,0 +1,42 @@
+"""The grasp-evaluation engine (policies.grasping.evaluation): the same trials give the same
+results, run after run (what makes planners comparable on paired trials and a run resumable)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from policies.grasping.evaluation import (
+    evaluate,
+    fit_planners,
+    make_trials,
+    summary_json,
+    summary_table,
+    trial_mugs,
+)
+from policies.som import GraspCodebook
+from tactile_envs._paths import assets_dir
+from tactile_envs.grasp_records import TASK_NAMES
+from tactile_envs.sim.mug_presentation import WAM_HANDLE_AZIMUTH_RANGE
+
+
+def test_an_evaluation_gives_the_same_results_run_after_run() -> None:
+    """Two mugs of the test split x both tasks, the SOM and the random planner, one worker."""
+    codebook = GraspCodebook.load(assets_dir() / "grasps" / "codebook.npz")
+    mugs = trial_mugs("suite:test", 2)
+    trials = make_trials(mugs, TASK_NAMES, 1, seed=0, azimuth_range=WAM_HANDLE_AZIMUTH_RANGE)
+    kw = {"mugs": "suite:test"}
+
+    def run() -> dict:  # planners fitted afresh: the random one draws as it plans
+        planners = fit_planners(None, codebook, 0, ("som", "random"))
+        return evaluate(planners, trials, workers=1, env_kwargs=kw)
+
+    first, second = run(), run()
+    assert list(first) == list(second) == ["som", "random"]
+    for name, results in first.items():
+        assert len(results) == len(second[name]) == len(trials) == 4
+        for i, (a, b) in enumerate(zip(results, second[name])):
+            assert a is not None and a.keys() == b.keys(), (name, i)
+            for key, value in a.items():
+                np.testing.assert_array_equal(value, b[key], err_msg=f"{name} trial {i}: {key}")
+    assert summary_json(trials, first) == summary_json(trials, second)
+    assert summary_table(trials, first) == summary_table(trials, second)
