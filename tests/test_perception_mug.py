@@ -183,3 +183,23 @@ def test_estimate_recovers_a_tapered_rounded_square_body_from_exact_contacts():
     assert handle_angle_error_deg(est.handle_direction, [math.cos(yaw), math.sin(yaw), 0]) < 0.5
     np.testing.assert_allclose(est.body_centre[:2], centre, atol=3e-4)
     assert est.n_handle_contacts == 2
+
+
+def test_the_region_of_interest_is_the_workspace_box_not_the_mugs_box() -> None:
+    """The perception's region is MUG_WORKSPACE about the presentation point, the same for a
+    small and a large mug at any yaw (nothing of the mug's own box)."""
+    from tactile_envs.exploration import TaskSettings
+    from tactile_envs.perception.mug import MUG_WORKSPACE, MugPerception
+
+    regions = []
+    for name, yaw in (("mug_black", 0.3), ("mug_pluto", -2.0)):
+        per = MugPerception(make_object(name), yaw, position=(0.5, 0.1, 0.7))
+        regions.append((per.task.region.lo.copy(), per.task.region.hi.copy()))
+    half, height = MUG_WORKSPACE
+    for lo, hi in regions:
+        np.testing.assert_allclose(lo, [0.5 - half, 0.1 - half, 0.7])
+        np.testing.assert_allclose(hi, [0.5 + half, 0.1 + half, 0.7 + height])
+    with pytest.raises(ValueError, match="hi > lo"):
+        TaskSettings(region=((0, 0, 0), (1, -1, 1)))
+    with pytest.raises(ValueError, match="two points of 3 metres"):
+        TaskSettings(region=((0, 0), (1, 1)))

@@ -153,6 +153,12 @@ class TaskSettings:
     segment_spacing:
         Spacing (normalised units) of the ``"segment"`` points. ``None``: ``2 sigma_l`` (measured
         better than ``sigma_l``).
+    region:
+        The region of interest ``(lo, hi)`` (world, metres) when the robot knows a workspace box
+        rather than the object's box: the touches, the grid and the candidates stay inside it and
+        ``region_margin`` only sets the gradient slope (as for an object box that fills the region
+        but for the margin). ``None``: the object's bounding box plus ``region_margin`` (the
+        thesis's setting).
     metric_points:
         Score :attr:`ExplorationTask.metrics` on this many of the reference points, a fixed
         sample (:meth:`ReferenceSurface.subsample`, seed 0, the same for every episode of an
@@ -172,8 +178,21 @@ class TaskSettings:
     approach_evidence: Literal["miss", "segment"] = "miss"
     segment_spacing: float | None = None
     metric_points: int | None = None
+    region: tuple[tuple[float, float, float], tuple[float, float, float]] | None = None
 
     def __post_init__(self) -> None:
+        if self.region is not None:
+            try:
+                lo, hi = (np.asarray(v, dtype=float).reshape(3) for v in self.region)
+            except (TypeError, ValueError):
+                raise ValueError(
+                    f"region must be (lo, hi), two points of 3 metres, got {self.region!r}"
+                ) from None
+            if not (np.all(np.isfinite([*lo, *hi])) and np.all(hi > lo)):
+                raise ValueError(
+                    f"region must have finite corners with hi > lo, got {self.region!r}"
+                )
+            object.__setattr__(self, "region", (tuple(lo.tolist()), tuple(hi.tolist())))
         positive_int(self.n_candidates, "K", minimum=2)
         positive_float(self.region_margin, "region_margin", allow_zero=True)
         for name in ("repeat_radius", "exclusion_radius"):
@@ -232,9 +251,15 @@ class ExplorationTask:
         self.last_normal: np.ndarray | None = None  # measured normal of the last contact (world)
         verts = transform_points(obj.mesh.vertices, self.pose)
         self.bounds = (verts.min(axis=0), verts.max(axis=0))
-        lo, hi = self.bounds
-        margin = float(settings.region_margin) * float(np.max(hi - lo))
-        region = Region(lo - margin, hi + margin)
+        if settings.region is None:
+            lo, hi = self.bounds
+            margin = float(settings.region_margin) * float(np.max(hi - lo))
+            region = Region(lo - margin, hi + margin)
+        else:  # a known workspace box: nothing of the object's own box
+            region = Region(*(np.asarray(v, dtype=float) for v in settings.region))
+            lo, hi = region.lo, region.hi
+            m = float(settings.region_margin)
+            margin = m * float(np.max(hi - lo)) / (1.0 + 2.0 * m)
         self.estimator = ShapeEstimator(
             region, config, interior_anchor=0.5 * (lo + hi), region_margin=settings.region_margin
         )

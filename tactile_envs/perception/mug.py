@@ -5,8 +5,9 @@ and the handle direction (the approach direction psi^D follows from it,
 :func:`~tactile_envs.grasp_records.preferred_approach`). This module measures both by touch with
 the exploration machinery of Chapter 3 (:class:`~tactile_envs.exploration.ExplorationTask`, its
 GPIS and contact/miss rule, ray touches or physics touches of the WAM's fingertip), reading
-nothing of the ground truth but the region of interest and the table height that every
-exploration episode is given.
+nothing of the ground truth: the region of interest is a fixed workspace box on the table around
+where mugs are presented (:data:`MUG_WORKSPACE`), not the mug's own box, and the table height is
+the robot's.
 
 Why not the GPIS level set alone: with 20-60 touches (thesis sampler or random) the zero level set
 of the posterior mean is a smooth blob with neither the handle (a ~1 cm thick loop) nor the
@@ -18,7 +19,7 @@ cavity, so the estimate uses what the touches themselves show. An episode has tw
    barrel), nor its handle a C at one height, so the touches first measure the body and then
    look for the handle outside it:
 
-   * a *ring* of ``n_ring`` horizontal touches towards the region's centre, 12 mm above the
+   * a *ring* of ``n_ring`` horizontal touches towards the workspace's centre, 12 mm above the
      table: the body axis (the circle most ring contacts agree with);
    * the *lip* by bisection: :data:`LIP_BISECTIONS` horizontal touches towards the axis, each
      halving the height interval between a contact (below the lip) and a miss (above it; a
@@ -110,6 +111,10 @@ PERCEPTION_MODES: tuple[str, ...] = ("truth", "tactile")
 #: GPIS settings of a perception episode: a 24^3 grid (the estimate does not read the grid; the
 #: candidates do).
 DEFAULT_PERCEPTION_CONFIG = EstimatorConfig(resolution=24)
+#: The workspace box (m) the robot searches for the mug: ``(half width, height)`` about where the
+#: mug is presented, from the table up. It holds a mug of the families' or the thesis's sizes
+#: (body up to 11 cm across and 16 cm tall, the handle up to 5 cm out) at any yaw.
+MUG_WORKSPACE = (0.15, 0.20)
 
 #: Height (m) of the first ring above the table: above a rounded foot, below most handles (a
 #: ring contact on a low handle is outvoted by the others).
@@ -572,7 +577,8 @@ class MugPerception:
     ----------
     obj:
         The mug (a :class:`~tactile_envs.objects.MugObject` or any ``ShapeObject``); only its
-        mesh enters the simulator, and the region of interest is the exploration task's.
+        mesh enters the simulator; the region of interest is :data:`MUG_WORKSPACE` about
+        ``position``.
     yaw:
         Rotation (rad) of the mug about the vertical; it stands at ``position`` (default
         :data:`~tactile_envs.sim.DEFAULT_OBJECT_POSITION`, on the table).
@@ -624,7 +630,14 @@ class MugPerception:
         self.scene.set_object_pose(self.pose)
         self.executor = TouchExecutor(self.scene, mode=self.touch_model)
         cfg = DEFAULT_PERCEPTION_CONFIG if config is None else config
-        settings = TaskSettings(n_candidates=positive_int(n_candidates, "n_candidates", minimum=2))
+        half, height = MUG_WORKSPACE
+        settings = TaskSettings(
+            n_candidates=positive_int(n_candidates, "n_candidates", minimum=2),
+            region=(
+                (pos[0] - half, pos[1] - half, self.table_height),
+                (pos[0] + half, pos[1] + half, self.table_height + height),
+            ),
+        )
         self.task = ExplorationTask(obj, self.pose, cfg, settings)
         self._record = _Record()
         self.n_initial = 0
