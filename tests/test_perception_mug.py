@@ -199,6 +199,12 @@ def test_the_region_of_interest_is_the_workspace_box_not_the_mugs_box() -> None:
     for lo, hi in regions:
         np.testing.assert_allclose(lo, [0.5 - half, 0.1 - half, 0.7])
         np.testing.assert_allclose(hi, [0.5 + half, 0.1 + half, 0.7 + height])
+    # centred on the presentation point the env names, wherever the mug's own origin stands
+    per = MugPerception(
+        make_object("mug_black"), 1.0, position=(0.53, 0.02, 0.7), workspace_centre=(0.5, 0.0)
+    )
+    np.testing.assert_allclose(per.task.region.lo, [0.5 - half, -half, 0.7])
+    np.testing.assert_allclose(per.task.region.hi, [0.5 + half, half, 0.7 + height])
     with pytest.raises(ValueError, match="hi > lo"):
         TaskSettings(region=((0, 0, 0), (1, -1, 1)))
     with pytest.raises(ValueError, match="two points of 3 metres"):

@@ -37,7 +37,12 @@ from tactile_envs.sim.grasp import (
     execute_grasp,
     simulation_warnings,
 )
-from tactile_envs.sim.grasp_scene import ARMS, GraspScene, build_grasp_scene
+from tactile_envs.sim.grasp_scene import (
+    ARMS,
+    GRASP_OBJECT_POSITION,
+    GraspScene,
+    build_grasp_scene,
+)
 from tactile_envs.sim.mug_presentation import mug_yaw, presentation_range
 from tactile_envs.sim.scene import HOME_ARM_Q
 from tactile_envs.sim.scene_cache import SceneCache
@@ -597,8 +602,9 @@ class TaskGraspEnv(gym.Env):
             # scene stands it
             where = self._scene(mug).rest_position
             per = perceive_mug(
-                obj, yaw, self.touch_budget, self.touch_policy, scene=scene, position=where
-            )
+                obj, yaw, self.touch_budget, self.touch_policy, scene=scene, position=where,
+                workspace_centre=GRASP_OBJECT_POSITION[:2],  # where mugs are presented
+            )  # fmt: skip
             self._episode.update(estimate=per.estimate(), perception_info=per.errors())
         return self._obs(), self._reset_info()
 

@@ -16,6 +16,7 @@ from tactile_envs.grasp_records import TASK_NAMES
 from tactile_envs.perception import DEFAULT_PERCEPTION_CONFIG, MugPerception
 from tactile_envs.shape_prior.prior import check_prior_mean, resolve_prior_mean
 from tactile_envs.sim.grasp import GraspConfig
+from tactile_envs.sim.grasp_scene import GRASP_OBJECT_POSITION
 from tactile_envs.sim.scene_cache import SceneCache
 from tactile_envs.validation import check_choice, positive_float, positive_int
 
@@ -205,6 +206,7 @@ class TouchThenGraspEnv(gym.Env):
             scene=scene,
             config=self.perception_config,
             position=self.grasp_env._scene(ep["mug"]).rest_position,  # where the grasp finds it
+            workspace_centre=GRASP_OBJECT_POSITION[:2],  # where mugs are presented
         )
         self._perception.initial_touches()
         self._done = False

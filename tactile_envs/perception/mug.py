@@ -111,10 +111,11 @@ PERCEPTION_MODES: tuple[str, ...] = ("truth", "tactile")
 #: GPIS settings of a perception episode: a 24^3 grid (the estimate does not read the grid; the
 #: candidates do).
 DEFAULT_PERCEPTION_CONFIG = EstimatorConfig(resolution=24)
-#: The workspace box (m) the robot searches for the mug: ``(half width, height)`` about where the
-#: mug is presented, from the table up. It holds a mug of the families' or the thesis's sizes
-#: (body up to 11 cm across and 16 cm tall, the handle up to 5 cm out) at any yaw.
-MUG_WORKSPACE = (0.15, 0.20)
+#: The workspace box (m) the robot searches for the mug: ``(half width, height)`` about where
+#: mugs are presented, from the table up. It holds a mug of the families' or the thesis's sizes
+#: (body up to 11 cm across and 16 cm tall, the handle up to 5 cm out) at any yaw, its body axis
+#: up to 5.5 cm from the presentation point (``TaskGrasp-v0`` turns a mug about its mesh origin).
+MUG_WORKSPACE = (0.17, 0.20)
 
 #: Height (m) of the first ring above the table: above a rounded foot, below most handles (a
 #: ring contact on a low handle is outvoted by the others).
@@ -594,6 +595,9 @@ class MugPerception:
         A scene (:func:`~tactile_envs.sim.build_scene` of ``obj``) to reuse; built if None.
     config:
         GPIS settings (default :data:`DEFAULT_PERCEPTION_CONFIG`).
+    workspace_centre:
+        World (x, y) of the centre of the workspace box searched (:data:`MUG_WORKSPACE`): where
+        mugs are presented, known to the robot. None: ``position``'s.
     """
 
     def __init__(
@@ -610,6 +614,7 @@ class MugPerception:
         position: Any = None,
         scene: Any = None,
         config: EstimatorConfig | None = None,
+        workspace_centre: Any = None,
     ) -> None:
         self.touch_model = check_choice(touch_model, "touch_model", TOUCH_MODES)
         if touch_policy is not None and not callable(touch_policy):
@@ -631,11 +636,12 @@ class MugPerception:
         self.executor = TouchExecutor(self.scene, mode=self.touch_model)
         cfg = DEFAULT_PERCEPTION_CONFIG if config is None else config
         half, height = MUG_WORKSPACE
+        c = pos[:2] if workspace_centre is None else np.asarray(workspace_centre, float).reshape(2)
         settings = TaskSettings(
             n_candidates=positive_int(n_candidates, "n_candidates", minimum=2),
             region=(
-                (pos[0] - half, pos[1] - half, self.table_height),
-                (pos[0] + half, pos[1] + half, self.table_height + height),
+                (c[0] - half, c[1] - half, self.table_height),
+                (c[0] + half, c[1] + half, self.table_height + height),
             ),
         )
         self.task = ExplorationTask(obj, self.pose, cfg, settings)
@@ -870,13 +876,15 @@ def perceive_mug(
     touch_model: str = "ray",
     scene: Any = None,
     position: Any = None,
+    workspace_centre: Any = None,
 ) -> MugPerception:
     """Explore ``obj`` at ``yaw`` by touch: the initial touches, then ``touch_budget`` touches of
     ``touch_policy``; the episode (``.estimate()``, ``.errors()``) is returned. ``position``: the
-    world position of the object's resting-frame origin (:class:`MugPerception`)."""
+    world position of the object's resting-frame origin, ``workspace_centre`` the (x, y) of the
+    workspace searched (:class:`MugPerception`)."""
     per = MugPerception(
         obj, yaw, touch_model=touch_model, touch_policy=touch_policy, scene=scene,
-        position=position,
+        position=position, workspace_centre=workspace_centre,
     )  # fmt: skip
     per.run(touch_budget)
     return per
