@@ -40,3 +40,14 @@ def test_an_evaluation_gives_the_same_results_run_after_run() -> None:
                 np.testing.assert_array_equal(value, b[key], err_msg=f"{name} trial {i}: {key}")
     assert summary_json(trials, first) == summary_json(trials, second)
     assert summary_table(trials, first) == summary_table(trials, second)
+
+
+def test_friction_bins_cover_the_range_and_sort_in_order() -> None:
+    from policies.grasping.evaluation.reports import _bin_order, friction_bin
+
+    assert [friction_bin(f) for f in (0.5, 0.599, 0.6, 0.85, 0.9, 1.0)] == [
+        "0.5-0.6", "0.5-0.6", "0.6-0.7", "0.8-0.9", "0.9-1.0", "0.9-1.0",
+    ]  # fmt: skip
+    assert friction_bin(0.45) == "<0.5" and friction_bin(1.2) == ">1.0"
+    labels = [">1.0", "0.9-1.0", "<0.5", "0.5-0.6", "0.7-0.8"]
+    assert sorted(labels, key=_bin_order) == ["<0.5", "0.5-0.6", "0.7-0.8", "0.9-1.0", ">1.0"]
