@@ -134,19 +134,88 @@ def _sphere_points(centre, radius, n, seed):
 
 @pytest.mark.parametrize(
     ("centre", "radius", "expected"),
-    [((0.0, 0.0, 0.0), 0.5, "LearnedShapeMean"), ((0.25, -0.1, 0.1), 0.3, "SignedSphereMean")],
+    [((0.0, 0.0, 0.0), 0.5, "LearnedShapeMean"), ((0.4, 0.3, -0.2), 0.3, "SphereMean")],
 )
-def test_the_hypothesis_that_predicts_the_contacts_becomes_the_prior(centre, radius, expected):
-    """Contacts of the toy basis's own mean shape keep the learned prior; contacts of a small
-    off-centre sphere, which the basis cannot represent, switch it to the sphere."""
+def test_the_hypothesis_that_predicts_the_touches_becomes_the_prior(centre, radius, expected):
+    """Touches (a contact and the start of its approach line) of the toy basis's own mean shape
+    keep the learned prior; touches of a small off-centre sphere, which the basis cannot
+    represent, switch it to the sphere prior (the plain one: +-1 exterior values)."""
     region = Region([-0.1] * 3, [0.1] * 3)
     post = _posterior(LearnedShapePrior(_toy_basis()), region)
+    c = np.asarray(centre)
     for p in _sphere_points(centre, radius, 16, 3):
         post.add_surface_point(p)
+        post.add_exterior_point(p + 0.6 * (p - c) / np.linalg.norm(p - c))
         post.mean_grid()
     assert type(post.prior_mean).__name__ == expected
     lead = np.diff(post._evidence)[0]  # sphere score - learned score
     assert (lead > 0) == (expected == "LearnedShapeMean")
+    if expected == "SphereMean":
+        assert not getattr(post.prior_mean, "signed_distance", False)  # the sphere prior itself
+
+
+def test_the_touch_score_is_the_error_of_the_predicted_hit_along_the_approach_line():
+    """A hypothesis's score of one touch is how far from the contact its GP posterior mean first
+    reaches zero along the touch's approach line; a contact without a line is scored by the
+    first-order distance |mu| / |grad mu|. Checked against a direct evaluation."""
+    from tactile_envs.gpis.prior import SphereMean
+
+    post = GPISPosterior(SquaredExponentialKernel(1.0, 0.25, 0.05), prior_mean=0.0, anchors=None)
+    post.add_surface_points(_sphere_points((0, 0, 0), 0.5, 6, 1))
+    post.flush()
+    hyps = (SphereMean(np.zeros(3), 0.3), SphereMean(np.zeros(3), 0.5))
+    start, contact = np.array([-1.0, 0.1, 0.0]), np.array([-0.45, 0.1, 0.0])
+    pts = np.stack([contact, start])
+    scores = post._predictive_scores(hyps, pts, np.array([0.0, 1.0]), np.zeros(2, np.int8))
+    t = np.linspace(0.0, 1.2, 12001)
+    u = (contact - start) / np.linalg.norm(contact - start)
+    want = []
+    for h in hyps:
+        post.set_prior_mean(h)
+        mu = post.predict(start + t[:, None] * u, return_var=False)
+        want.append(abs(t[np.argmax(mu <= 0)] - np.linalg.norm(contact - start)))
+    np.testing.assert_allclose(scores, want, atol=2e-3)
+    # the same contact alone: the Newton distance to each hypothesis's posterior surface
+    lone = post._predictive_scores(hyps, contact[None], np.zeros(1), np.zeros(1, np.int8))
+    for h, got in zip(hyps, lone):
+        post.set_prior_mean(h)
+        mu = post.predict(contact[None], return_var=False)[0]
+        g = np.linalg.norm(post.predict_gradient(contact[None])[0])
+        assert got == pytest.approx(abs(mu) / g, rel=1e-6)
+
+
+def _final_prior(obj: str, seed: int, touches: int = 30) -> str:
+    import gymnasium as gym
+
+    import tactile_envs  # noqa: F401
+    from policies import make_policy
+    from policies.rollout import run_episode
+
+    env = gym.make(
+        "TactileExploration-v1",
+        object=obj,
+        R=24,
+        K=64,
+        touch_budget=touches,
+        max_episode_steps=touches,
+        randomize_pose=True,
+        prior_mean="learned",
+        metric_points=200,
+    )
+    try:
+        run_episode(env, make_policy("multi_fidelity", env, seed=seed), seed=seed)
+        return type(env.unwrapped.estimator.posterior.prior_mean).__name__
+    finally:
+        env.close()
+
+
+def test_a_shape_outside_the_suite_falls_back_to_the_sphere_and_a_suite_shape_does_not():
+    """The multi-fidelity sampler's episodes with the shipped model: the rubber duck (an analytic
+    composite, no suite family) ends on the sphere prior, held-out suite objects (a composite and
+    a thin part of the test split) on the learned shape (measured at 50 touches, 3 seeds each: duck
+    sphere 3/3, suite:9002 and suite:9003 learned 3/3; run here at 30)."""
+    assert [_final_prior("duck", s) for s in (0, 1)] == ["SphereMean"] * 2
+    assert [_final_prior(o, 0) for o in ("suite:9002", "suite:9003")] == ["LearnedShapeMean"] * 2
 
 
 def test_prior_mean_settings_are_checked():

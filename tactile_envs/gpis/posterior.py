@@ -50,13 +50,60 @@ from .kernel import GRADIENT_KINDS, VALUE, SquaredExponentialKernel
 from .prior import ConstantMean, PriorMean, PriorModel, SphereMean, fit_sphere
 from .region import Region, RegularGrid
 
-__all__ = ["DEFAULT_ANCHORS", "GPISPosterior", "robust_cholesky"]
+__all__ = ["DEFAULT_ANCHORS", "GPISPosterior", "MeanGradient", "robust_cholesky"]
 
 DEFAULT_ANCHORS = "williams-fitzgibbon"
 """Default anchors: interior y = -1 at the grid centre, exterior y = +1 on the box boundary."""
 
 _JITTER_FLOOR = 1e-10  # relative to sigma_0^2
 _MAX_BATCH = 32  # observations per block append
+
+
+def _approach_rays(
+    pts: np.ndarray, vals: np.ndarray, kinds: np.ndarray
+) -> tuple[list[tuple[np.ndarray, np.ndarray]], np.ndarray]:
+    """A batch's touches: ``(start, contact)`` for each contact row (``y = 0``) followed, before
+    the next contact, by an exterior row (``y > 0``: the start of its approach line, which
+    :meth:`~tactile_envs.ShapeEstimator.add_touch` adds right after it), and the contacts
+    without one (m, 3)."""
+    rays, lone = [], []
+    value = np.flatnonzero(kinds == VALUE)
+    for a, i in enumerate(value):
+        if vals[i] != 0.0:
+            continue
+        start = None
+        for j in value[a + 1 :]:
+            if vals[j] == 0.0:
+                break
+            if vals[j] > 0.0:
+                start = pts[j]
+                break
+        if start is not None and np.linalg.norm(pts[i] - start) > 1e-9:
+            rays.append((start, pts[i]))
+        else:
+            lone.append(pts[i])
+    return rays, np.array(lone).reshape(-1, 3)
+
+
+def _first_zero(t: np.ndarray, mu: np.ndarray, cap: float) -> float:
+    """The first ``t`` where ``mu`` (sampled at ``t``) reaches zero, interpolated; ``cap`` if
+    it never does."""
+    below = np.flatnonzero(mu <= 0.0)
+    if not len(below):
+        return cap
+    k = int(below[0])
+    if k == 0:
+        return float(t[0])
+    return float(t[k - 1] + (t[k] - t[k - 1]) * mu[k - 1] / (mu[k - 1] - mu[k]))
+
+
+def _same_sphere(old: PriorMean | None, new: PriorMean | None, tol: float) -> bool:
+    """``new`` is a sphere of ``old``'s type within ``tol`` of it (centre shift + radius change)."""
+    return (
+        isinstance(old, SphereMean)
+        and type(new) is type(old)
+        and float(np.linalg.norm(new.centre - old.centre) + abs(new.radius - old.radius)) <= tol
+    )
 
 
 def robust_cholesky(
@@ -562,13 +609,16 @@ class GPISPosterior:
         free-space points (``None`` for a batch of gradient or interior rows only).
 
         A model that offers several hypotheses (a list from :meth:`PriorModel.fit`) is scored
-        prequentially: before a batch's contacts are conditioned on, each hypothesis of the
-        last refit predicts them (its GP posterior mean and variance at them, from the rows so
-        far), and ``mu^2 / (sigma^2 + noise)`` accumulates per hypothesis (the negative log
-        predictive density up to a term common to all: the variance does not depend on the
-        mean). The hypothesis with the lowest score is the prior; the first on a tie. A
-        hypothesis may be ``None`` (not yet available): scoring starts once none is. With
-        ``commit=False`` (a look-ahead) the scores are not updated.
+        prequentially on what a touch measures: how far along its approach line the surface
+        is. Before a batch's contacts are conditioned on, each hypothesis of the last refit
+        predicts, with its GP posterior mean from the rows so far, where each touch's line
+        (from its start, the exterior row that follows the contact in the batch, through the
+        contact) first meets the surface; the absolute error of that prediction against the
+        contact (normalised units) accumulates per hypothesis (:meth:`_predictive_scores`).
+        The hypothesis with the lowest score is the prior; the first on a tie. A hypothesis
+        may be ``None`` (not yet available): scoring starts once none is. A refitted sphere
+        hypothesis within ``sphere_refit_tol`` of the last one keeps the last one (the sphere
+        prior's own rule). With ``commit=False`` (a look-ahead) the scores are not updated.
         """
         if not np.any((vals >= 0.0) & (kinds == VALUE)):
             return None
@@ -593,37 +643,83 @@ class GPISPosterior:
         if isinstance(fitted, PriorMean):
             return fitted
         hyps = tuple(fitted)
+        old = self._hypotheses
+        if len(old) == len(hyps):
+            # a refit that moved a sphere by less than sphere_refit_tol keeps the old sphere,
+            # as the sphere prior does: its hypothesis is then that prior, exactly
+            hyps = tuple(
+                o if _same_sphere(o, h, self.sphere_refit_tol) else h for o, h in zip(old, hyps)
+            )
         evidence = self._evidence
         if len(evidence) != len(hyps):
             evidence = np.zeros(len(hyps))
-        new_surf = pts[(vals == 0.0) & (kinds == VALUE)]
-        old = self._hypotheses
         # scored once every hypothesis exists (a model may offer one only from some contacts on)
-        if len(old) == len(hyps) and all(h is not None for h in old) and n and len(new_surf):
-            evidence = evidence + self._predictive_scores(old, new_surf)
+        if len(old) == len(hyps) and all(h is not None for h in old) and n:
+            if np.any((vals == 0.0) & (kinds == VALUE)):
+                evidence = evidence + self._predictive_scores(old, pts, vals, kinds)
         if commit:
             self._hypotheses, self._evidence = hyps, evidence
         ready = [j for j, h in enumerate(hyps) if h is not None]
         return hyps[min(ready, key=lambda j: evidence[j])]
 
-    def _predictive_scores(self, hyps: tuple, points: np.ndarray) -> np.ndarray:
-        """Per hypothesis, the sum over ``points`` of ``mu^2 / (sigma^2 + noise)``: the GP
-        posterior with that prior mean, from the stored rows, predicting surface points."""
+    def _predictive_scores(
+        self,
+        hyps: tuple,
+        pts: np.ndarray,
+        vals: np.ndarray,
+        kinds: np.ndarray,
+        *,
+        beyond: float = 0.5,
+        step: float = 0.01,
+    ) -> np.ndarray:
+        """Per hypothesis, the summed error (normalised units) of its prediction of where each
+        touch of a batch met the surface, from the stored rows (before the batch).
+
+        A contact followed in the batch by an exterior row (before the next contact) is a touch
+        along the line from that row (the line's start) through the contact: the prediction is
+        the first point of the line where the hypothesis's GP posterior mean reaches zero
+        (sampled every ``step``, interpolated), searched up to ``beyond`` past the contact; the
+        error is its distance to the contact (``beyond`` if there is none; a line that starts
+        inside the predicted surface errs by its length). A contact without a line errs by the
+        first-order distance to the predicted surface, ``|mu| / |grad mu|`` (at most
+        ``beyond``)."""
         n = self._n
         chol = self._chol[:n, :n]
-        kpx = self._cov(points, np.zeros(len(points), np.int8), self._x[:n], self._kind[:n])
-        b = scipy.linalg.solve_triangular(chol, kpx.T, lower=True, check_finite=False)
-        var = self.kernel.signal_var - np.einsum("ij,ij->j", b, b) + self.kernel.noise_var
-        out = np.empty(len(hyps))
-        for j, h in enumerate(hyps):
-            w = scipy.linalg.solve_triangular(
+        xs, ks = self._x[:n], self._kind[:n]
+        ws = [
+            scipy.linalg.solve_triangular(
+                chol, self._residuals(h, xs, self._y[:n], ks), lower=True, check_finite=False
+            )
+            for h in hyps
+        ]
+        out = np.zeros(len(hyps))
+        rays, lone = _approach_rays(pts, vals, kinds)
+        for start, contact in rays:
+            length = float(np.linalg.norm(contact - start))
+            u = (contact - start) / length
+            t = np.arange(0.0, length + beyond + 0.5 * step, step)
+            q = start + t[:, None] * u
+            b = scipy.linalg.solve_triangular(
                 chol,
-                self._residuals(h, self._x[:n], self._y[:n], self._kind[:n]),
+                self._cov(q, np.zeros(len(q), np.int8), xs, ks).T,
                 lower=True,
                 check_finite=False,
             )
-            mu = np.asarray(h(points), dtype=np.float64) + b.T @ w
-            out[j] = float(np.sum(mu**2 / np.maximum(var, 1e-12)))
+            for j, (h, w) in enumerate(zip(hyps, ws)):
+                mu = np.asarray(h(q), dtype=np.float64) + b.T @ w
+                out[j] += abs(_first_zero(t, mu, length + beyond) - length)
+        if len(lone):
+            # value and gradient rows at each lone contact: (4 m) rows
+            q = np.repeat(lone, 4, axis=0)
+            qk = np.tile(np.array((VALUE, *GRADIENT_KINDS), dtype=np.int8), len(lone))
+            b = scipy.linalg.solve_triangular(
+                chol, self._cov(q, qk, xs, ks).T, lower=True, check_finite=False
+            )
+            for j, (h, w) in enumerate(zip(hyps, ws)):
+                mu = (self._prior_values(h, q, qk) + b.T @ w).reshape(-1, 4)
+                g = np.linalg.norm(mu[:, 1:], axis=1)
+                d = np.abs(mu[:, 0]) / np.maximum(g, 1e-12)
+                out[j] += float(np.sum(np.minimum(d, beyond)))
         return out
 
     def pending_observations(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -935,47 +1031,18 @@ class GPISPosterior:
 
         Normalised, it is the outward surface normal on the zero level set (f < 0 inside).
         """
-        pts = points_array(points, "points")
-        chunk_size = positive_int(chunk_size, "chunk_size")
+        return self.mean_gradient()(points, chunk_size=chunk_size)
+
+    def mean_gradient(self) -> MeanGradient:
+        """The gradient of the current posterior mean as a function of its own: it keeps the
+        prior, ``alpha`` and the rows as they are now, so later updates do not change it (for
+        gradients wanted later at points not yet known, e.g. normals at a few candidates)."""
         self._flush()
-        grad = self._prior.gradient(pts).astype(np.float64)
         n = self._n
-        if n and len(pts):
-            alpha = self._dual_coef_vec()
-            xs = self._x[:n]
-            inv_l2 = 1.0 / self.kernel.sigma_l**2
-            for lo in range(0, len(pts), chunk_size):
-                sl = slice(lo, min(lo + chunk_size, len(pts)))
-                ka = self.kernel.cross(pts[sl], xs) * alpha[None, :]
-                kinds = self._kind[:n]
-                if not np.any(kinds):
-                    grad[sl] -= inv_l2 * (pts[sl] * ka.sum(axis=1)[:, None] - ka @ xs)
-                    continue
-                grad[sl] += self._gradient_rows_term(pts[sl], ka, xs, kinds, inv_l2)
-        return grad
-
-    @staticmethod
-    def _gradient_rows_term(
-        p: np.ndarray, ka: np.ndarray, xs: np.ndarray, kinds: np.ndarray, inv_l2: float
-    ) -> np.ndarray:
-        """``sum_j alpha_j d/dp cov(f(p), y_j)`` for mixed rows; ``ka = k(p, x_j) alpha_j``.
-
-        Value row: ``-k r / l^2``; gradient row of axis ``d``: ``k (e_d / l^2 - r r_d / l^4)``,
-        ``r = p - x_j``.
-        """
-        value = kinds == VALUE
-        kv = ka[:, value]
-        out = -inv_l2 * (p * kv.sum(axis=1)[:, None] - kv @ xs[value])
-        gidx = np.flatnonzero(~value)
-        axes = kinds[gidx].astype(np.intp) - 1
-        kg = ka[:, gidx]  # (p, g)
-        xg = xs[gidx]
-        rd = p[:, axes] - xg[np.arange(len(gidx)), axes][None, :]  # (p, g)
-        for c in range(3):
-            out[:, c] += inv_l2 * kg[:, axes == c].sum(axis=1)
-        s = kg * rd
-        out -= inv_l2 * inv_l2 * (p * s.sum(axis=1)[:, None] - s @ xg)
-        return out
+        alpha = self._dual_coef_vec() if n else np.zeros(0)
+        return MeanGradient(
+            self._prior, alpha, self._x[:n].copy(), self._kind[:n].copy(), self.kernel
+        )
 
     # ------------------------------------------------------------------ copies
     _PER_OBS = ("_x", "_y", "_noise", "_jitter", "_w", "_kind", "_exy", "_ez")
@@ -1049,3 +1116,58 @@ class _QueueView(GPISPosterior):
             raise RuntimeError(
                 "a queue_view() of a posterior cannot be queried; read pending_observations()"
             )
+
+
+class MeanGradient:
+    """The gradient of one GPIS posterior mean, ``grad m(x) + sum_j alpha_j grad cov(f(x), y_j)``
+    (value rows and gradient rows alike), frozen at the moment it was taken
+    (:meth:`GPISPosterior.mean_gradient`). Picklable; called on (p, 3) points."""
+
+    def __init__(
+        self,
+        prior: PriorMean,
+        alpha: np.ndarray,
+        xs: np.ndarray,
+        kinds: np.ndarray,
+        kernel: SquaredExponentialKernel,
+    ) -> None:
+        self.prior, self.alpha, self.xs, self.kinds, self.kernel = prior, alpha, xs, kinds, kernel
+
+    def __call__(self, points: np.ndarray, *, chunk_size: int = 8192) -> np.ndarray:
+        pts = points_array(points, "points")
+        chunk_size = positive_int(chunk_size, "chunk_size")
+        grad = self.prior.gradient(pts).astype(np.float64)
+        xs, kinds, alpha = self.xs, self.kinds, self.alpha
+        if len(xs) and len(pts):
+            inv_l2 = 1.0 / self.kernel.sigma_l**2
+            for lo in range(0, len(pts), chunk_size):
+                sl = slice(lo, min(lo + chunk_size, len(pts)))
+                ka = self.kernel.cross(pts[sl], xs) * alpha[None, :]
+                if not np.any(kinds):
+                    grad[sl] -= inv_l2 * (pts[sl] * ka.sum(axis=1)[:, None] - ka @ xs)
+                    continue
+                grad[sl] += self._gradient_rows_term(pts[sl], ka, xs, kinds, inv_l2)
+        return grad
+
+    @staticmethod
+    def _gradient_rows_term(
+        p: np.ndarray, ka: np.ndarray, xs: np.ndarray, kinds: np.ndarray, inv_l2: float
+    ) -> np.ndarray:
+        """``sum_j alpha_j d/dp cov(f(p), y_j)`` for mixed rows; ``ka = k(p, x_j) alpha_j``.
+
+        Value row: ``-k r / l^2``; gradient row of axis ``d``: ``k (e_d / l^2 - r r_d / l^4)``,
+        ``r = p - x_j``.
+        """
+        value = kinds == VALUE
+        kv = ka[:, value]
+        out = -inv_l2 * (p * kv.sum(axis=1)[:, None] - kv @ xs[value])
+        gidx = np.flatnonzero(~value)
+        axes = kinds[gidx].astype(np.intp) - 1
+        kg = ka[:, gidx]  # (p, g)
+        xg = xs[gidx]
+        rd = p[:, axes] - xg[np.arange(len(gidx)), axes][None, :]  # (p, g)
+        for c in range(3):
+            out[:, c] += inv_l2 * kg[:, axes == c].sum(axis=1)
+        s = kg * rd
+        out -= inv_l2 * inv_l2 * (p * s.sum(axis=1)[:, None] - s @ xg)
+        return out

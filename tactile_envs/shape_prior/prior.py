@@ -23,7 +23,7 @@ from typing import Any
 
 import numpy as np
 
-from ..gpis.prior import PriorMean, PriorModel, SphereMean, fit_sphere
+from ..gpis.prior import PriorMean, PriorModel, fit_sphere
 from .model import VARIANTS, LearnedShapeMean, ShapeBasis
 
 __all__ = [
@@ -45,14 +45,6 @@ def default_model_path() -> Path:
     return assets_dir() / "priors" / "shape_prior.npz"
 
 
-class SignedSphereMean(SphereMean):
-    """A sphere's signed distance read as the learned prior reads its shapes: exterior and
-    interior observations are signs under it (``signed_distance``), not the +-1 values."""
-
-    signed_distance = True
-    sign_margin = LearnedShapeMean.sign_margin
-
-
 class LearnedShapePrior(PriorModel):
     """A :class:`ShapeBasis` conditioned on the touches (a :class:`~tactile_envs.gpis.PriorModel`).
 
@@ -62,11 +54,13 @@ class LearnedShapePrior(PriorModel):
     of a contact's position along the normal, added to the basis's own surface error.
     ``path``: the file the basis was read from (``"shipped"`` for the package's), for display.
 
-    ``fallback`` (default on): the ``"sphere"`` prior is a second hypothesis beside the suite's
-    shape. Before each touch's contact is conditioned on, both hypotheses' GP posteriors
-    predict it; the posterior keeps the prior whose predictions have been better so far
+    ``fallback`` (default on): the ``"sphere"`` prior itself (the sphere fitted to the
+    contacts, radius times ``sphere_radius_scale``, with its +-1 exterior and interior values)
+    is a second hypothesis beside the suite's shape. Before each touch is conditioned on, both
+    hypotheses' GP posteriors predict where its approach line meets the surface; the posterior
+    keeps the prior whose predictions have been better so far
     (:meth:`~tactile_envs.gpis.GPISPosterior._model_refit`). A shape unlike the suite's falls
-    back to the sphere once the contacts show it.
+    back to the sphere prior once the touches show it.
     """
 
     def __init__(
@@ -108,8 +102,7 @@ class LearnedShapePrior(PriorModel):
         # a sphere once 4 contacts span some space (the sphere prior's rule)
         sphere: PriorMean | None = None
         if len(surface) >= 4 and np.ptp(surface, axis=0).max() > 0.0:
-            fitted = fit_sphere(surface, radius_scale=self.sphere_radius_scale)
-            sphere = SignedSphereMean(fitted.centre, fitted.radius)
+            sphere = fit_sphere(surface, radius_scale=self.sphere_radius_scale)
         return [learned, sphere]
 
 
