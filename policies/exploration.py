@@ -29,9 +29,11 @@ from tactile_envs.exploration import (
     feature_column,
     multi_fidelity_objective,
 )
-from tactile_envs.gpis import fantasy_predict, multi_fidelity_weight, surface_error
+from tactile_envs.gpis import multi_fidelity_weight, surface_error
 from tactile_envs.threads import blas_limit
 from tactile_envs.validation import positive_float, positive_int
+
+from .screening import proxy_chamfer
 
 __all__ = [
     "GreedyOracle",
@@ -43,8 +45,6 @@ __all__ = [
     "thesis_candidates",
 ]
 
-# An empty block of rows: fantasy_predict's current posterior.
-_NO_ROWS = (np.zeros((0, 3)), np.zeros(0), np.zeros(0), np.zeros(0, dtype=np.int8))
 _POSITION = slice(FEATURE_INDEX["x"], FEATURE_INDEX["z"] + 1)
 
 
@@ -358,24 +358,7 @@ class GreedyOracle(Policy):
         n_near = min(8, len(task.reference.points))
         _, idx = task.reference.tree.query(surf, k=n_near)
         near = region.to_normalised(task.reference.points[np.reshape(idx, (len(surf), n_near))])
-        surf = region.to_normalised(surf)
-        mean, grad = fantasy_predict(
-            est.posterior, [*blocks, _NO_ROWS], np.concatenate([ref, surf]), refit=True
-        )
-        change = mean[:-1] - mean[-1]  # the last block is the current posterior
-        mean, grad = mean[:-1], grad[:-1]
-        m = len(ref)
-        g2 = np.maximum(np.einsum("bpc,bpc->bp", grad, grad), 1e-12)
-        # reference -> estimate; where the mean is flat, at most the region's half-side
-        to_est = np.minimum(np.abs(mean[:, :m]) / np.sqrt(g2[:, :m]), 1.0)
-        # estimate -> reference: one Newton step for the change of the mean, at most 1 long
-        step = (-change[:, m:] / g2[:, m:])[:, :, None] * grad[:, m:]
-        length = np.linalg.norm(step, axis=2, keepdims=True)
-        step *= np.minimum(1.0, 1.0 / np.maximum(length, 1e-12))
-        moved = surf[None] + step  # (B, S, 3); nearest among the 8 reference points nearest
-        d2 = np.sum((moved[:, :, None, :] - near[None]) ** 2, axis=3)  # before the move
-        to_ref = np.sqrt(d2.min(axis=2)) if len(surf) else np.zeros((len(mean), 1))
-        return 0.5 * (to_est.mean(axis=1) + to_ref.mean(axis=1))
+        return proxy_chamfer(est.posterior, blocks, ref, region.to_normalised(surf), near)[:-1]
 
     def shortlist_size(self, proxy: np.ndarray) -> int:
         """How many of the best-screened candidates to evaluate exactly: ``shortlist``, or with

@@ -15,6 +15,7 @@ from .exploration import (
     Policy,
     RandomTouch,
 )
+from .lookahead import PosteriorLookahead
 
 __all__ = ["POLICIES", "make_policy", "run_episode"]
 
@@ -25,6 +26,7 @@ POLICIES: dict[str, type[Policy]] = {
     "max_variance": MaxVariance,
     "random": RandomTouch,
     "greedy_oracle": GreedyOracle,
+    "posterior_lookahead": PosteriorLookahead,
 }
 
 RECORD_KEYS = (
@@ -45,14 +47,49 @@ def make_policy(name: str, env: Any, seed: int | None = None, **kwargs: Any) -> 
     """A policy by name (see :data:`POLICIES`) matching ``env``'s action space.
 
     ``"learned:PATH"`` loads a saved stable-baselines3 model (:mod:`policies.learned`).
+    ``"NAME:key=value,..."`` passes keyword arguments to the policy (numbers, ``None``, ``True``
+    or ``False``), e.g. ``"posterior_lookahead:n_samples=4"``; the whole string stays the
+    policy's label in results.
     """
     if name.startswith("learned:"):
         from .learned import LearnedPolicy
 
         return LearnedPolicy.load(name.split(":", 1)[1], env=env, **kwargs)
-    if name not in POLICIES:
-        raise ValueError(f"unknown policy {name!r}; known: {sorted(POLICIES)} or 'learned:PATH'")
-    return POLICIES[name].for_env(env, seed=seed, **kwargs)
+    base, _, spec = name.partition(":")
+    if base not in POLICIES:
+        raise ValueError(
+            f"unknown policy {name!r}; known: {sorted(POLICIES)} (each may take "
+            "':key=value,...') or 'learned:PATH'"
+        )
+    options = _policy_options(name, spec) if spec else {}
+    try:
+        return POLICIES[base].for_env(env, seed=seed, **options, **kwargs)
+    except TypeError as exc:
+        raise ValueError(f"policy {name!r}: {exc}") from exc
+
+
+def _policy_options(name: str, spec: str) -> dict[str, Any]:
+    """``"a=1,b=0.5,c=None"`` -> ``{"a": 1, "b": 0.5, "c": None}``."""
+    words = {"None": None, "True": True, "False": False}
+    out: dict[str, Any] = {}
+    for item in spec.split(","):
+        key, eq, text = (part.strip() for part in item.partition("="))
+        if not eq or not key.isidentifier():
+            raise ValueError(f"policy {name!r}: options must be key=value,..., got {item!r}")
+        if text in words:
+            out[key] = words[text]
+            continue
+        try:
+            out[key] = int(text)
+        except ValueError:
+            try:
+                out[key] = float(text)
+            except ValueError:
+                raise ValueError(
+                    f"policy {name!r}: the value of {key!r} must be a number, None, True or "
+                    f"False, got {text!r}"
+                ) from None
+    return out
 
 
 def run_episode(

@@ -144,3 +144,33 @@ def test_marching_cubes_normals_keep_the_vertices_and_point_outward() -> None:
     assert np.mean(np.einsum("ij,ij->i", mc.normals, grad.normals)) > 0.9  # both outward
     with pytest.raises(ValueError, match="normals must be"):
         estimate_surface(post, normals="sobel")
+
+
+def test_fantasy_equals_the_update_under_the_learned_prior_mean() -> None:
+    """With ``prior_mean="learned"`` each block refits the learned shape mean (not a sphere):
+    the fantasised mean and gradient equal those of the episode's own copy after the touch."""
+    import gymnasium as gym
+
+    import tactile_envs  # noqa: F401
+
+    env = gym.make("TactileExploration-v1", object="suite:8001", R=16, K=16, prior_mean="learned")
+    env.reset(seed=0)
+    for k in (0, 5, 9):
+        env.step(k)
+    task, base = env.unwrapped.task, env.unwrapped
+    blocks, afters = [], []
+    for k in range(0, 16, 3):
+        line = task.line_for_candidate(k)
+        queued = task.copy(queue_only=True)
+        queued.apply(line, base.simulate_touch(line))
+        blocks.append(queued.estimator.posterior.pending_observations())
+        after = task.copy()
+        after.apply(line, base.simulate_touch(line))
+        afters.append(after.estimator.posterior)
+    q = np.random.default_rng(0).uniform(-0.8, 0.8, (20, 3))
+    mean, grad = fantasy_predict(task.estimator.posterior, blocks, q)
+    for b, after in enumerate(afters):
+        np.testing.assert_allclose(mean[b], after.predict(q, return_var=False), atol=1e-8)
+        np.testing.assert_allclose(grad[b], after.predict_gradient(q), atol=1e-7)
+    assert np.ptp(mean[:, 0]) > 1e-4  # the touches differ
+    env.close()

@@ -147,3 +147,29 @@ def test_surface_variation_with_query_points_matches_loop():
         d = pts[idx] - q[i]
         lam = np.linalg.eigvalsh(d.T @ d / 8)
         assert gamma[i] == pytest.approx(3 * lam[0] / lam.sum(), rel=1e-10)
+
+
+def test_normals_are_computed_for_the_vertices_asked_for_and_frozen_with_the_surface():
+    """A posterior's surface computes its analytic normals lazily: ``normals_at(idx)`` equals
+    rows of the full array, is the normalised gradient of the mean that was extracted, and a
+    later touch does not change the normals of a surface taken before it."""
+    post = GPISPosterior(SquaredExponentialKernel(1.0, 0.25, 0.05), GRID)
+    post.add_surface_points(fibonacci_sphere(20))
+    surf = estimate_surface(post)
+    idx = np.array([5, 0, len(surf) - 1, 17])
+    grad = post.predict_gradient(surf.vertices[idx])
+    expected = grad / np.linalg.norm(grad, axis=1)[:, None]
+    np.testing.assert_allclose(surf.normals_at(idx), expected, rtol=0, atol=1e-12)
+    post.add_surface_points(np.array([[0.0, 0.0, 0.9]]))  # moves the mean near the top
+    post.mean_grid()
+    full = surf.normals  # computed now, from the mean at extraction
+    np.testing.assert_allclose(full[idx], expected, rtol=0, atol=1e-12)
+    moved = post.predict_gradient(surf.vertices)
+    moved /= np.linalg.norm(moved, axis=1)[:, None]
+    assert np.max(np.abs(moved - full)) > 1e-3  # the new touch did change the mean's gradient
+    world = surf.to_world(Region([0, 0, 0], [2, 2, 2]))
+    np.testing.assert_array_equal(world.normals, full)
+    import pickle
+
+    again = pickle.loads(pickle.dumps(estimate_surface(post)))
+    np.testing.assert_allclose(again.normals, estimate_surface(post).normals, atol=1e-12)

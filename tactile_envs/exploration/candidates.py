@@ -148,7 +148,7 @@ def build_candidates(
         reps = np.resize(idx, k)  # pad by repeating the valid candidates
         u = surf.vertices[reps]
         points = estimator.surface_points[reps]
-        normals = surf.normals[reps]
+        normals = surf.normals_at(reps)
         mask = np.zeros(k, dtype=np.int8)
         mask[:n_valid] = 1
     m = int(mask.sum())

@@ -41,6 +41,7 @@ from .metrics import (
     surface_error,
     voxel_iou,
 )
+from .pathwise import PosteriorSamples
 from .posterior import DEFAULT_ANCHORS, GPISPosterior, robust_cholesky
 from .prior import ConstantMean, PriorMean, PriorModel, SphereMean, fit_sphere
 from .region import Region, RegularGrid
@@ -84,4 +85,5 @@ __all__ = [
     "surface_error",
     "surface_variation",
     "voxel_iou",
+    "PosteriorSamples",
 ]

@@ -257,7 +257,8 @@ def fantasy_predict(
         kse = kq if not np.any(all_kind) else kern.cross(q, all_x)
         grad = _gradient_sums(q, kse, all_x, all_kind, all_coef, kern.sigma_l**2)
     # The refitted spheres in one batch, then each other distinct prior mean once.
-    refit_b = np.array(sorted(refit_priors), dtype=np.int64)
+    spheres = {b for b in refit_priors if isinstance(refit_priors[b], SphereMean)}
+    refit_b = np.array(sorted(spheres), dtype=np.int64)
     if len(refit_b):
         centres = np.stack([refit_priors[b].centre for b in refit_b])
         radii = np.array([refit_priors[b].radius for b in refit_b])
@@ -268,7 +269,7 @@ def fantasy_predict(
             grad[refit_b] += d / np.maximum(r, 1e-12)[:, :, None]
     seen: dict[int, tuple[np.ndarray, np.ndarray | None]] = {}
     for b, prior in enumerate(priors):
-        if b in refit_priors:
+        if b in spheres:
             continue
         if id(prior) not in seen:
             seen[id(prior)] = (

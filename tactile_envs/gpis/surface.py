@@ -2,8 +2,8 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from typing import Literal
+from collections.abc import Callable
+from typing import TYPE_CHECKING, Literal
 
 import numpy as np
 import scipy.ndimage
@@ -12,22 +12,66 @@ from scipy.spatial import cKDTree
 from ..validation import finite_float, points_array, positive_int
 from .region import Region, RegularGrid
 
+if TYPE_CHECKING:
+    from .posterior import MeanGradient
+
 __all__ = ["EstimatedSurface", "estimate_surface", "surface_variation"]
 
 
-@dataclass(frozen=True, eq=False)
 class EstimatedSurface:
     """The estimated surface ``X_o_hat`` of Eq. (3.9): marching-cubes vertices, normals and faces.
 
     ``vertices`` (V, 3) lie on the ``level`` set of the posterior mean, in the grid's coordinates;
     ``normals`` (V, 3) are unit *outward* normals (direction of increasing mean, f < 0 inside);
     ``faces`` (F, 3) index ``vertices``. An empty surface (no zero crossing) has V = F = 0.
+
+    ``normals`` may be given as a function of vertex indices (``f(idx) -> (len(idx), 3)``)
+    instead of an array: then they are computed when first read, and :meth:`normals_at` computes
+    only the rows asked for (a step reads the normals of its K candidates, not of every vertex).
     """
 
-    vertices: np.ndarray
-    normals: np.ndarray
-    faces: np.ndarray
-    level: float = 0.0
+    __slots__ = ("_normal_fn", "_normals", "faces", "level", "vertices")
+
+    def __init__(
+        self,
+        vertices: np.ndarray,
+        normals: np.ndarray | Callable[[np.ndarray], np.ndarray],
+        faces: np.ndarray,
+        level: float = 0.0,
+    ) -> None:
+        self.vertices = vertices
+        self.faces = faces
+        self.level = level
+        if callable(normals):
+            self._normals, self._normal_fn = None, normals
+        else:
+            self._normals, self._normal_fn = normals, None
+
+    @property
+    def normals(self) -> np.ndarray:
+        """Unit outward normals at every vertex, (V, 3)."""
+        if self._normals is None:
+            self._normals = self._normal_fn(np.arange(len(self.vertices)))
+            self._normal_fn = None
+        return self._normals
+
+    def normals_at(self, idx: np.ndarray) -> np.ndarray:
+        """``normals[idx]``, computing only those rows when the normals are not yet computed."""
+        idx = np.asarray(idx, dtype=np.int64)
+        if self._normals is not None:
+            return self._normals[idx]
+        return self._normal_fn(idx)
+
+    def __getstate__(self) -> dict:
+        return {
+            "vertices": self.vertices,
+            "normals": self.normals,
+            "faces": self.faces,
+            "level": self.level,
+        }
+
+    def __setstate__(self, state: dict) -> None:
+        self.__init__(state["vertices"], state["normals"], state["faces"], state["level"])
 
     @classmethod
     def empty(cls, level: float = 0.0) -> EstimatedSurface:
@@ -52,9 +96,8 @@ class EstimatedSurface:
 
         Normals are unchanged: the normalised map is an isotropic scaling plus a translation.
         """
-        return EstimatedSurface(
-            region.to_world(self.vertices), self.normals, self.faces, self.level
-        )
+        normals = self._normals if self._normals is not None else self._normal_fn
+        return EstimatedSurface(region.to_world(self.vertices), normals, self.faces, self.level)
 
     def subsample(self, max_points: int, rng: np.random.Generator | None = None) -> np.ndarray:
         """Indices of at most ``max_points`` vertices: evenly strided, or drawn from ``rng``."""
@@ -216,10 +259,12 @@ def estimate_surface(
     verts = verts + grid.lo
     if normals not in ("gradient", "marching_cubes"):
         raise ValueError(f"normals must be 'gradient' or 'marching_cubes', got {normals!r}")
+    faces = faces.astype(np.int64)
+    if normals == "gradient" and posterior is not None:
+        lazy = _GradientNormals(posterior.mean_gradient(), verts, mc_normals)
+        return EstimatedSurface(verts, lazy, faces, level)
     if normals == "marching_cubes":
         grad = -mc_normals
-    elif posterior is not None:
-        grad = posterior.predict_gradient(verts)
     else:
         coords = ((verts - grid.lo) / grid.spacing).T
         grads = np.gradient(field, *grid.spacing)
@@ -227,13 +272,30 @@ def estimate_surface(
             [scipy.ndimage.map_coordinates(g, coords, order=1, mode="nearest") for g in grads],
             axis=1,
         )
+    return EstimatedSurface(verts, _unit_normals(grad, mc_normals), faces, level)
+
+
+def _unit_normals(grad: np.ndarray, mc_normals: np.ndarray) -> np.ndarray:
+    """``grad`` normalised; skimage's (inward) normals, negated, where the gradient vanishes."""
+    grad = np.asarray(grad, dtype=np.float64)
     norm = np.linalg.norm(grad, axis=1)
     ok = norm > 1e-12
-    normals = np.empty_like(verts)
+    normals = np.empty_like(grad)
     normals[ok] = grad[ok] / norm[ok, None]
     fallback = -mc_normals[~ok]
     normals[~ok] = fallback / np.maximum(np.linalg.norm(fallback, axis=1), 1e-12)[:, None]
-    return EstimatedSurface(verts, normals, faces.astype(np.int64), level)
+    return normals
+
+
+class _GradientNormals:
+    """Outward normals of marching-cubes vertices from the posterior mean's analytic gradient,
+    computed for the vertex indices asked for (picklable)."""
+
+    def __init__(self, gradient: MeanGradient, vertices: np.ndarray, mc_normals: np.ndarray):
+        self.gradient, self.vertices, self.mc_normals = gradient, vertices, mc_normals
+
+    def __call__(self, idx: np.ndarray) -> np.ndarray:
+        return _unit_normals(self.gradient(self.vertices[idx]), self.mc_normals[idx])
 
 
 def surface_variation(
