@@ -340,6 +340,9 @@ def dagger(
     job: LabelJob | None = None,
     workers: int = 1,
     chunk_states: int = 500,
+    start_round: int = 0,
+    initial_log: list[dict[str, Any]] | None = None,
+    on_checkpoint: Callable[[int, LabelledStates, list[dict[str, Any]]], None] | None = None,
 ) -> tuple[LabelledStates, list[dict[str, Any]]]:
     """Behaviour cloning then DAgger rounds (module docstring); ``(all labelled states, log)``.
 
@@ -358,6 +361,12 @@ def dagger(
     ``train_agreement`` and ``heldout_agreement`` (on ``validation_states`` fresh states that the
     fitted learner itself visits, seeds disjoint from the training episodes), and with gains
     ``train_captured`` / ``heldout_captured`` (:func:`captured_gain`).
+
+    ``on_checkpoint(r, data, log)`` is called after round ``r`` (the model fitted, ``data`` all
+    states so far). A run continued from such a checkpoint passes ``start_round=r + 1``, the
+    states as ``initial``, the log as ``initial_log`` and the model with the checkpoint's
+    weights: every round is seeded by its index, so the continued run gives the rounds the
+    uninterrupted one would have.
     """
     import tempfile
     from dataclasses import replace
@@ -404,10 +413,18 @@ def dagger(
         act = _walker_action(walker, env, start)
         return collect(env, oracle, n, learner=act, beta=beta, seed=start, gains=gains)
 
+    if (
+        isinstance(start_round, bool)
+        or not isinstance(start_round, int)
+        or not (0 <= start_round <= rounds)
+    ):
+        raise ValueError(f"start_round must be an integer in [0, {rounds}], got {start_round!r}")
+    if start_round and initial is None:
+        raise ValueError("start_round > 0 continues a run: pass its states as initial")
     data = initial
-    log: list[dict[str, Any]] = []
+    log: list[dict[str, Any]] = list(initial_log or [])
     try:
-        for r in range(rounds):
+        for r in range(start_round, rounds):
             if r == 0:
                 beta, walker = float(first_beta), first_walker
             else:
@@ -441,6 +458,8 @@ def dagger(
             log.append(entry)
             if on_round is not None:
                 on_round(entry)
+            if on_checkpoint is not None:
+                on_checkpoint(r, data, log)
     finally:
         tmp.cleanup()
     assert data is not None

@@ -11,8 +11,14 @@ kwargs, the recipe, the per-round agreement with the oracle, the command) and, w
 --init-from OUT/NAME.zip`` with the same ``ppo_conf`` and env kwargs: PPO continues from the
 imitation weights, and the manifest's lineage records stage 1.
 
+Both stages survive a kill: stage 1 writes a checkpoint after every DAgger round
+(``OUT/NAME.run/``: the model, all labelled states, the round log), stage 2 every 10,000 env
+steps (``OUT/NAME_ppo.run/``, as ``scripts/train.py --checkpoint-freq``); ``--resume`` goes on
+from the newest (a round cut short by the kill is labelled again).
+
     python scripts/imitate.py --recipe smoke --out outputs/imitation_smoke
     python scripts/imitate.py --out outputs/imitation --finetune-steps 50000
+    python scripts/imitate.py --out outputs/imitation --finetune-steps 50000 --resume  # a kill
 """
 
 from __future__ import annotations
@@ -31,6 +37,8 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 
 CONFIG_DIR = Path(__file__).resolve().parent / "configs"
 DEFAULT_CONFIG = CONFIG_DIR / "imitation.yml"
+#: dagger() arguments that carry a run's state, not its settings (left out of the manifest)
+_RUN_STATE = ("job", "start_round", "initial", "initial_log", "on_checkpoint")
 RECIPE_KEYS = {"env_id", "ppo_conf", "env_kwargs", "oracle", "dagger"}
 DAGGER_KEYS = {
     "rounds",
@@ -90,26 +98,66 @@ def imitate(
     save_states: bool = False,
     command: str = "",
     progress: bool = True,
+    resume: bool = False,
 ) -> dict[str, Any]:
-    """Stage 1 (module docstring); returns the manifest written beside ``OUT/NAME.zip``."""
+    """Stage 1 (module docstring); returns the manifest written beside ``OUT/NAME.zip``.
+
+    Every DAgger round ends with a checkpoint in ``OUT/NAME.run/`` (the fitted model, all
+    labelled states so far, the round log;
+    :func:`tactile_scripts.training.checkpoint.commit_checkpoint`);
+    ``resume`` continues the unfinished run there after its last complete round (the same
+    recipe and seed are required; the differing settings are named).
+    """
     import gymnasium as gym
 
     import tactile_envs  # noqa: F401
     from policies.exploration import GreedyOracle
-    from policies.imitation import LabelJob, chance_agreement, dagger
+    from policies.imitation import LabelJob, LabelledStates, chance_agreement, dagger
+    from tactile_envs.io import atomic_write_json, read_json
     from tactile_envs.threads import blas_limit
+    from tactile_scripts.training.checkpoint import (
+        MODEL_FILE,
+        commit_checkpoint,
+        conf_sha256,
+        finish_run,
+        start_run,
+    )
     from tactile_scripts.training.manifest import jsonable, write_pair
     from tactile_scripts.training.zoo import build_zoo_model
 
     env_id = recipe["env_id"]
     env_kwargs = dict(recipe.get("env_kwargs") or {})
     settings = dict(recipe.get("dagger") or {})
+    run_dir = out / f"{name}.run"
+    config = {
+        "recipe": jsonable({**recipe, "ppo_conf": str(recipe["ppo_conf"])}),
+        "ppo_conf_sha256": conf_sha256(recipe["ppo_conf"]),
+        "seed": seed,
+    }
+    ckpt = start_run(run_dir, config, resume=resume, progress="rounds_done")
     t0 = time.perf_counter()
     with tempfile.TemporaryDirectory() as logs:
         model, _ = build_zoo_model(
             "ppo", env_id, recipe["ppo_conf"], log_folder=logs, seed=seed, env_kwargs=env_kwargs
         )
         model.get_env().close()  # rl-zoo3's vector env: stage 1 steps its own env
+        if ckpt is not None:
+            model.set_parameters(str(ckpt.folder / MODEL_FILE), exact_match=True)
+            settings["start_round"] = int(ckpt.record["rounds_done"])
+            settings["initial"] = LabelledStates.load(ckpt.folder / "states.npz")
+            settings["initial_log"] = read_json(ckpt.folder / "log.json", what="round log")
+            if progress:
+                print(f"resuming {str(run_dir)!r} after round {settings['start_round'] - 1}")
+
+        def checkpoint(r: int, data: Any, log: list[dict[str, Any]]) -> None:
+            def fill(folder: Path) -> None:
+                model.save(folder / MODEL_FILE)
+                data.save(folder / "states.npz")
+                atomic_write_json(folder / "log.json", log, indent=1)
+
+            commit_checkpoint(run_dir, f"round-{r}", fill, rounds_done=r + 1)
+
+        settings["on_checkpoint"] = checkpoint
         env = gym.make(env_id, **env_kwargs)
         oracle_kwargs = dict(recipe.get("oracle") or {})
         oracle = GreedyOracle.for_env(env, seed=seed, **oracle_kwargs)
@@ -150,7 +198,7 @@ def imitate(
             "init_from": None,
             "imitation": {
                 "oracle": jsonable(recipe.get("oracle") or {}),
-                "dagger": jsonable({k: v for k, v in settings.items() if k != "job"}),
+                "dagger": jsonable({k: v for k, v in settings.items() if k not in _RUN_STATE}),
                 "rounds": jsonable(log),
                 "labelled_states": len(data),
                 "chance_agreement": chance_agreement(data),
@@ -162,6 +210,10 @@ def imitate(
         }
         model_path = out / f"{name}.zip"
         manifest = write_pair(tmp_model, manifest, model_path)
+        resumed = finish_run(run_dir)
+        if resumed:
+            manifest["imitation"]["resumed_at_rounds"] = resumed  # the first round rerun
+            atomic_write_json(model_path.with_suffix(".json"), manifest, indent=1)
     if save_states:
         data.save(out / f"{name}_states.npz")
     manifest["model_path"] = str(model_path)
@@ -187,7 +239,21 @@ def _parser() -> Any:
         help="then fine-tune with PPO for this many env steps (scripts/train.py --init-from)",
     )
     p.add_argument("--no-progress", action="store_true", help="print nothing per round")
+    p.add_argument(
+        "--resume",
+        action="store_true",
+        help="continue a killed run in OUT: stage 1 after its last complete DAgger round "
+        "(OUT/NAME.run/), stage 2 from its newest checkpoint (OUT/NAME_ppo.run/)",
+    )
     return p
+
+
+def _finished(run_dir: Path) -> bool:
+    from tactile_envs.io import read_json
+    from tactile_scripts.training.checkpoint import RUN_FILE
+
+    path = run_dir / RUN_FILE
+    return path.is_file() and bool(read_json(path, what="run settings").get("finished"))
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -201,15 +267,27 @@ def main(argv: list[str] | None = None) -> int:
         p.error(str(exc))
     args = sys.argv[1:] if argv is None else [str(x) for x in argv]
     command = shlex.join(["python", "scripts/imitate.py", *args])
-    manifest = imitate(
-        recipe,
-        a.out,
-        a.name,
-        seed=a.seed,
-        save_states=a.save_states,
-        command=command,
-        progress=not a.no_progress,
-    )
+    if a.resume and _finished(a.out / f"{a.name}.run"):
+        from tactile_envs.io import read_json
+
+        model_path = a.out / f"{a.name}.zip"
+        manifest = read_json(model_path.with_suffix(".json"), what="stage-1 manifest")
+        manifest["model_path"] = str(model_path)
+        print(f"--resume: stage 1 has finished ({model_path})")
+    else:
+        try:
+            manifest = imitate(
+                recipe,
+                a.out,
+                a.name,
+                seed=a.seed,
+                save_states=a.save_states,
+                command=command,
+                progress=not a.no_progress,
+                resume=a.resume,
+            )
+        except ValueError as exc:
+            p.error(str(exc).splitlines()[0])
     last = manifest["imitation"]["rounds"][-1]
     captured = last.get("heldout_captured")
     print(
@@ -224,6 +302,7 @@ def main(argv: list[str] | None = None) -> int:
         from tactile_scripts.train import train
         from tactile_scripts.training.zoo import kwargs_args
 
+        ppo_run = a.out / f"{a.name}_ppo.run"
         result = train(
             recipe["env_id"],
             conf_file=recipe["ppo_conf"],
@@ -241,6 +320,7 @@ def main(argv: list[str] | None = None) -> int:
                 "-1",
             ],
             command=command,
+            resume=a.resume and (ppo_run / "run.json").is_file() and not _finished(ppo_run),
         )
         print(f"PPO fine-tuning: {result.model_path}; final evaluation {result['final_eval']}")
     return 0

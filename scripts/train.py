@@ -13,6 +13,10 @@ run). This script runs that same training in-process and adds what rl-zoo3 does 
   lineage (``init_from``), and the total timesteps;
 * ``final_eval``: the trained model against random actions on the same seeds (final normalised
   Chamfer/Hausdorff on ``TactileExploration-v0``, mean return on ``TaskGrasp-v0``);
+* ``--checkpoint-freq STEPS`` (default 10,000) and ``--resume``: checkpoints that survive a kill
+  in ``OUT/NAME.run/`` (model with its optimizer state, ``VecNormalize`` statistics, replay
+  buffer, random states, step count; :mod:`tactile_scripts.training.checkpoint`), and the
+  continuation of a killed run from the newest one to the same total steps;
 * ``--batched [MODE]``: train ``TactileExploration-v0`` on the batched env (one Gymnasium
   ``VectorEnv`` of ``n_envs`` envs; ``sync``: a ``SyncVectorEnv`` of single envs) through
   :class:`tactile_envs.envs.sb3_vec_env.BatchedTactileExplorationVecEnv` (rl-zoo3's
@@ -30,6 +34,7 @@ Any argument this script does not know is passed on to ``rl_zoo3.train`` unchang
         --init-from assets/checkpoints/exploration_ppo.zip -n 60000 --name more
     python scripts/train.py --env TactileExploration-v0 --conf-file scripts/configs/ppo_batched.yml
     python scripts/train.py --env TactileExploration-v0 --batched sync -n 4096
+    python scripts/train.py --env TactileExploration-v0 --out runs/ppo --resume   # after a kill
 """
 
 from __future__ import annotations
@@ -48,6 +53,14 @@ from tactile_scripts.cli import HelpFormatter
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
+from tactile_envs.io import atomic_write_json
+from tactile_scripts.training.checkpoint import (
+    RunCheckpoint,
+    checkpointing,
+    conf_sha256,
+    finish_run,
+    start_run,
+)
 from tactile_scripts.training.evaluation import evaluate_against_random
 from tactile_scripts.training.lineage import parent_model
 from tactile_scripts.training.manifest import jsonable, model_timesteps, write_pair
@@ -151,13 +164,18 @@ def train(
     zoo_args: list[str] | tuple[str, ...] = (),
     command: str | None = None,
     batched: str | None = None,
+    checkpoint_freq: int = 10_000,
+    resume: bool = False,
 ) -> TrainResult:
     """Train with rl-zoo3, then write ``OUT/NAME.zip`` + ``OUT/NAME.json``; returns the manifest.
 
     ``zoo_args`` are extra ``rl_zoo3.train`` arguments. ``verify=False`` (``--no-verify``) skips
     checking ``init_from`` against its manifest's SHA-256 (with a loud warning). ``batched``
     (``--batched``: one of :data:`BATCHED_MODES`) trains on the batched env; the manifest then
-    records it (``"batched"``).
+    records it (``"batched"``). ``checkpoint_freq`` (``--checkpoint-freq``; 0: none) writes a
+    checkpoint to ``OUT/NAME.run/`` every that many env steps; ``resume`` (``--resume``)
+    continues the unfinished run there to its total steps
+    (:mod:`tactile_scripts.training.checkpoint`).
     """
     if algo not in ALGOS:
         raise ValueError(f"--algo must be one of {list(ALGOS)}, got {algo!r}")
@@ -165,6 +183,14 @@ def train(
         raise ValueError(f"--seed must be an integer >= 0, got {seed!r}")
     if final_eval_episodes < 0:
         raise ValueError(f"--final-eval-episodes must be >= 0, got {final_eval_episodes!r}")
+    if (
+        isinstance(checkpoint_freq, bool)
+        or not isinstance(checkpoint_freq, int)
+        or checkpoint_freq < 0
+    ):
+        raise ValueError(f"--checkpoint-freq must be an integer >= 0, got {checkpoint_freq!r}")
+    if resume and not checkpoint_freq:
+        raise ValueError("--resume needs checkpoints: --checkpoint-freq must be > 0")
     conf = Path(conf_file) if conf_file is not None else CONFIG_DIR / f"{algo}.yml"
     _check_conf(conf, env_id)
     _check_batched(batched, env_id, [str(a) for a in zoo_args])
@@ -178,15 +204,37 @@ def train(
             )
         parent = parent_model(init_from, algo, verify=verify)
     import_zoo()  # the one-line ImportError naming the extra, before anything runs
+    name = name or f"{conf.stem}_{env_id}"
+    out = Path(out)
+    run_dir = out / f"{name}.run"
+    callback, trained_agent = None, init_from
+    if checkpoint_freq:
+        config = {
+            "env_id": env_id,
+            "algo": algo,
+            "conf_file": str(conf),
+            "conf_sha256": conf_sha256(conf),
+            "seed": seed,
+            "batched": batched,
+            "init_from": None if init_from is None else str(init_from),
+            "zoo_args": [str(a) for a in zoo_args],
+        }
+        ckpt = start_run(run_dir, config, resume=resume)
+        if ckpt is not None:
+            trained_agent = ckpt.model_path
+            print(f"train.py: resuming {str(run_dir)!r} at {ckpt.num_timesteps} steps")
+        callback = RunCheckpoint(
+            run_dir, checkpoint_freq, env_name=env_id, seed=seed, resume_from=ckpt
+        )
 
-    with _batched_vec_env(batched):
+    with _batched_vec_env(batched), checkpointing(callback):
         run: ZooRun = run_zoo(
             algo,
             env_id,
             conf,
             seed=seed,
             log_folder=log_folder,
-            trained_agent=init_from,
+            trained_agent=trained_agent,
             extra=list(zoo_args),
         )
     done = model_timesteps(run.model_path)
@@ -196,8 +244,6 @@ def train(
     from policies.learned import sb3_algorithms
 
     algo_cls = sb3_algorithms()[algo]
-    name = name or f"{conf.stem}_{env_id}"
-    out = Path(out)
     manifest: dict[str, Any] = {
         "trainer": "rl_zoo3",
         "algo": algo,
@@ -222,9 +268,15 @@ def train(
         manifest["batched"] = batched
     model_path = out / f"{name}.zip"
     manifest = write_pair(run.model_path, manifest, model_path)
+    if checkpoint_freq:
+        manifest["checkpoints"] = {
+            "run_dir": str(run_dir),
+            "every": checkpoint_freq,
+            "resumed_at": finish_run(run_dir),
+        }
+        atomic_write_json(model_path.with_suffix(".json"), manifest, indent=1)
     if final_eval_episodes:
         from policies.learned import load_sb3_model
-        from tactile_envs.io import atomic_write_json
 
         model, _ = load_sb3_model(model_path, algo=algo)
         manifest["final_eval"] = evaluate_against_random(
@@ -295,6 +347,20 @@ def _parser() -> argparse.ArgumentParser:
         help=f"train {BATCHED_ENV}vN on the batched env (MODE vector_entry_point, the default) or "
         "on a SAME_STEP SyncVectorEnv of single envs (sync), through the SB3 adapter",
     )
+    p.add_argument(
+        "--checkpoint-freq",
+        type=int,
+        default=10_000,
+        metavar="STEPS",
+        help="write a checkpoint (model, optimizer, normalisation statistics, replay buffer, "
+        "random states) to OUT/NAME.run/ every STEPS env steps (0: none)",
+    )
+    p.add_argument(
+        "--resume",
+        action="store_true",
+        help="continue the unfinished run in OUT/NAME.run/ from its newest checkpoint to the same "
+        "total steps (the same settings are required; the differing ones are named)",
+    )
     return p
 
 
@@ -326,6 +392,8 @@ def main(argv: list[str] | None = None) -> int:
             zoo_args=zoo_args,
             command=command,
             batched=args.batched,
+            checkpoint_freq=args.checkpoint_freq,
+            resume=args.resume,
         )
     except (ValueError, FileNotFoundError, ImportError) as exc:
         parser.error(str(exc).splitlines()[0])

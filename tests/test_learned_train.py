@@ -192,7 +192,9 @@ def test_train_writes_a_verified_pair_with_the_zoo_run(tmp_path: Path) -> None:
     import zipfile
 
     result = _tiny_parent(tmp_path)
-    assert sorted(p.name for p in (tmp_path / "a").iterdir()) == ["a.json", "a.zip"]
+    # the pair, and the run folder of its checkpoints (none at 32 steps), marked finished
+    assert sorted(p.name for p in (tmp_path / "a").iterdir()) == ["a.json", "a.run", "a.zip"]
+    assert json.loads((tmp_path / "a" / "a.run" / "run.json").read_text())["finished"] is True
     m = result
     digest = hashlib.sha256(result.model_path.read_bytes()).hexdigest()
     assert m["model_sha256"] == digest and m["model_bytes"] == result.model_path.stat().st_size
