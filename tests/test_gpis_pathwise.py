@@ -67,3 +67,12 @@ def test_bad_arguments() -> None:
         PosteriorSamples(object(), 4, np.random.default_rng(0))
     with pytest.raises(ValueError, match="grid"):
         PosteriorSamples(GPISPosterior(), 2, np.random.default_rng(0)).grid()
+
+    class Matern(SquaredExponentialKernel):
+        pass
+
+    other = GPISPosterior(Matern(1.0, 0.25, 0.05), prior_mean=0.0, anchors=None)
+    with pytest.raises(
+        TypeError, match="squared-exponential kernel; the posterior's kernel is Matern"
+    ):
+        PosteriorSamples(other, 4, np.random.default_rng(0))

@@ -30,7 +30,7 @@ import numpy as np
 import scipy.linalg
 
 from ..validation import points_array, positive_float, positive_int
-from .kernel import VALUE
+from .kernel import VALUE, SquaredExponentialKernel
 from .posterior import GPISPosterior
 
 __all__ = ["PosteriorSamples"]
@@ -76,9 +76,14 @@ class PosteriorSamples:
         self.n_samples = positive_int(n_samples, "n_samples")
         self.n_features = positive_int(n_features, "n_features")
         self.spread = positive_float(spread, "spread")
+        kern = posterior.kernel
+        if type(kern) is not SquaredExponentialKernel:
+            raise TypeError(
+                "posterior samples are random Fourier features of the squared-exponential "
+                f"kernel; the posterior's kernel is {type(kern).__name__}"
+            )
         posterior.flush()
         self.posterior = posterior
-        kern = posterior.kernel
         s, d = self.n_samples, self.n_features
         self.omega = rng.normal(size=(s, d, 3)) / kern.sigma_l  # (S, D, 3)
         self.phase = rng.uniform(0.0, 2.0 * np.pi, size=(s, d))  # (S, D)
