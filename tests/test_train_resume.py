@@ -33,16 +33,12 @@ ARGS = [
 ]
 
 
-@pytest.fixture(scope="module")
-def killed_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """A run SIGKILLed once its first checkpoint is recorded; its working folder."""
-    work = tmp_path_factory.mktemp("killed")
-    argv = [sys.executable, str(REPO / "scripts" / "train.py"), *ARGS, "--out", str(work / "out")]
-    argv += ["--log-folder", str(work / "logs")]
-    record = work / "out" / f"{NAME}.run" / CHECKPOINT_FILE
+def kill_at_first_checkpoint(script: str, argv: list[str], cwd: Path, record: Path) -> int:
+    """Run ``scripts/SCRIPT`` and SIGKILL it (its whole process group) as soon as ``record`` (a
+    run's ``checkpoint.json``) exists; its return code (``-SIGKILL`` if it was killed)."""
     proc = subprocess.Popen(
-        argv,
-        cwd=work,
+        [sys.executable, str(REPO / "scripts" / script), *argv],
+        cwd=cwd,
         stdout=subprocess.DEVNULL,
         stderr=subprocess.PIPE,
         start_new_session=True,
@@ -52,16 +48,26 @@ def killed_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
         deadline = time.monotonic() + 240
         while not record.is_file():
             if proc.poll() is not None:
-                raise RuntimeError(f"train.py ended before a checkpoint: {proc.stderr.read()!r}")
+                raise RuntimeError(f"{script} ended before a checkpoint: {proc.stderr.read()!r}")
             if time.monotonic() > deadline:
-                raise RuntimeError("no checkpoint within 240 s")
+                raise RuntimeError(f"{script}: no checkpoint within 240 s")
             time.sleep(0.05)
     finally:
         if proc.poll() is None:
             os.killpg(proc.pid, signal.SIGKILL)
         proc.wait()
         proc.stderr.close()
-    assert proc.returncode == -signal.SIGKILL  # killed, not finished
+    return proc.returncode
+
+
+@pytest.fixture(scope="module")
+def killed_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A run SIGKILLed once its first checkpoint is recorded; its working folder."""
+    work = tmp_path_factory.mktemp("killed")
+    argv = [*ARGS, "--out", str(work / "out"), "--log-folder", str(work / "logs")]
+    record = work / "out" / f"{NAME}.run" / CHECKPOINT_FILE
+    returncode = kill_at_first_checkpoint("train.py", argv, work, record)
+    assert returncode == -signal.SIGKILL  # killed, not finished
     assert not (work / "out" / f"{NAME}.zip").exists()
     return work
 
@@ -157,27 +163,11 @@ def test_a_killed_imitation_resumes_after_its_last_round_as_if_never_killed(
     config.write_text(IMITATION.format(conf=SMOKE))
     killed = tmp_path / "killed"
     record = killed / "exploration_dagger.run" / CHECKPOINT_FILE
-    proc = subprocess.Popen(
-        [sys.executable, str(REPO / "scripts" / "imitate.py"), *_imitate_argv(config, killed)],
-        cwd=tmp_path,
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.PIPE,
-        start_new_session=True,
-        env={**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)},
+    returncode = kill_at_first_checkpoint(
+        "imitate.py", _imitate_argv(config, killed), tmp_path, record
     )
-    try:
-        deadline = time.monotonic() + 240
-        while not record.is_file():
-            assert proc.poll() is None, proc.stderr.read()
-            assert time.monotonic() < deadline, "no checkpoint within 240 s"
-            time.sleep(0.05)
-    finally:
-        if proc.poll() is None:
-            os.killpg(proc.pid, signal.SIGKILL)
-        proc.wait()
-        proc.stderr.close()
     done = json.loads(record.read_text())["rounds_done"]
-    if proc.returncode != -signal.SIGKILL or done >= 3:
+    if returncode != -signal.SIGKILL or done >= 3:
         pytest.skip("the run finished before the kill")  # pragma: no cover - a very fast machine
     assert imitate_mod.main([*_imitate_argv(config, killed), "--resume"]) == 0
     whole = tmp_path / "whole"
