@@ -113,12 +113,11 @@ def imitate(
     import tactile_envs  # noqa: F401
     from policies.exploration import GreedyOracle
     from policies.imitation import LabelJob, LabelledStates, chance_agreement, dagger
-    from tactile_envs.io import atomic_write_json, read_json
+    from tactile_envs.io import atomic_write_json, read_json, sha256_file
     from tactile_envs.threads import blas_limit
     from tactile_scripts.training.checkpoint import (
         MODEL_FILE,
         commit_checkpoint,
-        conf_sha256,
         finish_run,
         start_run,
     )
@@ -131,7 +130,7 @@ def imitate(
     run_dir = out / f"{name}.run"
     config = {
         "recipe": jsonable({**recipe, "ppo_conf": str(recipe["ppo_conf"])}),
-        "ppo_conf_sha256": conf_sha256(recipe["ppo_conf"]),
+        "ppo_conf_sha256": sha256_file(recipe["ppo_conf"]),
         "seed": seed,
     }
     ckpt = start_run(run_dir, config, resume=resume, progress="rounds_done")

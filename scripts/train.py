@@ -53,11 +53,10 @@ from tactile_scripts.cli import HelpFormatter
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
-from tactile_envs.io import atomic_write_json
+from tactile_envs.io import atomic_write_json, sha256_file
 from tactile_scripts.training.checkpoint import (
     RunCheckpoint,
     checkpointing,
-    conf_sha256,
     finish_run,
     start_run,
 )
@@ -213,7 +212,7 @@ def train(
             "env_id": env_id,
             "algo": algo,
             "conf_file": str(conf),
-            "conf_sha256": conf_sha256(conf),
+            "conf_sha256": sha256_file(conf),
             "seed": seed,
             "batched": batched,
             "init_from": None if init_from is None else str(init_from),

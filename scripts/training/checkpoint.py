@@ -2,8 +2,8 @@
 
 A run with ``--checkpoint-freq N`` keeps a run folder ``OUT/NAME.run/``:
 
-* ``run.json``: the settings the run depends on (:data:`RUN_KEYS`: env, algorithm, the
-  hyperparameter file and its SHA-256, seed, ``--batched``, ``--init-from``, the rl-zoo3
+* ``run.json``: the settings the run depends on (for ``scripts/train.py``: env, algorithm,
+  the hyperparameter file and its SHA-256, seed, ``--batched``, ``--init-from``, the rl-zoo3
   arguments), written when the run starts; ``"finished": true`` once ``OUT/NAME.zip`` is written.
 * ``ckpt-STEPS/``: every ``N`` env steps, after the policy update that ends a rollout: the
   model (``model.zip``, with the optimizer state), the ``VecNormalize`` statistics
@@ -24,7 +24,6 @@ restored, so a resumed run is not bit-identical to one that was never killed).
 from __future__ import annotations
 
 import contextlib
-import hashlib
 import os
 import pickle
 import random
@@ -34,6 +33,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from stable_baselines3.common.callbacks import BaseCallback
 
 from tactile_envs.io import atomic_write_json, read_json, sha256_file
 
@@ -41,7 +41,6 @@ __all__ = [
     "CHECKPOINT_FILE",
     "MODEL_FILE",
     "RUN_FILE",
-    "RUN_KEYS",
     "Checkpoint",
     "RunCheckpoint",
     "checkpointing",
@@ -54,17 +53,6 @@ __all__ = [
 
 RUN_FILE = "run.json"
 CHECKPOINT_FILE = "checkpoint.json"
-#: The settings a resumed run must share with the run it continues.
-RUN_KEYS = (
-    "env_id",
-    "algo",
-    "conf_file",
-    "conf_sha256",
-    "seed",
-    "batched",
-    "init_from",
-    "zoo_args",
-)
 _RNG_FILE = "rng.pkl"
 _PROGRESS_KEYS = ("finished", "resumed_at")
 MODEL_FILE = "model.zip"
@@ -160,10 +148,6 @@ def run_config_differences(saved: dict[str, Any], config: dict[str, Any]) -> lis
     ]
 
 
-def conf_sha256(conf_file: Path) -> str:
-    return hashlib.sha256(Path(conf_file).read_bytes()).hexdigest()
-
-
 def start_run(
     run_dir: Path, config: dict[str, Any], *, resume: bool, progress: str = "num_timesteps"
 ) -> Checkpoint | None:
@@ -212,13 +196,7 @@ def finish_run(run_dir: Path) -> list[int]:
     return list(saved.get("resumed_at", []))
 
 
-def _base_callback() -> type:
-    from stable_baselines3.common.callbacks import BaseCallback
-
-    return BaseCallback
-
-
-class RunCheckpoint(_base_callback()):  # type: ignore[misc]
+class RunCheckpoint(BaseCallback):
     """An SB3 callback that writes a checkpoint of the run every ``every`` env steps.
 
     ``resume_from``: the checkpoint the run continues (its step count becomes the model's, its
