@@ -40,6 +40,13 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument(
         "--touch-model", choices=("ray", "physics"), default="ray", help="how touches are made"
     )
+    p.add_argument(
+        "--fingertip-radius",
+        type=float,
+        default=0.0,
+        help="ray touches: radius (m) of the fingertip swept along each line (0: a zero-radius "
+        "line, idealised; 0.009: the BarrettHand's fingertip)",
+    )
     p.add_argument("--seed", type=int, default=0, help="seed of the yaws (and random touches)")
     p.add_argument(
         "--mugs",
@@ -79,7 +86,12 @@ def main(argv: list[str] | None = None) -> int:
         for yaw in rng.uniform(-np.pi, np.pi, a.yaws):
             policy = RandomTouch(seed=int(rng.integers(2**31))) if a.policy == "random" else None
             per = MugPerception(
-                obj, float(yaw), touch_model=a.touch_model, touch_policy=policy, scene=scene
+                obj,
+                float(yaw),
+                touch_model=a.touch_model,
+                touch_policy=policy,
+                scene=scene,
+                fingertip_radius=a.fingertip_radius,
             )
             per.initial_touches()
             for b in budgets:
@@ -102,7 +114,8 @@ def main(argv: list[str] | None = None) -> int:
                     )
     n = len(rows[budgets[0]])
     print(
-        f"{n} episodes ({what}), policy {a.policy}, {a.touch_model} touches, "
+        f"{n} episodes ({what}), policy {a.policy}, {a.touch_model} touches "
+        f"(fingertip radius {1000 * a.fingertip_radius:g} mm), "
         f"{time.perf_counter() - t0:.0f} s"
     )
     print(

@@ -46,7 +46,7 @@ from tactile_envs.sim.grasp_scene import (
 from tactile_envs.sim.mug_presentation import mug_yaw, presentation_range
 from tactile_envs.sim.scene import HOME_ARM_Q
 from tactile_envs.sim.scene_cache import SceneCache
-from tactile_envs.validation import positive_int, value_range
+from tactile_envs.validation import positive_float, positive_int, value_range
 
 from .arguments import can_render
 
@@ -305,6 +305,8 @@ class TaskGraspEnv(gym.Env):
     | perception | "truth" | "truth" (observe the true dims / handle) or "tactile" (by touch) |
     | touch_budget | 20 | "tactile": policy touches after the initial ones |
     | touch_policy | None | "tactile": ``policy(task) -> candidate``; None: the thesis sampler |
+    | fingertip_radius | 0.0 | "tactile": the fingertip swept along each ray touch (m); 0 = a |
+    |  |  | zero-radius line (idealised), 0.009 = the BarrettHand's fingertip |
 
     With ``perception="tactile"`` ``reset`` explores the mug by touch
     (:class:`tactile_envs.perception.MugPerception`: ray touches, handle-seeking initial touches,
@@ -388,9 +390,13 @@ class TaskGraspEnv(gym.Env):
         touch_policy: Any = None,
         handle_azimuth_range: Any = "auto",
         adapt_grasps: bool = True,
+        fingertip_radius: float = 0.0,
     ) -> None:
         self.perception = check_perception(perception, touch_budget, touch_policy)
         self.touch_budget, self.touch_policy = touch_budget, touch_policy
+        self.fingertip_radius = positive_float(
+            fingertip_radius, "fingertip_radius", allow_zero=True
+        )
         self._kwargs = {
             "mugs": mugs,
             "tasks": tasks,
@@ -409,6 +415,7 @@ class TaskGraspEnv(gym.Env):
             "touch_policy": touch_policy,
             "handle_azimuth_range": handle_azimuth_range,
             "adapt_grasps": adapt_grasps,
+            "fingertip_radius": fingertip_radius,
         }
         if not isinstance(adapt_grasps, bool):
             raise TypeError(f"adapt_grasps must be True or False, got {adapt_grasps!r}")
@@ -604,6 +611,7 @@ class TaskGraspEnv(gym.Env):
             per = perceive_mug(
                 obj, yaw, self.touch_budget, self.touch_policy, scene=scene, position=where,
                 workspace_centre=GRASP_OBJECT_POSITION[:2],  # where mugs are presented
+                fingertip_radius=self.fingertip_radius,
             )  # fmt: skip
             self._episode.update(estimate=per.estimate(), perception_info=per.errors())
         return self._obs(), self._reset_info()

@@ -18,6 +18,14 @@ Both faces of a triangle count (no back-face culling), as in :func:`mujoco.mj_ra
 results agree with it on the same mesh to float32 rounding of MuJoCo's vertices (``tests/``
 compares them on random rays). Rays are given in the mesh's own frame; a caller with a placed
 object maps the ray by the inverse pose (:meth:`cast_world`), so one caster serves every pose.
+
+:meth:`MeshRayCaster.sphere_cast` sweeps a sphere instead of a point along the line: a fingertip
+of radius ``r`` first touches the mesh where the line's distance to the surface first falls to
+``r``. Per triangle that is the earliest of three exact contacts, each a root of a linear or
+quadratic equation in ``t``: the sphere on the face's plane with its foot inside the triangle,
+the sphere on one of the three edges (a ray against a capsule's cylinder, the foot inside the
+segment) and the sphere on a vertex (a ray against a sphere). The same leaf boxes, grown by
+``r``, cull the triangles first.
 """
 
 from __future__ import annotations
@@ -156,6 +164,111 @@ class MeshRayCaster:
             return -1.0, None
         i = int(self._order[take][j])
         return float(t[j]), self.face_normals[i].copy()
+
+    def _candidates(self, o: np.ndarray, d: np.ndarray, pad: float) -> np.ndarray:
+        """Indices (into the leaf order) of the triangles in leaf boxes, grown by ``pad``, that
+        the ray ``o + t d`` (``t >= 0``) crosses."""
+        with np.errstate(divide="ignore", invalid="ignore"):
+            inv = 1.0 / d
+            t0 = (self._box_lo - pad - o) * inv
+            t1 = (self._box_hi + pad - o) * inv
+        near = np.nanmax(np.minimum(t0, t1), axis=1)
+        far = np.nanmin(np.maximum(t0, t1), axis=1)
+        crossed = (far >= np.maximum(near, 0.0)) | np.isnan(far)
+        return np.flatnonzero(np.repeat(crossed, self._sizes))
+
+    def sphere_cast(
+        self, origin: np.ndarray, direction: np.ndarray, radius: float
+    ) -> tuple[float, np.ndarray | None, np.ndarray | None]:
+        """First contact of a sphere of ``radius`` whose centre moves along ``origin + t
+        direction``, ``t >= 0`` (module docstring).
+
+        Returns ``(distance, point, normal)``: ``distance`` the centre's travel at first contact
+        (units of ``|direction|``; ``-1.0`` when it touches nothing, ``0.0`` when the sphere
+        already overlaps the mesh at ``origin``), ``point`` the touched point of the mesh and
+        ``normal`` the unit contact normal, from that point to the sphere's centre (the
+        outward surface normal for a sphere outside the solid), both in the mesh's frame.
+        """
+        r = float(radius)
+        if not (np.isfinite(r) and r > 0):
+            raise ValueError(f"radius must be a finite number > 0 (m), got {radius!r}")
+        o = np.asarray(origin, dtype=np.float64)
+        d = np.asarray(direction, dtype=np.float64)
+        scale = float(np.linalg.norm(d))
+        if not scale > 0:
+            raise ValueError(f"direction must be non-zero, got {direction!r}")
+        d = d / scale
+        idx = self._candidates(o, d, r)
+        if len(idx) == 0:
+            return -1.0, None, None
+        v0 = self._leaf_v0[idx]
+        e1, e2 = self._leaf_e1[idx], self._leaf_e2[idx]
+        n = self.face_normals[self._order[idx]]
+        verts = np.stack([v0, v0 + e1, v0 + e2], axis=1)  # (m, 3, 3)
+        best_t = np.full(len(idx), np.inf)
+        best_q = np.zeros((len(idx), 3))
+        overlap = False
+
+        def keep(t: np.ndarray, q: np.ndarray, ok: np.ndarray) -> None:
+            better = ok & (t < best_t)
+            best_t[better] = t[better]
+            best_q[better] = q[better]
+
+        # the face: the centre at distance r from the plane, the foot inside the triangle
+        s0 = np.einsum("ij,ij->i", o - v0, n)
+        sd = n @ d
+        side = np.where(s0 >= 0.0, 1.0, -1.0)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t_face = (s0 - side * r) / -sd
+        t_face = np.where(np.isfinite(t_face), t_face, -1.0)  # moving parallel to the plane
+        d11, d12, d22 = (np.einsum("ij,ij->i", a, b) for a, b in ((e1, e1), (e1, e2), (e2, e2)))
+        for start in (False, True):
+            t = np.zeros(len(idx)) if start else t_face
+            foot = o + t[:, None] * d - (s0 + sd * t)[:, None] * n
+            w = foot - v0
+            w1, w2 = np.einsum("ij,ij->i", w, e1), np.einsum("ij,ij->i", w, e2)
+            den = d11 * d22 - d12 * d12
+            with np.errstate(divide="ignore", invalid="ignore"):
+                bu = (d22 * w1 - d12 * w2) / den
+                bv = (d11 * w2 - d12 * w1) / den
+            inside = (bu >= 0) & (bv >= 0) & (bu + bv <= 1) & (den > 0)
+            if start:
+                overlap |= bool(np.any(inside & (np.abs(s0) < r)))
+            else:
+                keep(t, foot, inside & (np.abs(s0) >= r) & (side * sd < 0) & (t >= 0))
+
+        # the edges (ray against the segment's cylinder) and the vertices (against spheres)
+        for a, b in ((0, 1), (1, 2), (2, 0)):
+            pa, e = verts[:, a], verts[:, b] - verts[:, a]
+            length = np.linalg.norm(e, axis=1)
+            eh = e / np.maximum(length, 1e-300)[:, None]
+            w = o - pa
+            dp = d - (eh @ d)[:, None] * eh
+            wp = w - np.einsum("ij,ij->i", w, eh)[:, None] * eh
+            qa, qb = np.einsum("ij,ij->i", dp, dp), np.einsum("ij,ij->i", wp, dp)
+            qc = np.einsum("ij,ij->i", wp, wp) - r * r
+            with np.errstate(invalid="ignore", divide="ignore"):
+                t = (-qb - np.sqrt(qb * qb - qa * qc)) / qa
+            along = np.einsum("ij,ij->i", w + t[:, None] * d, eh)
+            keep(t, pa + along[:, None] * eh, (t >= 0) & (along >= 0) & (along <= length))
+            along0 = np.einsum("ij,ij->i", w, eh)
+            overlap |= bool(np.any((qc < 0) & (along0 >= 0) & (along0 <= length)))
+        for a in range(3):
+            w = o - verts[:, a]
+            qb, qc = w @ d, np.einsum("ij,ij->i", w, w) - r * r
+            with np.errstate(invalid="ignore"):
+                t = -qb - np.sqrt(qb * qb - qc)
+            keep(t, verts[:, a], t >= 0)
+            overlap |= bool(np.any(qc < 0))
+        if overlap:
+            return 0.0, None, None
+        j = int(np.argmin(best_t))
+        if not np.isfinite(best_t[j]):
+            return -1.0, None, None
+        t = float(best_t[j])
+        point = best_q[j].copy()
+        normal = o + t * d - point
+        return t / scale, point, normal / np.linalg.norm(normal)
 
     def cast_world(
         self, origin: np.ndarray, direction: np.ndarray, pose: np.ndarray

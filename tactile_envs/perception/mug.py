@@ -89,8 +89,14 @@ from tactile_envs.exploration import (
     yaw_pose,
 )
 from tactile_envs.sim.scene import DEFAULT_OBJECT_POSITION, build_scene
-from tactile_envs.sim.touch import TOUCH_MODES, TouchExecutor
-from tactile_envs.validation import check_choice, finite_float, points_array, positive_int
+from tactile_envs.sim.touch import TOUCH_MODES, RayTouch, TouchExecutor
+from tactile_envs.validation import (
+    check_choice,
+    finite_float,
+    points_array,
+    positive_float,
+    positive_int,
+)
 
 __all__ = [
     "DEFAULT_PERCEPTION_CONFIG",
@@ -585,6 +591,13 @@ class MugPerception:
         :data:`~tactile_envs.sim.DEFAULT_OBJECT_POSITION`, on the table).
     touch_model:
         ``"ray"`` (default) or ``"physics"`` (the WAM's fingertip, :class:`TouchExecutor`).
+    fingertip_radius:
+        Ray touches only: the radius (m) of the fingertip swept along each line
+        (:class:`~tactile_envs.sim.touch.RayTouch`'s ``tip_radius``;
+        :data:`~tactile_envs.sim.model_gen.FINGERTIP_RADIUS`, 9 mm, is the BarrettHand's). 0, the
+        default, is a zero-radius line: idealised, since a line that passes a surface closer
+        than the fingertip's radius touches it. With a radius the handle-seeking tangent lines
+        pass the fitted body by the radius more.
     touch_policy:
         ``policy(task) -> candidate index``; ``None``: the multi-fidelity sampler.
     n_ring, n_lip, n_tangent:
@@ -607,6 +620,7 @@ class MugPerception:
         *,
         touch_model: str = "ray",
         touch_policy: TouchPolicy | None = None,
+        fingertip_radius: float = 0.0,
         n_ring: int = 6,
         n_lip: int = 3,
         n_tangent: int = 6,
@@ -633,7 +647,15 @@ class MugPerception:
         self.obj = obj
         self.scene = build_scene(obj) if scene is None else scene
         self.scene.set_object_pose(self.pose)
-        self.executor = TouchExecutor(self.scene, mode=self.touch_model)
+        self.fingertip_radius = positive_float(
+            fingertip_radius, "fingertip_radius", allow_zero=True
+        )
+        if self.fingertip_radius > 0 and self.touch_model != "ray":
+            raise ValueError(
+                "fingertip_radius applies to ray touches; physics touches already touch with the "
+                f"fingertip's own geometry (got touch_model={self.touch_model!r})"
+            )
+        self.executor = self._executor()
         cfg = DEFAULT_PERCEPTION_CONFIG if config is None else config
         half, height = MUG_WORKSPACE
         c = pos[:2] if workspace_centre is None else np.asarray(workspace_centre, float).reshape(2)
@@ -649,6 +671,13 @@ class MugPerception:
         self.n_initial = 0
         self.handle_lines = 0  # tangent lines tried
         self._estimate: MugEstimate | None = None
+
+    def _executor(self) -> Any:
+        """The touch executor: the scene's (ray or physics) or, with a fingertip radius, a swept
+        sphere on the object's mesh at the episode's pose."""
+        if self.fingertip_radius == 0.0:
+            return TouchExecutor(self.scene, mode=self.touch_model)
+        return RayTouch(self.obj.ray_caster, self.pose, tip_radius=self.fingertip_radius)
 
     # ------------------------------------------------------------------ touches
     @property
@@ -748,6 +777,7 @@ class MugPerception:
             _, model = _estimate(pts, nrm, z0)
         except ValueError:
             return
+        clearance = TANGENT_CLEARANCE + self.fingertip_radius  # the fingertip passes clear
         for j, frac in enumerate(TANGENT_HEIGHTS):
             z = z0 + frac * height
             section = model.section(z)
@@ -755,7 +785,7 @@ class MugPerception:
                 th = 2.0 * math.pi * (k + j / len(TANGENT_HEIGHTS)) / self.n_tangent
                 e = np.array([math.cos(th), math.sin(th), 0.0])
                 t = np.array([-e[1], e[0], 0.0])
-                rho = float(np.max((section - model.centre) @ e[:2])) + TANGENT_CLEARANCE
+                rho = float(np.max((section - model.centre) @ e[:2])) + clearance
                 target = np.array([model.centre[0], model.centre[1], z]) + rho * e
                 self.handle_lines += 1
                 res = self._touch(self.task.line(target, t), count=False)
@@ -776,7 +806,7 @@ class MugPerception:
                 e2 = np.array([math.cos(th2), math.sin(th2), 0.0])
                 h = np.array([math.cos(psi), math.sin(psi), 0.0])
                 t2 = 2.0 * float(t @ h) * h - t  # t reflected about the pair's azimuth
-                rho2 = float(np.max((section - model.centre) @ e2[:2])) + TANGENT_CLEARANCE
+                rho2 = float(np.max((section - model.centre) @ e2[:2])) + clearance
                 target2 = np.array([model.centre[0], model.centre[1], z]) + rho2 * e2
                 self.handle_lines += 1
                 if self._touch(self.task.line(target2, t2), count=False).status == "contact":
@@ -852,7 +882,7 @@ class MugPerception:
         self.__dict__.update(state)
         self.scene = build_scene(self.obj)
         self.scene.set_object_pose(self.pose)
-        self.executor = TouchExecutor(self.scene, mode=self.touch_model)
+        self.executor = self._executor()
 
 
 def check_perception(perception: Any, touch_budget: Any, touch_policy: Any) -> str:
@@ -874,6 +904,7 @@ def perceive_mug(
     touch_policy: TouchPolicy | None = None,
     *,
     touch_model: str = "ray",
+    fingertip_radius: float = 0.0,
     scene: Any = None,
     position: Any = None,
     workspace_centre: Any = None,
@@ -881,10 +912,10 @@ def perceive_mug(
     """Explore ``obj`` at ``yaw`` by touch: the initial touches, then ``touch_budget`` touches of
     ``touch_policy``; the episode (``.estimate()``, ``.errors()``) is returned. ``position``: the
     world position of the object's resting-frame origin, ``workspace_centre`` the (x, y) of the
-    workspace searched (:class:`MugPerception`)."""
+    workspace searched, ``fingertip_radius`` that of ray touches (:class:`MugPerception`)."""
     per = MugPerception(
         obj, yaw, touch_model=touch_model, touch_policy=touch_policy, scene=scene,
-        position=position, workspace_centre=workspace_centre,
+        position=position, workspace_centre=workspace_centre, fingertip_radius=fingertip_radius,
     )  # fmt: skip
     per.run(touch_budget)
     return per

@@ -225,6 +225,14 @@ class RayTouch(_LineTouch):
         caster: the object's :class:`~tactile_envs.objects.raycast.MeshRayCaster` (resting frame).
         pose: (4, 4) rigid world pose of the object's resting frame.
         standoff, max_travel, noise_std: as for :class:`TouchExecutor`.
+        tip_radius: radius (m) of the fingertip swept along the line (0: a point, the idealised
+            ray touch). With a radius the touch is a sphere cast
+            (:meth:`~tactile_envs.objects.raycast.MeshRayCaster.sphere_cast`): the contact is
+            where the fingertip first meets the surface, the point reported is the touched
+            surface point (what a fingertip sensor measures, generally off the line) and the
+            normal the contact normal; a line passing the object closer than the radius
+            touches it. :data:`~tactile_envs.sim.model_gen.FINGERTIP_RADIUS` (9 mm) is the
+            BarrettHand's.
     """
 
     def __init__(
@@ -234,13 +242,38 @@ class RayTouch(_LineTouch):
         standoff: float = 0.05,
         max_travel: float = 0.15,
         noise_std: float = 0.0,
+        *,
+        tip_radius: float = 0.0,
     ) -> None:
         super().__init__(standoff, max_travel, noise_std)
         self.caster = caster
         self.pose = np.asarray(pose, dtype=np.float64)
+        self.tip_radius = positive_float(tip_radius, "tip_radius", allow_zero=True)
 
     def _cast(self, start: np.ndarray, u: np.ndarray) -> tuple[float, np.ndarray | None]:
         return self.caster.cast_world(start, u, self.pose)
+
+    def _approach(
+        self, start: np.ndarray, u: np.ndarray, dist: float, normal: np.ndarray
+    ) -> TouchResult:
+        if self.tip_radius == 0.0:
+            return self._ray_result(start, u, dist, normal)
+        rot, pos = self.pose[:3, :3], self.pose[:3, 3]
+        t, point, n = self.caster.sphere_cast((start - pos) @ rot, u @ rot, self.tip_radius)
+        if t == 0.0:
+            return self._fail(
+                "unreachable", 0.0, "the fingertip overlaps the object at the standoff point"
+            )
+        if t < 0 or t > self.max_travel:
+            return self._fail(
+                "miss",
+                self.max_travel,
+                f"no contact within max_travel={self.max_travel} m",
+                path=self.max_travel,
+            )
+        return TouchResult(
+            "contact", rot @ point + pos, rot @ n, 0.0, "f3", _TIP_CELL, t, t, 0.0, ""
+        )
 
 
 class TouchExecutor(_LineTouch):
