@@ -43,9 +43,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument(
         "--fingertip-radius",
         type=float,
-        default=0.0,
-        help="ray touches: radius (m) of the fingertip swept along each line (0: a zero-radius "
-        "line, idealised; 0.009: the BarrettHand's fingertip)",
+        default=None,
+        help="ray touches: radius (m) of the fingertip swept along each line (default: the "
+        "BarrettHand's, 0.009; 0: a zero-radius line, idealised)",
     )
     p.add_argument("--seed", type=int, default=0, help="seed of the yaws (and random touches)")
     p.add_argument(
@@ -115,7 +115,7 @@ def main(argv: list[str] | None = None) -> int:
     n = len(rows[budgets[0]])
     print(
         f"{n} episodes ({what}), policy {a.policy}, {a.touch_model} touches "
-        f"(fingertip radius {1000 * a.fingertip_radius:g} mm), "
+        f"(fingertip radius {1000 * per.fingertip_radius:g} mm), "
         f"{time.perf_counter() - t0:.0f} s"
     )
     print(

@@ -5,7 +5,8 @@
 
 * ``TaskGrasp-v0``: the first release's settings are kwargs, registered as
   :data:`TASK_GRASP_V0_KWARGS` (the free-floating wrist, any yaw, the thesis mugs' codebook,
-  friction 1.0, the nominal mug mass, no upright test, grasps executed as demonstrated). What no
+  friction 1.0, the nominal mug mass, no upright test, grasps executed as demonstrated, tactile
+  perception by zero-radius ray touches). What no
   kwarg restores (the mug-table collision model of wall and handle) is in the class docstring.
 * ``TouchThenGrasp-v0``: the same kwargs where the env has them
   (:data:`TOUCH_THEN_GRASP_V0_KWARGS`), but the initial touches and the body fit of the mug
@@ -51,6 +52,7 @@ TASK_GRASP_V0_KWARGS: dict[str, Any] = {
     "friction_range": (1.0, 1.0),
     "mass_range": (1.0, 1.0),
     "grasp_config": _NO_UPRIGHT_TEST,
+    "fingertip_radius": 0.0,
 }
 
 #: ``TouchThenGrasp-v0``: the first release's settings that ``TouchThenGraspEnv`` has kwargs for.
@@ -60,6 +62,7 @@ TOUCH_THEN_GRASP_V0_KWARGS: dict[str, Any] = {
     "handle_azimuth_range": None,
     "adapt_grasps": False,
     "grasp_config": _NO_UPRIGHT_TEST,
+    "fingertip_radius": 0.0,
 }
 
 #: The kwargs each ``-v0`` id registers (``-v1``: none, the class defaults).
@@ -80,7 +83,8 @@ V0_DIFFERENCES: dict[str, str] = {
     ),
     "TouchThenGrasp-v0": (
         "TouchThenGrasp-v0 registers the first release's floating wrist at any yaw, the thesis "
-        "mugs' codebook, grasps executed as demonstrated and no upright test, but not what "
+        "mugs' codebook, grasps executed as demonstrated, no upright test and zero-radius ray "
+        "touches, but not what "
         "changed without a kwarg: the mug perception's initial touches and body fit are "
         "today's, friction and mass are drawn per reset (0.5-1.0, 0.8-1.25 x nominal) and the "
         "mug-table collisions are of wall and handle. Make 'TouchThenGrasp-v1' for today's env."

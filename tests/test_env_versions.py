@@ -82,6 +82,7 @@ def test_every_id_is_registered_with_its_entry_points_and_limits() -> None:
         "friction_range": (1.0, 1.0),
         "mass_range": (1.0, 1.0),
         "grasp_config": {"transportation_tilt_limit_deg": 180.0, "delivery_tilt_limit_deg": 180.0},
+        "fingertip_radius": 0.0,  # zero-radius ray touches
     }
     # what TouchThenGraspEnv has kwargs for (it has no friction_range or mass_range)
     assert TOUCH_THEN_GRASP_V0_KWARGS == {

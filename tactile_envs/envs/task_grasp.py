@@ -43,6 +43,7 @@ from tactile_envs.sim.grasp_scene import (
     GraspScene,
     build_grasp_scene,
 )
+from tactile_envs.sim.model_gen import FINGERTIP_RADIUS
 from tactile_envs.sim.mug_presentation import mug_yaw, presentation_range
 from tactile_envs.sim.scene import HOME_ARM_Q
 from tactile_envs.sim.scene_cache import SceneCache
@@ -305,8 +306,8 @@ class TaskGraspEnv(gym.Env):
     | perception | "truth" | "truth" (observe the true dims / handle) or "tactile" (by touch) |
     | touch_budget | 20 | "tactile": policy touches after the initial ones |
     | touch_policy | None | "tactile": ``policy(task) -> candidate``; None: the thesis sampler |
-    | fingertip_radius | 0.0 | "tactile": the fingertip swept along each ray touch (m); 0 = a |
-    |  |  | zero-radius line (idealised), 0.009 = the BarrettHand's fingertip |
+    | fingertip_radius | 0.009 | "tactile": the fingertip swept along each ray touch (m), the |
+    |  |  | BarrettHand's; 0 = a zero-radius line (idealised, the first release's) |
 
     With ``perception="tactile"`` ``reset`` explores the mug by touch
     (:class:`tactile_envs.perception.MugPerception`: ray touches, handle-seeking initial touches,
@@ -390,7 +391,7 @@ class TaskGraspEnv(gym.Env):
         touch_policy: Any = None,
         handle_azimuth_range: Any = "auto",
         adapt_grasps: bool = True,
-        fingertip_radius: float = 0.0,
+        fingertip_radius: float = FINGERTIP_RADIUS,
     ) -> None:
         self.perception = check_perception(perception, touch_budget, touch_policy)
         self.touch_budget, self.touch_policy = touch_budget, touch_policy

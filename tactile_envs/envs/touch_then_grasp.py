@@ -87,6 +87,8 @@ class TouchThenGraspEnv(gym.Env):
     | touch_budget | 20 | most policy touches before the forced grasp |
     | touch_cost | 0.01 | reward subtracted per touch |
     | touch_model | "ray" | "ray" or "physics" |
+    | fingertip_radius | None | ray touches: the fingertip swept along each line (m); None = the |
+    |  |  | BarrettHand's 9 mm, 0 = a zero-radius line (idealised, the first release's) |
     | direction_tolerance_deg | 15 | width of the query's direction neighbourhood |
     | disturbance_scale | 2.0 | as ``TaskGrasp-v0`` |
     | grasp_config | None | as ``TaskGrasp-v0`` |
@@ -131,8 +133,12 @@ class TouchThenGraspEnv(gym.Env):
         handle_azimuth_range: Any = "auto",
         adapt_grasps: bool = True,
         prior_mean: float | str = "sphere",
+        fingertip_radius: float | None = None,
     ) -> None:
         self.K = positive_int(K, "K", minimum=2)
+        if fingertip_radius is not None:
+            positive_float(fingertip_radius, "fingertip_radius", allow_zero=True)
+        self.fingertip_radius = fingertip_radius
         self.perception_config = DEFAULT_PERCEPTION_CONFIG.replace(
             prior_mean=check_prior_mean(prior_mean)
         )
@@ -140,6 +146,11 @@ class TouchThenGraspEnv(gym.Env):
         self.touch_budget = positive_int(touch_budget, "touch_budget", minimum=1)
         self.touch_cost = positive_float(touch_cost, "touch_cost", allow_zero=True)
         self.touch_model = check_choice(touch_model, "touch_model", TOUCH_MODELS)
+        if self.touch_model == "physics" and fingertip_radius:
+            raise ValueError(
+                "fingertip_radius applies to ray touches; physics touches already touch with the "
+                f"fingertip's own geometry (got fingertip_radius={fingertip_radius!r})"
+            )
         self.direction_tolerance_deg = positive_float(
             direction_tolerance_deg, "direction_tolerance_deg", allow_zero=True
         )
@@ -202,6 +213,7 @@ class TouchThenGraspEnv(gym.Env):
             ep["obj"],
             ep["yaw"],
             touch_model=self.touch_model,
+            fingertip_radius=self.fingertip_radius,
             n_candidates=self.K,
             scene=scene,
             config=self.perception_config,

@@ -88,6 +88,7 @@ from tactile_envs.exploration import (
     transform_points,
     yaw_pose,
 )
+from tactile_envs.sim.model_gen import FINGERTIP_RADIUS
 from tactile_envs.sim.scene import DEFAULT_OBJECT_POSITION, build_scene
 from tactile_envs.sim.touch import TOUCH_MODES, RayTouch, TouchExecutor
 from tactile_envs.validation import (
@@ -592,12 +593,13 @@ class MugPerception:
     touch_model:
         ``"ray"`` (default) or ``"physics"`` (the WAM's fingertip, :class:`TouchExecutor`).
     fingertip_radius:
-        Ray touches only: the radius (m) of the fingertip swept along each line
-        (:class:`~tactile_envs.sim.touch.RayTouch`'s ``tip_radius``;
-        :data:`~tactile_envs.sim.model_gen.FINGERTIP_RADIUS`, 9 mm, is the BarrettHand's). 0, the
-        default, is a zero-radius line: idealised, since a line that passes a surface closer
-        than the fingertip's radius touches it. With a radius the handle-seeking tangent lines
-        pass the fitted body by the radius more.
+        Ray touches: the radius (m) of the fingertip swept along each line
+        (:class:`~tactile_envs.sim.touch.RayTouch`'s ``tip_radius``). None, the default: the
+        BarrettHand's, :data:`~tactile_envs.sim.model_gen.FINGERTIP_RADIUS` (9 mm). 0 is a
+        zero-radius line, the idealised touch of earlier releases: a line that passes a surface
+        closer than the fingertip's radius does not touch it. The handle-seeking tangent lines
+        pass the fitted body by the radius more. Physics touches touch with the fingertip's own
+        geometry (None or 0 only).
     touch_policy:
         ``policy(task) -> candidate index``; ``None``: the multi-fidelity sampler.
     n_ring, n_lip, n_tangent:
@@ -620,7 +622,7 @@ class MugPerception:
         *,
         touch_model: str = "ray",
         touch_policy: TouchPolicy | None = None,
-        fingertip_radius: float = 0.0,
+        fingertip_radius: float | None = None,
         n_ring: int = 6,
         n_lip: int = 3,
         n_tangent: int = 6,
@@ -647,6 +649,8 @@ class MugPerception:
         self.obj = obj
         self.scene = build_scene(obj) if scene is None else scene
         self.scene.set_object_pose(self.pose)
+        if fingertip_radius is None:
+            fingertip_radius = FINGERTIP_RADIUS if self.touch_model == "ray" else 0.0
         self.fingertip_radius = positive_float(
             fingertip_radius, "fingertip_radius", allow_zero=True
         )
@@ -904,7 +908,7 @@ def perceive_mug(
     touch_policy: TouchPolicy | None = None,
     *,
     touch_model: str = "ray",
-    fingertip_radius: float = 0.0,
+    fingertip_radius: float | None = None,
     scene: Any = None,
     position: Any = None,
     workspace_centre: Any = None,
