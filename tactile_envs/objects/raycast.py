@@ -222,20 +222,20 @@ class MeshRayCaster:
             t_face = (s0 - side * r) / -sd
         t_face = np.where(np.isfinite(t_face), t_face, -1.0)  # moving parallel to the plane
         d11, d12, d22 = (np.einsum("ij,ij->i", a, b) for a, b in ((e1, e1), (e1, e2), (e2, e2)))
-        for start in (False, True):
-            t = np.zeros(len(idx)) if start else t_face
+        den = d11 * d22 - d12 * d12
+
+        def foot_inside(t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+            """The centre's foot on each face's plane at ``t`` and whether it is in the face."""
             foot = o + t[:, None] * d - (s0 + sd * t)[:, None] * n
-            w = foot - v0
-            w1, w2 = np.einsum("ij,ij->i", w, e1), np.einsum("ij,ij->i", w, e2)
-            den = d11 * d22 - d12 * d12
+            w1, w2 = np.einsum("ij,ij->i", foot - v0, e1), np.einsum("ij,ij->i", foot - v0, e2)
             with np.errstate(divide="ignore", invalid="ignore"):
                 bu = (d22 * w1 - d12 * w2) / den
                 bv = (d11 * w2 - d12 * w1) / den
-            inside = (bu >= 0) & (bv >= 0) & (bu + bv <= 1) & (den > 0)
-            if start:
-                overlap |= bool(np.any(inside & (np.abs(s0) < r)))
-            else:
-                keep(t, foot, inside & (np.abs(s0) >= r) & (side * sd < 0) & (t >= 0))
+            return foot, (bu >= 0) & (bv >= 0) & (bu + bv <= 1) & (den > 0)
+
+        foot, inside = foot_inside(t_face)
+        keep(t_face, foot, inside & (np.abs(s0) >= r) & (side * sd < 0) & (t_face >= 0))
+        overlap |= bool(np.any(foot_inside(np.zeros(len(idx)))[1] & (np.abs(s0) < r)))
 
         # the edges (ray against the segment's cylinder) and the vertices (against spheres)
         for a, b in ((0, 1), (1, 2), (2, 0)):
