@@ -126,3 +126,7 @@ def test_task_grasp_perceives_with_the_fingertip() -> None:
     env.close()
     with pytest.raises(ValueError, match="fingertip_radius must be a finite number >= 0"):
         TaskGraspEnv(perception="tactile", fingertip_radius=-0.009)
+    from tactile_envs.envs.touch_then_grasp import TouchThenGraspEnv
+
+    with pytest.raises(ValueError, match="fingertip_radius applies to ray touches"):
+        TouchThenGraspEnv(touch_model="physics", fingertip_radius=R)

@@ -13,7 +13,11 @@ from tactile_envs.exploration import CANDIDATE_FEATURES, TOUCH_OUTCOMES, feature
 from tactile_envs.exploration.task import TaskSettings
 from tactile_envs.grasp_query import DIRECTION_TOLERANCE_DEG, codebook_choice
 from tactile_envs.grasp_records import TASK_NAMES
-from tactile_envs.perception import DEFAULT_PERCEPTION_CONFIG, MugPerception
+from tactile_envs.perception import (
+    DEFAULT_PERCEPTION_CONFIG,
+    MugPerception,
+    fingertip_radius_for,
+)
 from tactile_envs.shape_prior.prior import check_prior_mean, resolve_prior_mean
 from tactile_envs.sim.grasp import GraspConfig
 from tactile_envs.sim.grasp_scene import GRASP_OBJECT_POSITION
@@ -136,9 +140,6 @@ class TouchThenGraspEnv(gym.Env):
         fingertip_radius: float | None = None,
     ) -> None:
         self.K = positive_int(K, "K", minimum=2)
-        if fingertip_radius is not None:
-            positive_float(fingertip_radius, "fingertip_radius", allow_zero=True)
-        self.fingertip_radius = fingertip_radius
         self.perception_config = DEFAULT_PERCEPTION_CONFIG.replace(
             prior_mean=check_prior_mean(prior_mean)
         )
@@ -146,11 +147,7 @@ class TouchThenGraspEnv(gym.Env):
         self.touch_budget = positive_int(touch_budget, "touch_budget", minimum=1)
         self.touch_cost = positive_float(touch_cost, "touch_cost", allow_zero=True)
         self.touch_model = check_choice(touch_model, "touch_model", TOUCH_MODELS)
-        if self.touch_model == "physics" and fingertip_radius:
-            raise ValueError(
-                "fingertip_radius applies to ray touches; physics touches already touch with the "
-                f"fingertip's own geometry (got fingertip_radius={fingertip_radius!r})"
-            )
+        self.fingertip_radius = fingertip_radius_for(self.touch_model, fingertip_radius)
         self.direction_tolerance_deg = positive_float(
             direction_tolerance_deg, "direction_tolerance_deg", allow_zero=True
         )

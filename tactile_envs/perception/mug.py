@@ -107,6 +107,7 @@ __all__ = [
     "MugPerception",
     "check_perception",
     "estimate_mug",
+    "fingertip_radius_for",
     "handle_angle_error_deg",
     "perceive_mug",
     "true_handle_direction",
@@ -649,16 +650,7 @@ class MugPerception:
         self.obj = obj
         self.scene = build_scene(obj) if scene is None else scene
         self.scene.set_object_pose(self.pose)
-        if fingertip_radius is None:
-            fingertip_radius = FINGERTIP_RADIUS if self.touch_model == "ray" else 0.0
-        self.fingertip_radius = positive_float(
-            fingertip_radius, "fingertip_radius", allow_zero=True
-        )
-        if self.fingertip_radius > 0 and self.touch_model != "ray":
-            raise ValueError(
-                "fingertip_radius applies to ray touches; physics touches already touch with the "
-                f"fingertip's own geometry (got touch_model={self.touch_model!r})"
-            )
+        self.fingertip_radius = fingertip_radius_for(self.touch_model, fingertip_radius)
         self.executor = self._executor()
         cfg = DEFAULT_PERCEPTION_CONFIG if config is None else config
         half, height = MUG_WORKSPACE
@@ -887,6 +879,21 @@ class MugPerception:
         self.scene = build_scene(self.obj)
         self.scene.set_object_pose(self.pose)
         self.executor = self._executor()
+
+
+def fingertip_radius_for(touch_model: str, radius: float | None) -> float:
+    """The fingertip radius (m) that touches of ``touch_model`` sweep (:class:`MugPerception`):
+    ``radius``, or for None the BarrettHand's for ray touches and 0 for physics touches (which
+    touch with the fingertip's own geometry: a radius > 0 is refused there)."""
+    if radius is None:
+        return FINGERTIP_RADIUS if touch_model == "ray" else 0.0
+    r = positive_float(radius, "fingertip_radius", allow_zero=True)
+    if r > 0 and touch_model != "ray":
+        raise ValueError(
+            "fingertip_radius applies to ray touches; physics touches already touch with the "
+            f"fingertip's own geometry (got touch_model={touch_model!r})"
+        )
+    return r
 
 
 def check_perception(perception: Any, touch_budget: Any, touch_policy: Any) -> str:
