@@ -115,8 +115,12 @@ def main(argv: list[str] | None = None) -> int:
     n = len(rows[budgets[0]])
     print(
         f"{n} episodes ({what}), policy {a.policy}, {a.touch_model} touches "
-        f"(fingertip radius {1000 * per.fingertip_radius:g} mm), "
-        f"{time.perf_counter() - t0:.0f} s"
+        + (
+            f"(fingertip radius {1000 * per.fingertip_radius:g} mm), "
+            if a.touch_model == "ray"
+            else "(the WAM's fingertip), "
+        )
+        + f"{time.perf_counter() - t0:.0f} s"
     )
     print(
         f"{'budget':>6} {'touches':>7} {'angle med':>9} {'angle max':>9} "
