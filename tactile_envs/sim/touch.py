@@ -196,16 +196,20 @@ class _LineTouch:
     def _fail(self, status: str, travel: float, message: str, path=0.0, time=0.0) -> TouchResult:
         return TouchResult(status, None, None, 0.0, None, -1, travel, path, time, message)
 
+    def _miss(self) -> TouchResult:
+        """Nothing touched within ``max_travel``."""
+        return self._fail(
+            "miss",
+            self.max_travel,
+            f"no contact within max_travel={self.max_travel} m",
+            path=self.max_travel,
+        )
+
     def _ray_result(
         self, start: np.ndarray, u: np.ndarray, dist: float, normal: np.ndarray
     ) -> TouchResult:
         if dist < 0 or dist > self.max_travel:
-            return self._fail(
-                "miss",
-                self.max_travel,
-                f"no contact within max_travel={self.max_travel} m",
-                path=self.max_travel,
-            )
+            return self._miss()
         normal = np.array(normal, dtype=np.float64)
         normal /= np.linalg.norm(normal)
         return TouchResult(
@@ -265,12 +269,7 @@ class RayTouch(_LineTouch):
                 "unreachable", 0.0, "the fingertip overlaps the object at the standoff point"
             )
         if t < 0 or t > self.max_travel:
-            return self._fail(
-                "miss",
-                self.max_travel,
-                f"no contact within max_travel={self.max_travel} m",
-                path=self.max_travel,
-            )
+            return self._miss()
         return TouchResult(
             "contact", rot @ point + pos, rot @ n, 0.0, "f3", _TIP_CELL, t, t, 0.0, ""
         )
