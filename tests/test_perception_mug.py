@@ -9,7 +9,7 @@ import pytest
 
 from tactile_envs.estimation import EstimatorConfig
 from tactile_envs.exploration import ExplorationTask, multi_fidelity_touch, yaw_pose
-from tactile_envs.objects import make_mug, make_object
+from tactile_envs.objects import grasp_mug, make_mug, make_object
 from tactile_envs.perception import (
     MugPerception,
     estimate_mug,
@@ -209,3 +209,19 @@ def test_the_region_of_interest_is_the_workspace_box_not_the_mugs_box() -> None:
         TaskSettings(region=((0, 0, 0), (1, -1, 1)))
     with pytest.raises(ValueError, match="two points of 3 metres"):
         TaskSettings(region=((0, 0), (1, 1)))
+
+
+def test_a_body_off_the_workspace_centre_is_found_by_a_second_ring() -> None:
+    # a tall narrow test mug standing 2.9 cm off the centre, where every line of the first ring
+    # (aimed at the workspace centre, 12 mm up) passes it but two: measured in TouchThenGrasp-v0
+    obj = grasp_mug("suite:9305")
+    pos = np.array([0.529251124, 1.26743542e-06, 0.7])
+    per = MugPerception(
+        obj, -2.441191071512945, position=pos, workspace_centre=(0.5, 0.0), fingertip_radius=0.0
+    )
+    per.run(0)
+    e = per.errors()
+    # measured: 0.18 deg, dims within 0.12 mm (before: no estimate, "need at least 3 side
+    # contacts")
+    assert e["handle_angle_error_deg"] < 2.0
+    assert np.max(np.abs(e["dims_error_mm"])) < 1.0

@@ -20,7 +20,9 @@ cavity, so the estimate uses what the touches themselves show. An episode has tw
    look for the handle outside it:
 
    * a *ring* of ``n_ring`` horizontal touches towards the workspace's centre, 12 mm above the
-     table: the body axis (the circle most ring contacts agree with);
+     table: the body axis (the circle most ring contacts agree with); if it touches the body
+     fewer than three times (the lines passed a body standing off the centre), a second ring
+     30 mm above the table aimed at what the first touched;
    * the *lip* by bisection: :data:`LIP_BISECTIONS` horizontal touches towards the axis, each
      halving the height interval between a contact (below the lip) and a miss (above it; a
      handle ends below the lip);
@@ -128,6 +130,9 @@ MUG_WORKSPACE = (0.17, 0.20)
 #: Height (m) of the first ring above the table: above a rounded foot, below most handles (a
 #: ring contact on a low handle is outvoted by the others).
 RING_HEIGHT = 0.012
+#: Height (m) above the table of the second ring, tried only when the first found fewer than three
+#: body contacts (a body standing off the workspace centre, or narrow at its foot).
+SECOND_RING_HEIGHT = 0.03
 #: Clearance (m) of the tangent lines outside the widest ring contact.
 TANGENT_CLEARANCE = 0.002
 #: Heights of the tangent lines, as fractions of the measured lip height, in the order tried
@@ -723,7 +728,12 @@ class MugPerception:
         z0 = self.table_height
         ring = self._ring(region.centre, z0 + RING_HEIGHT, 0.0)
         if len(ring) < 3:
-            return  # no body found by the ring: nothing more to aim at
+            # the lines towards the workspace centre passed the body: aim a second ring, higher
+            # and half a step turned, at what the first touched
+            aim = np.mean(ring, axis=0) if ring else np.asarray(region.centre[:2], dtype=float)
+            ring += self._ring(np.array([aim[0], aim[1], 0.0]), z0 + SECOND_RING_HEIGHT, 0.5)
+        if len(ring) < 3:
+            return  # no body found by the rings: nothing more to aim at
         xy = np.array(ring)
         centre, radius, agree = _consensus_circle(xy, np.zeros_like(xy) + (xy - xy.mean(0)))
         if agree.sum() >= 3:
