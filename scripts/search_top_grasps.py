@@ -31,8 +31,9 @@ from tactile_scripts.cli import script_parser
 os.environ.setdefault("MUJOCO_GL", "osmesa")
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
-from policies.grasping.demonstrator import _body_radius, _yaw_rot
+from policies.grasping.demonstrator import top_grasp_frame
 from tactile_envs.objects import grasp_mug
 from tactile_envs.rotations import mat_to_quat
 from tactile_envs.sim.grasp import (
@@ -42,7 +43,6 @@ from tactile_envs.sim.grasp import (
     with_config,
 )
 from tactile_envs.sim.grasp_scene import build_grasp_scene
-from tactile_envs.sim.hand import F3_BASE_Y, KNUCKLE_RADIUS
 
 CONFIGS = {
     0.0: DEFAULT_GRASP_CONFIG,
@@ -53,8 +53,7 @@ CONFIGS = {
 def draw_top_grasp(obj, rng: np.random.Generator) -> tuple[float, dict, dict]:
     """A random top grasp of ``obj`` (module docstring): ``(yaw, grasp, parameters)``."""
     yaw = float(rng.uniform(-math.pi, math.pi))
-    ry = _yaw_rot(yaw)
-    h = ry @ np.asarray(obj.handle_direction, dtype=float)
+    h = Rotation.from_euler("z", yaw).apply(np.array(obj.handle_direction, dtype=float))
     q = {
         "spread": float(rng.uniform(math.radians(50.0), math.radians(100.0))),
         "prox": float(rng.uniform(0.0, 0.9)),
@@ -65,11 +64,8 @@ def draw_top_grasp(obj, rng: np.random.Generator) -> tuple[float, dict, dict]:
         "thumb_deg": float(rng.uniform(-20.0, 20.0)),
         "breakaway": float(rng.choice(list(CONFIGS))),
     }
-    thumb = _yaw_rot(math.radians(q["thumb_deg"])) @ (-h)
-    down = np.array([0.0, 0.0, -1.0])
-    rot = np.stack([np.cross(-thumb, down), -thumb, down], axis=1)
-    r_t = _body_radius(obj, ry.T @ thumb, at_lip=True)
-    clear = max(0.0, r_t - (-F3_BASE_Y - KNUCKLE_RADIUS) + 0.004)  # F3's knuckle over the lip
+    thumb = Rotation.from_euler("z", q["thumb_deg"], degrees=True).apply(-h)
+    rot, clear = top_grasp_frame(obj, yaw, thumb)
     pos = (clear + q["shift"]) * thumb + np.array([0.0, 0.0, obj.dims[2] / 2.0 + q["gap"]])
     v = q["velocity"]
     grasp = {

@@ -41,7 +41,12 @@ from tactile_envs.sim.hand import (
     TASK_PRESHAPE,
 )
 
-__all__ = ["ScriptedDemonstrator", "collect_demonstrations", "demonstration_trial"]
+__all__ = [
+    "ScriptedDemonstrator",
+    "collect_demonstrations",
+    "demonstration_trial",
+    "top_grasp_frame",
+]
 
 
 def _body_radius(obj: Any, direction_local: np.ndarray, at_lip: bool = False) -> float:
@@ -73,6 +78,18 @@ def _f1_base_radius(spread: float, shift: float) -> float:
 def _yaw_rot(yaw: float) -> np.ndarray:
     c, s = math.cos(yaw), math.sin(yaw)
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def top_grasp_frame(obj: Any, yaw: float, thumb: np.ndarray) -> tuple[np.ndarray, float]:
+    """The palm frame of a top grasp (Section 4.7.3) of ``obj`` at ``yaw`` with the thumb F3
+    along the horizontal unit vector ``thumb`` (world), and the shift (m) of the palm along
+    ``thumb`` that brings F3's knuckle 4 mm outside the lip: ``(rotation (3, 3), shift)``. The
+    palm normal points down and F3 sits at the palm frame's ``-y``."""
+    z_axis = np.array([0.0, 0.0, -1.0])
+    y_axis = -np.asarray(thumb, dtype=float)
+    rot = np.stack([np.cross(y_axis, z_axis), y_axis, z_axis], axis=1)
+    r_t = _body_radius(obj, _yaw_rot(yaw).T @ thumb, at_lip=True)
+    return rot, max(0.0, r_t - (-F3_BASE_Y - KNUCKLE_RADIUS) + 0.004)
 
 
 def demonstration_trial(
@@ -124,12 +141,8 @@ def demonstration_trial(
         spread = float(rng.uniform(pre.spread, pre.spread + math.radians(15.0)))
         delta = math.radians(rng.uniform(-20.0, 20.0))
         thumb = _yaw_rot(delta) @ (-h)
-        z_axis = -ez
-        y_axis = -thumb
-        x_axis = np.cross(y_axis, z_axis)
-        rot = np.stack([x_axis, y_axis, z_axis], axis=1)
-        r_t = _body_radius(obj, ry.T @ thumb, at_lip=True)
-        shift = max(0.0, r_t - (-F3_BASE_Y - KNUCKLE_RADIUS) + 0.004) + rng.uniform(0.0, 0.006)
+        rot, clear = top_grasp_frame(obj, yaw, thumb)
+        shift = clear + rng.uniform(0.0, 0.006)
         # widen the spread until F1/F2's knuckles clear the lip too (wide mugs such as Pluto)
         r_max = max(
             _body_radius(obj, np.array([math.cos(t), math.sin(t)]), at_lip=True)

@@ -30,7 +30,12 @@ from tactile_envs.objects import (
 )
 from tactile_envs.objects.grasp_mugs import grasp_mug, mug_key, mug_label
 from tactile_envs.objects.mug_families import mug_suite_ids, parse_mug_suite_spec
-from tactile_envs.perception import check_perception, perceive_mug, true_handle_direction
+from tactile_envs.perception import (
+    check_perception,
+    fingertip_radius_for,
+    perceive_mug,
+    true_handle_direction,
+)
 from tactile_envs.sim.grasp import (
     DEFAULT_GRASP_CONFIG,
     GraspConfig,
@@ -47,7 +52,7 @@ from tactile_envs.sim.model_gen import FINGERTIP_RADIUS
 from tactile_envs.sim.mug_presentation import mug_yaw, presentation_range
 from tactile_envs.sim.scene import HOME_ARM_Q
 from tactile_envs.sim.scene_cache import SceneCache
-from tactile_envs.validation import positive_float, positive_int, value_range
+from tactile_envs.validation import positive_int, value_range
 
 from .arguments import can_render
 
@@ -395,9 +400,7 @@ class TaskGraspEnv(gym.Env):
     ) -> None:
         self.perception = check_perception(perception, touch_budget, touch_policy)
         self.touch_budget, self.touch_policy = touch_budget, touch_policy
-        self.fingertip_radius = positive_float(
-            fingertip_radius, "fingertip_radius", allow_zero=True
-        )
+        self.fingertip_radius = fingertip_radius_for("ray", fingertip_radius)
         self._kwargs = {
             "mugs": mugs,
             "tasks": tasks,
