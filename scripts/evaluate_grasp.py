@@ -22,6 +22,10 @@ Planners (all fitted on the same grasp training set, all asked the same queries)
   physics on a model of the *perceived* mug (a procedural mug of the observed dims and handle
   direction) at the lowest friction and highest mass of the ranges; the first that succeeds is
   executed (:class:`policies.grasping.RehearsalPlanner`);
+* ``predictor`` (not run by default): every codebook grasp of the task fitted to the mug and
+  ranked by a success predictor learned from grasps executed on train-family mugs (``predictor:
+  PATH``: one of ``scripts/collect_grasp_outcomes.py``); the most probable is executed
+  (:class:`policies.grasping.PredictorPlanner`);
 * ``oracle`` (not run by default): the codebook in hindsight, the upper bound of any planner that
   picks one grasp of the SOM codebook (:class:`policies.grasping.CodebookOracle`): every grasp of
   the task is executed on the trial (nearest approach directions first) until one succeeds; its
@@ -73,6 +77,7 @@ from policies.grasping.evaluation import (
     PLANNERS,
     attempts_lines,
     budget_figure,
+    check_planner_name,
     curve_lines,
     evaluate,
     fit_planners,
@@ -98,17 +103,11 @@ from tactile_envs.sim.mug_presentation import check_azimuth_range, presentation_
 
 
 def _planner_name(value: str) -> str:
-    """``--planners``: a planner of :data:`PLANNERS`, :data:`EXTRA_PLANNERS` or learned:PATH."""
-    if value.startswith("learned:"):
-        path = Path(value.split(":", 1)[1])
-        if not (path.is_file() or path.with_suffix(".zip").is_file()):
-            raise argparse.ArgumentTypeError(f"no saved model at {str(path)!r} in {value!r}")
-    elif value not in PLANNERS + EXTRA_PLANNERS:
-        names = ", ".join(PLANNERS + EXTRA_PLANNERS)
-        raise argparse.ArgumentTypeError(
-            f"unknown planner {value!r}; choose from {names} or learned:PATH"
-        )
-    return value
+    """``--planners``: :func:`policies.grasping.evaluation.check_planner_name`."""
+    try:
+        return check_planner_name(value)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -161,7 +160,8 @@ def _parser() -> argparse.ArgumentParser:
     arg("--codebook", type=Path, default=grasps / "codebook.npz",
         help="the SOM codebook (scripts/collect_grasps.py)")
     arg("--planners", nargs="*", default=list(PLANNERS), type=_planner_name,
-        help=f"any of {', '.join(PLANNERS + EXTRA_PLANNERS)}, learned:PATH (a TaskGrasp-v0 model)")
+        help=f"any of {', '.join(PLANNERS + EXTRA_PLANNERS)}, predictor:PATH (a grasp success "
+        "predictor), learned:PATH (a TaskGrasp-v0 model)")
     arg("--disturbance-scale", type=float, default=2.0,
         help="disturbance forces of the hold test, in mug weights")
     arg("--friction-range", type=float, nargs=2, default=(0.5, 1.0), metavar=("LOW", "HIGH"),

@@ -44,3 +44,12 @@ def grasp_dataset():
         return synthetic_grasp_dataset(np.random.default_rng(seed), n)
 
     return make
+
+
+@pytest.fixture(scope="session")
+def codebook():
+    """The shipped multi-step SOM codebook (``assets/grasps/codebook.npz``)."""
+    from policies.som import GraspCodebook
+    from tactile_envs._paths import assets_dir
+
+    return GraspCodebook.load(assets_dir() / "grasps" / "codebook.npz")

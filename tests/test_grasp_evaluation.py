@@ -3,6 +3,8 @@ results, run after run (what makes planners comparable on paired trials and a ru
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from policies.grasping.evaluation import (
@@ -51,3 +53,28 @@ def test_friction_bins_cover_the_range_and_sort_in_order() -> None:
     assert friction_bin(0.45) == "<0.5" and friction_bin(1.2) == ">1.0"
     labels = [">1.0", "0.9-1.0", "<0.5", "0.5-0.6", "0.7-0.8"]
     assert sorted(labels, key=_bin_order) == ["<0.5", "0.5-0.6", "0.7-0.8", "0.9-1.0", ">1.0"]
+
+
+def test_mcnemar_p_is_the_exact_two_sided_binomial_test() -> None:
+    from scipy.stats import binomtest
+
+    from policies.grasping.evaluation import mcnemar_p
+
+    for wins, losses in ((34, 12), (12, 34), (5, 5), (0, 7), (59, 12)):
+        want = binomtest(wins, wins + losses, 0.5).pvalue
+        assert math.isclose(mcnemar_p(wins, losses), want, rel_tol=1e-9)
+    assert mcnemar_p(0, 0) == 1.0
+
+
+def test_paired_lines_count_the_discordant_trials() -> None:
+    from policies.grasping.evaluation import paired_lines
+
+    ok = {"success": True}
+    no = {"success": False}
+    results = {
+        "a": [ok, ok, ok, no, None, ok],
+        "b": [no, no, ok, ok, ok, no],
+    }
+    (line,) = paired_lines(results, range(6), "truth")
+    assert "a vs b on 5 trials: 3 wins, 1 losses" in line  # trial 4 did not run for a
+    assert "p = 0.62" in line  # 2 * P(X <= 1 | n = 4) = 2 * 5 / 16

@@ -8,30 +8,14 @@ import pickle
 
 import numpy as np
 import pytest
+from _grasp_trials import perceived
 
-from policies.grasping import CodebookOracle, RehearsalPlanner, handle_direction
-from policies.som import GraspCodebook
-from tactile_envs._paths import assets_dir
+from policies.grasping import CodebookOracle, RehearsalPlanner
 from tactile_envs.objects import grasp_mug
 
 
-@pytest.fixture(scope="module")
-def codebook() -> GraspCodebook:
-    return GraspCodebook.load(assets_dir() / "grasps" / "codebook.npz")
-
-
-def _perceived(mug: str, task: str, yaw: float) -> dict:
-    return {
-        "mug": mug,
-        "task": task,
-        "yaw": yaw,
-        "object_dims": np.asarray(grasp_mug(mug).dims, dtype=float),
-        "handle_direction": handle_direction(mug, yaw),
-    }
-
-
 def test_the_model_mug_has_the_perceived_dims_and_handle_direction() -> None:
-    trial = _perceived("suite:9000", "delivery", 0.7)
+    trial = perceived("suite:9000", "delivery", 0.7)
     (dims, yaw) = RehearsalPlanner.model_of(trial)
     np.testing.assert_allclose(dims, trial["object_dims"])
     h0 = np.asarray(grasp_mug(dims).handle_direction, dtype=float)
@@ -43,9 +27,9 @@ def test_the_model_mug_has_the_perceived_dims_and_handle_direction() -> None:
         RehearsalPlanner.model_of({**trial, "object_dims": np.array([0.1, -0.1, 0.1])})
 
 
-def test_the_model_depends_only_on_what_was_perceived(codebook) -> None:
+def test_the_model_depends_only_on_what_wasperceived(codebook) -> None:
     """Another true mug, yaw and name behind the same perception: the same shortlist and model."""
-    trial = _perceived("suite:9000", "delivery", 0.7)
+    trial = perceived("suite:9000", "delivery", 0.7)
     hidden = {**trial, "mug": "suite:9001", "yaw": -2.0}
     planner = RehearsalPlanner(codebook, k=4)
     assert planner.model_of(trial) == planner.model_of(hidden)
@@ -56,7 +40,7 @@ def test_the_model_depends_only_on_what_was_perceived(codebook) -> None:
 def test_the_shortlist_is_the_soms_order_and_the_choice_its_best_mean_reward(
     codebook, monkeypatch
 ) -> None:
-    trial = _perceived("suite:9000", "transportation", 0.3)
+    trial = perceived("suite:9000", "transportation", 0.3)
     planner = RehearsalPlanner(codebook, k=5)
     oracle = CodebookOracle(codebook)
     short = planner.shortlist(trial)

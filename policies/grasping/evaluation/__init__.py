@@ -21,10 +21,12 @@ engine of ``scripts/evaluate_grasp.py``.
 from .curve import curve_lines, learning_curve
 from .engine import INFO_FIELDS, evaluate, open_results, read_results, run_oracle, run_trials
 from .figures import budget_figure, grasp_figure, outcome_figure
-from .planners import EXTRA_PLANNERS, PLANNERS, fit_planners
+from .planners import EXTRA_PLANNERS, PLANNERS, PREDICTOR_FILE, check_planner_name, fit_planners
 from .reports import (
     attempts_lines,
     budget_label,
+    mcnemar_p,
+    paired_lines,
     perception_table,
     short_mug_label,
     summary_json,
@@ -45,11 +47,13 @@ __all__ = [
     "EXTRA_PLANNERS",
     "INFO_FIELDS",
     "PLANNERS",
+    "PREDICTOR_FILE",
     "RESULTS_KIND",
     "TRIAL_KEY_FIELDS",
     "attempts_lines",
     "budget_figure",
     "budget_label",
+    "check_planner_name",
     "curve_lines",
     "env_options",
     "evaluate",
@@ -57,8 +61,10 @@ __all__ = [
     "grasp_figure",
     "learning_curve",
     "make_trials",
+    "mcnemar_p",
     "open_results",
     "outcome_figure",
+    "paired_lines",
     "perceived_trial",
     "perception_table",
     "read_results",

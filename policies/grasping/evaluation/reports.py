@@ -3,6 +3,7 @@ tactile perception errors, the oracle's attempts."""
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from typing import Any
 
@@ -15,6 +16,8 @@ __all__ = [
     "attempts_lines",
     "friction_bin",
     "budget_label",
+    "mcnemar_p",
+    "paired_lines",
     "perception_table",
     "short_mug_label",
     "summary_json",
@@ -105,7 +108,41 @@ def summary_table(trials: list[dict[str, Any]], results: Results) -> str:
         for fb in sorted({b for i, b in enumerate(bins) if i in at and b}, key=_bin_order):
             lines.append(row(label, f"friction {fb}", "both", [i for i in at if bins[i] == fb]))
         lines.append("-" * len(head))
+        lines.extend(paired_lines(results, at, label))
     return "\n".join(lines)
+
+
+def mcnemar_p(wins: int, losses: int) -> float:
+    """Two-sided exact McNemar p-value of ``wins`` against ``losses`` (the discordant pairs of
+    two planners on the same trials): the binomial test of ``wins`` of ``wins + losses`` at 1/2."""
+    n = wins + losses
+    if n == 0:
+        return 1.0
+    tail = sum(math.comb(n, k) for k in range(min(wins, losses) + 1)) / 2.0**n
+    return min(1.0, 2.0 * tail)
+
+
+def paired_lines(results: Results, idx: Sequence[int], label: str = "") -> list[str]:
+    """Each pair of planners on the same trials ``idx`` (both ran): the trials the first
+    succeeded and the second failed (wins), the reverse (losses), and the exact McNemar p-value.
+    Paired trials share mug, yaw, friction and mass, so this tells whether the choice matters
+    where the two Wilson intervals of the rates still overlap."""
+    names = list(results)
+    lines = []
+    for a, name_a in enumerate(names):
+        for name_b in names[a + 1 :]:
+            both = [
+                i for i in idx if results[name_a][i] is not None and results[name_b][i] is not None
+            ]
+            wins = sum(results[name_a][i]["success"] and not results[name_b][i]["success"]
+                       for i in both)  # fmt: skip
+            losses = sum(results[name_b][i]["success"] and not results[name_a][i]["success"]
+                         for i in both)  # fmt: skip
+            lines.append(
+                f"{label:12s} paired: {name_a} vs {name_b} on {len(both)} trials: {wins} wins, "
+                f"{losses} losses (exact McNemar p = {mcnemar_p(wins, losses):.2g})"
+            )
+    return lines
 
 
 def perception_table(trials: list[dict[str, Any]], results: Results) -> str:
