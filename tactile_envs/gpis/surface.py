@@ -339,7 +339,7 @@ def surface_variation(
     nbrs = pts[idx]  # (m, k, 3)
     origin = query if centre == "point" else nbrs.mean(axis=1)
     d = nbrs - origin[:, None, :]
-    cov = np.einsum("mki,mkj->mij", d, d) / k
+    cov = np.matmul(d.transpose(0, 2, 1), d) / k  # batched 3x3 d^T d (faster than einsum)
     if return_normals:
         lam, vec = np.linalg.eigh(cov)
     else:
