@@ -222,10 +222,10 @@ def test_outcomes_are_collected_resumed_and_tabled(codebook, tmp_path) -> None:
 
 
 def test_the_shipped_predictor_beats_random_choice_on_held_out_mugs() -> None:
-    """Fitted on the shipped table's first 120 train-family mugs, the predictor's first-ranked
-    grasp of each situation of the other 40 (both tasks, 16 executed grasps each, the outcomes
-    measured in physics) succeeds more often than a random one of them (their mean success).
-    Measured: 47 of 80 situations against 36.2 expected of random choice."""
+    """Fitted on the shipped table's rows of train-family mugs 0-119, the predictor's
+    first-ranked grasp of each situation (mug, yaw, task: its grasps executed in physics under one
+    friction and mass) of the other mugs succeeds more often than a random one of them (their
+    mean success). Measured: 258 of 480 situations against 210.5 expected of random choice."""
     from policies.grasping.predictor import PREDICTOR_KIND, PREDICTOR_VERSION
     from tactile_envs.io import load_versioned_npz
 
@@ -234,13 +234,17 @@ def test_the_shipped_predictor_beats_random_choice_on_held_out_mugs() -> None:
     ids = np.array([int(g.split(":")[1]) for g in t["group"]])
     held = ids >= 120
     model = SuccessPredictor().fit({k: v[~held] for k, v in t.items()})
+    situation = np.array(
+        [
+            f"{g}|{np.round(h, 6)}|{k}"
+            for g, h, k in zip(t["group"], t["handle_direction"], t["task"])
+        ]
+    )
     top = expected = 0.0
-    for g in sorted(set(ids[held])):
-        for k in range(len(TASK_NAMES)):
-            m = np.flatnonzero((ids == g) & (t["task"] == k))
-            p = model.predict_proba(
-                t["record"][m], t["object_dims"][m], t["handle_direction"][m], k
-            )
-            top += t["success"][m][int(np.argmax(p))]
-            expected += t["success"][m].mean()
-    assert top >= expected + 5, (top, expected)
+    for s in sorted(set(situation[held])):
+        m = np.flatnonzero(situation == s)
+        k = int(t["task"][m[0]])
+        p = model.predict_proba(t["record"][m], t["object_dims"][m], t["handle_direction"][m], k)
+        top += t["success"][m][int(np.argmax(p))]
+        expected += t["success"][m].mean()
+    assert top >= expected + 20, (top, expected)

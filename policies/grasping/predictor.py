@@ -278,15 +278,14 @@ def _wilson(k: int, n: int) -> str:
     return f"{k}/{n} = {k / max(n, 1):.2f} [{lo:.2f}, {hi:.2f}]"
 
 
-def cross_validate(
-    table: Mapping[str, np.ndarray], folds: int = 5, seed: int = 0, **params: Any
-) -> list[str]:
+def cross_validate(table: Mapping[str, np.ndarray], folds: int = 5, **params: Any) -> list[str]:
     """Grouped cross-validation lines (mugs held out, ``folds`` folds): per task, the success of
     the grasp the predictor ranks first among each held-out situation's executed grasps, against
     a random one of them (the situation's mean success) and the best of them (any succeeded).
 
     A situation is one (mug, yaw, task): its grasps were executed under the same friction and
-    mass, so the comparison is paired. Lines are for printing.
+    mass, so the comparison is paired. ``params``: :class:`SuccessPredictor`'s. Lines are for
+    printing.
     """
     from sklearn.model_selection import GroupKFold
 

@@ -236,6 +236,13 @@ class TaskGraspEnv(gym.Env):
     whose approach direction suits the observed handle direction (see
     :func:`tactile_envs.grasp_records.preferred_approach`).
 
+    The recommended planner is :class:`policies.grasping.PredictorPlanner`
+    (``scripts/evaluate_grasp.py --planners predictor``): every codebook grasp of the task, fitted
+    to the observed dims and handle direction, ranked by a success predictor learned from grasps
+    executed on train-family mugs. On 240 trials of 40 ``suite:test`` mugs it succeeded in 0.58
+    [0.52, 0.64] (95% Wilson CI) against 0.34 for the thesis's SOM choice and 0.44 for a random
+    codebook grasp of the task.
+
     ## Action Space
     | action_type | space | meaning |
     |---|---|---|

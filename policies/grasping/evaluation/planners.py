@@ -59,10 +59,9 @@ def fit_planners(
     env_kwargs: dict[str, Any] | None = None,
 ) -> dict[str, GraspPlanner]:
     """The planners named (:data:`PLANNERS`, :data:`EXTRA_PLANNERS`, ``predictor:PATH`` or
-    ``learned:PATH``), fitted
-    on ``dataset`` (SOM: ``codebook``); each fits its grasp to the trial's mug unless
-    ``adapt_grasps`` is False. ``env_kwargs``: the ``TaskGrasp-v0`` settings the grasps will be
-    executed under (the rehearsal planner rehearses under their worst case)."""
+    ``learned:PATH``), fitted on ``dataset`` (SOM: ``codebook``); each fits its grasp to the
+    trial's mug unless ``adapt_grasps`` is False. ``env_kwargs``: the ``TaskGrasp-v0`` settings
+    the grasps will be executed under (the rehearsal planner rehearses under their worst case)."""
     out: dict[str, GraspPlanner] = {}
     fit = adapt_grasps
     for name in names:
