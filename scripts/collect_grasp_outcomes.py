@@ -51,7 +51,8 @@ def _parser() -> argparse.ArgumentParser:
     arg("--trials", type=int, default=1, help="situations per mug and task")
     arg("--grasps-per-trial", type=int, default=12, help="codebook grasps executed per situation")
     arg("--seed", type=int, default=0, help="seed of the situations")
-    arg("--codebook", type=Path, default=assets_dir() / "grasps" / "codebook.npz")
+    arg("--codebook", type=Path, default=assets_dir() / "grasps" / "codebook.npz",
+        help="the SOM codebook whose grasps are executed")
     add_backend_flags(p, "grasp", max(1, os.cpu_count() or 1))
     arg("--out", type=Path, required=True, help="folder of outcomes.jsonl")
     arg("--resume", action="store_true", help="run only the grasps missing from OUT")
