@@ -226,7 +226,7 @@ def test_the_shipped_predictor_beats_random_choice_on_held_out_mugs() -> None:
     first-ranked grasp of each situation (mug, yaw, task: its grasps executed in physics under one
     friction and mass) of the other mugs succeeds more often than a random one of them (their
     mean success). Measured: 258 of 480 situations against 210.5 expected of random choice."""
-    from policies.grasping.predictor import PREDICTOR_KIND, PREDICTOR_VERSION
+    from policies.grasping.predictor import PREDICTOR_KIND, PREDICTOR_VERSION, situation_keys
     from tactile_envs.io import load_versioned_npz
 
     path = assets_dir() / "grasps" / "success_outcomes.npz"
@@ -234,12 +234,7 @@ def test_the_shipped_predictor_beats_random_choice_on_held_out_mugs() -> None:
     ids = np.array([int(g.split(":")[1]) for g in t["group"]])
     held = ids >= 120
     model = SuccessPredictor().fit({k: v[~held] for k, v in t.items()})
-    situation = np.array(
-        [
-            f"{g}|{np.round(h, 6)}|{k}"
-            for g, h, k in zip(t["group"], t["handle_direction"], t["task"])
-        ]
-    )
+    situation = situation_keys(t)
     top = expected = 0.0
     for s in sorted(set(situation[held])):
         m = np.flatnonzero(situation == s)

@@ -48,6 +48,7 @@ __all__ = [
     "SuccessPredictor",
     "cross_validate",
     "grasp_features",
+    "situation_keys",
 ]
 
 PREDICTOR_KIND = "tactile_envs.grasp_success_predictor"
@@ -225,7 +226,8 @@ class SuccessPredictor:
             "source": dict(source or {}),
         }
         arrays = {k: np.asarray(self.table[k]) for k in _TABLE if k in self.table}
-        arrays["group"] = arrays["group"].astype(str) if "group" in arrays else np.array([], str)
+        if "group" in arrays:
+            arrays["group"] = arrays["group"].astype(str)  # no object arrays in the file
         return atomic_save_npz(path, header, arrays)
 
     @classmethod
@@ -278,6 +280,18 @@ def _wilson(k: int, n: int) -> str:
     return f"{k}/{n} = {k / max(n, 1):.2f} [{lo:.2f}, {hi:.2f}]"
 
 
+def situation_keys(table: Mapping[str, np.ndarray]) -> np.ndarray:
+    """One key per row of a grasp-outcome table naming its situation: the mug (``group``), the
+    perceived handle direction (the yaw) and the task. A situation's grasps were executed under
+    one friction and mass, so comparisons within it are paired."""
+    return np.array(
+        [
+            f"{g}|{tuple(np.round(h, 6))}|{k}"
+            for g, h, k in zip(table["group"], table["handle_direction"], table["task"])
+        ]
+    )
+
+
 def cross_validate(table: Mapping[str, np.ndarray], folds: int = 5, **params: Any) -> list[str]:
     """Grouped cross-validation lines (mugs held out, ``folds`` folds): per task, the success of
     the grasp the predictor ranks first among each held-out situation's executed grasps, against
@@ -291,10 +305,7 @@ def cross_validate(table: Mapping[str, np.ndarray], folds: int = 5, **params: An
 
     t = {k: np.asarray(v) for k, v in table.items()}
     groups = t["group"]
-    situation = np.array(
-        [f"{g}|{tuple(np.round(h, 6))}|{k}" for g, h, k in zip(groups, t["handle_direction"],
-                                                                 t["task"])]
-    )  # fmt: skip
+    situation = situation_keys(t)
     p = np.zeros(len(groups))
     for train, test in GroupKFold(n_splits=folds).split(p, groups=groups):
         sub = {k: v[train] for k, v in t.items()}
