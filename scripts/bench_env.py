@@ -165,7 +165,7 @@ def _random_valid(rng: np.random.Generator, masks: np.ndarray) -> np.ndarray:
 
 
 def bench_training(
-    mode: str, n: int, steps: int, r: int, k: int, workers: int = 1, prior_mean: Any = "sphere"
+    mode: str, n: int, steps: int, r: int, k: int, workers: int = 1
 ) -> dict:
     """Env steps/s in the training setting (:data:`TRAINING_KWARGS`, random valid actions,
     episodes restarting): ``mode`` "single" (one env; also step and reset ms), "async"
@@ -177,7 +177,7 @@ def bench_training(
 
     import tactile_envs  # noqa: F401
 
-    kw = {**TRAINING_KWARGS, "R": r, "K": k, "prior_mean": prior_mean}
+    kw = {**TRAINING_KWARGS, "R": r, "K": k}
 
     def run(timed: bool) -> dict:
         rng = np.random.default_rng(0)
@@ -269,16 +269,61 @@ def print_vector_table(args: Any) -> None:
     print(f"(ratio: to '{rows[0][0]}')")
 
 
+def bench_priors(priors: list[str], steps: int, r: int, k: int) -> dict[str, dict]:
+    """Step and reset ms of one single env per prior mean in the training setting, stepped in
+    turn in one process: each round steps every env once (the same random valid-action stream
+    per env), so that the machine's speed, which drifts by tens of percent over a minute on a
+    shared host, is the same for every prior. Each env runs its episodes once untimed (a warm
+    disk cache), then again timed."""
+    import gymnasium as gym
+
+    import tactile_envs  # noqa: F401
+
+    envs = {
+        prior: gym.make(
+            "TactileExploration-v0", **{**TRAINING_KWARGS, "R": r, "K": k, "prior_mean": prior}
+        )
+        for prior in priors
+    }
+    out: dict[str, dict] = {}
+    for timed in (False, True):
+        rngs = {prior: np.random.default_rng(0) for prior in priors}
+        obs = {prior: env.reset(seed=0)[0] for prior, env in envs.items()}
+        acc = {prior: {"step": 0.0, "reset": 0.0, "resets": 0} for prior in priors}
+        for _ in range(steps):
+            for prior, env in envs.items():
+                a = int(_random_valid(rngs[prior], obs[prior]["candidate_mask"])[0])
+                t = time.perf_counter()
+                obs[prior], _, term, trunc, _ = env.step(a)
+                acc[prior]["step"] += time.perf_counter() - t
+                if term or trunc:
+                    t = time.perf_counter()
+                    obs[prior], _ = env.reset()
+                    acc[prior]["reset"] += time.perf_counter() - t
+                    acc[prior]["resets"] += 1
+        if timed:
+            for prior, row in acc.items():
+                busy = row["step"] + row["reset"]
+                out[prior] = {
+                    "step_ms": 1e3 * row["step"] / steps,
+                    "reset_ms": 1e3 * row["reset"] / max(row["resets"], 1),
+                    "steps_per_s": steps / busy,
+                }
+    for env in envs.values():
+        env.close()
+    return out
+
+
 def print_prior_table(args: Any) -> None:
     """``--priors``: the single env's step in the training setting with each GPIS prior mean,
-    alternating ``--repeats`` times (best of each), with the ratio to the first prior."""
+    the envs stepped in turn in one process (:func:`bench_priors`), ``--repeats`` times (best of
+    each), with the ratio to the first prior."""
     r, k, steps = _training_header(
-        args, f"env steps per run, best of {args.repeats} alternating runs"
+        args, f"env steps per prior, the envs stepped in turn, best of {args.repeats} runs"
     )
     best: dict[str, dict] = {}
     for _ in range(args.repeats):
-        for prior in args.priors:
-            res = bench_training("single", 1, steps, r, k, prior_mean=prior)
+        for prior, res in bench_priors(list(args.priors), steps, r, k).items():
             if prior not in best or res["step_ms"] < best[prior]["step_ms"]:
                 best[prior] = res
     base = best[args.priors[0]]["step_ms"]
@@ -289,7 +334,7 @@ def print_prior_table(args: Any) -> None:
             f"{prior:>40s} {row['step_ms']:8.2f} {row['step_ms'] / base:5.2f}x "
             f"{row['steps_per_s']:8.1f} {row['reset_ms']:9.1f}"
         )
-    print(f"(ratio: step time to prior_mean={args.priors[0]!r})")
+    print(f"(ratio: step time to prior_mean={args.priors[0]!r}; steps/s: of the time in the env)")
 
 
 def run_in(root: Path, name: str, *args: object) -> object:

@@ -90,6 +90,49 @@ def test_template_variant_picks_the_library_shape_that_made_the_touches():
     np.testing.assert_allclose(fit.coefficients, basis.coefficients[k].astype(np.float64))
 
 
+@pytest.mark.parametrize("with_normals", [False, True])
+def test_fit_cache_gives_the_uncached_fit_and_the_direct_library_errors(with_normals):
+    """An episode's refits share a FitCache (touches only grow; a look-ahead branches off with its
+    own touch): every fit equals a fit with no cache exactly, whatever the cache held, and the
+    cached library errors equal the direct float32 formula."""
+    import copy
+    import pickle
+
+    from tactile_envs.shape_prior.model import FitCache
+
+    basis = load_basis()
+    rng = np.random.default_rng(3)
+    d = rng.normal(size=(20, 3))
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    surface, normals = 0.45 * d, d
+    free = 0.8 * rng.normal(size=(40, 3)).clip(-1, 1)
+    cache = FitCache()
+    branch = np.array([[0.1, 0.5, -0.2]])
+    calls = [(n, False) for n in range(4, 12)] + [(11, True), (12, True), (12, False), (9, False)]
+    for n, branched in calls:
+        s, nn, f = surface[:n], normals[:n] if with_normals else None, free[: 2 * n]
+        if branched:
+            s = np.concatenate([s, branch])
+            nn = None if nn is None else np.concatenate([nn, branch / np.linalg.norm(branch)])
+        got = basis.fit(s, nn, f, cache=cache)
+        want = basis.fit(s, nn, f)
+        assert np.array_equal(got.coefficients, want.coefficients), (n, branched)
+        assert got.template == want.template
+    # the library errors against the formula
+    sv = basis.surface_noise
+    m0, ph, gm0, gph = basis.features(s, gradient=with_normals)
+    rows, rhs = [ph / np.sqrt(sv)], [-m0 / np.sqrt(sv)]
+    if with_normals:
+        rows.append(gph.reshape(-1, basis.rank) / np.sqrt(basis.normal_noise))
+        rhs.append((nn - gm0).reshape(-1) / np.sqrt(basis.normal_noise))
+    a, b = np.concatenate(rows).astype(np.float32), np.concatenate(rhs).astype(np.float32)
+    direct = ((a @ basis._library.T - b[:, None]) ** 2).sum(axis=0, dtype=np.float64)
+    err = cache.library_errors(basis, s, nn, sv)
+    np.testing.assert_allclose(err, direct, rtol=1e-5)
+    assert copy.deepcopy(cache) is cache  # look-ahead copies share it
+    assert pickle.loads(pickle.dumps(cache))._errors is None  # a worker gets an empty one
+
+
 def _posterior(prior, region):
     return GPISPosterior.for_region(
         region, 10, SquaredExponentialKernel(1.0, 0.25, 0.05), prior_mean=prior

@@ -48,6 +48,7 @@ __all__ = [
     "MODEL_KIND",
     "MODEL_VERSION",
     "VARIANTS",
+    "FitCache",
     "LearnedShapeMean",
     "ShapeBasis",
     "fit_shape_basis",
@@ -232,6 +233,7 @@ class ShapeBasis:
         variant: str | None = None,
         free_distance: float = 0.02,
         contact_noise: float = 0.0,
+        cache: FitCache | None = None,
     ) -> LearnedShapeMean:
         """The prior mean conditioned on touches in the region's normalised frame.
 
@@ -239,18 +241,21 @@ class ShapeBasis:
         normals or ``None``; ``free`` (m, 3) points known to be outside (free space along
         approaches, missed lines). ``contact_noise`` is the contacts' variance (normalised
         units squared), added to the basis's own :attr:`surface_noise`. ``variant`` defaults to
-        the model's :attr:`variant`.
+        the model's :attr:`variant`. ``cache`` (a :class:`FitCache`) keeps the per-touch rows of
+        an episode's earlier fits, so that a refit after a touch computes only the new touch's
+        rows (the result does not depend on what the cache holds).
         """
         variant = self.variant if variant is None else variant
         if variant not in VARIANTS:
             raise ValueError(f"variant must be one of {VARIANTS}, got {variant!r}")
+        cache = FitCache() if cache is None else cache
         s = np.asarray(surface, dtype=np.float64).reshape(-1, 3)
-        m0, ph, gm0, gph = self.features(s, gradient=normals is not None)
+        n = None if normals is None else np.asarray(normals, dtype=np.float64).reshape(-1, 3)
+        m0, ph, gm0, gph = cache.surface_features(self, s, n)
         sv = self.surface_noise + float(contact_noise)
         rows = [ph / np.sqrt(sv)]
         rhs = [-m0 / np.sqrt(sv)]
-        if normals is not None and len(s):
-            n = np.asarray(normals, dtype=np.float64).reshape(-1, 3)
+        if n is not None and len(s):
             sg = np.sqrt(self.normal_noise)
             rows.append(gph.reshape(-1, self.rank) / sg)
             rhs.append((n - gm0).reshape(-1) / sg)
@@ -261,13 +266,10 @@ class ShapeBasis:
         k = None
         free_rows = None
         if free is not None and len(free):
-            free_pts = np.asarray(free, dtype=np.float64).reshape(-1, 3)
-            fm0, fph, _, _ = self.features(free_pts, gradient=False)
-            free_rows = (fm0, fph)
+            free_rows = cache.free_features(self, np.asarray(free, dtype=np.float64).reshape(-1, 3))
         if variant in ("template", "refined"):
             lib = self._library  # float32: the search only ranks the shapes
-            err = (a_mat.astype(np.float32) @ lib.T - b_vec[:, None].astype(np.float32)) ** 2
-            err = err.sum(axis=0, dtype=np.float64)
+            err = cache.library_errors(self, s, n, sv)
             # free space only reorders the shapes that fit the contacts best
             short = np.arange(len(err))
             if len(err) > _SHORTLIST:
@@ -363,6 +365,108 @@ class ShapeBasis:
 
         object.__setattr__(basis, "_source", (str(Path(path).resolve()), sha256_file(path)))
         return basis
+
+
+class FitCache:
+    """The per-touch rows of an episode's :meth:`ShapeBasis.fit` calls, kept between refits.
+
+    The GPIS refits its learned prior after every touch on every contact, normal and free-space
+    point so far, and those only grow: the points of one call start with the points of the
+    last (a look-ahead's copy adds its own touch to the same points). The cache keeps, for the
+    points of the last call, each point's basis features (``m_0``, ``phi`` and their gradients)
+    and the running sums, point by point, of each library shape's squared fit error (the
+    ``"template"`` and ``"refined"`` retrieval); a call reuses them up to the first point where
+    its points differ and computes the rest. Each point's rows are computed alone and summed in
+    point order whether or not they were cached, so a fit gives the same result with a full,
+    partial or empty cache.
+
+    Copies share the cache (its entries are never modified, only replaced, so threads may share
+    it too); a pickled one arrives empty.
+    """
+
+    def __init__(self) -> None:
+        self._surface: tuple | None = None  # (basis, gradient, points, (m0, ph, gm0, gph))
+        self._free: tuple | None = None  # (basis, points, (fm0, fph))
+        self._errors: tuple | None = None  # (basis, setting, key rows, running sums per point)
+
+    def __deepcopy__(self, memo: dict) -> FitCache:
+        return self
+
+    def __reduce__(self) -> Any:
+        return (FitCache, ())
+
+    def surface_features(
+        self, basis: ShapeBasis, points: np.ndarray, normals: np.ndarray | None
+    ) -> tuple[np.ndarray | None, ...]:
+        """``basis.features(points, gradient=normals is not None)``."""
+        gradient = normals is not None
+        entry = self._surface
+        m = 0
+        if entry is not None and entry[0] is basis and entry[1] == gradient:
+            m = _common_prefix(entry[2], points)
+        if entry is not None and m == len(points) == len(entry[2]):
+            return entry[3]
+        new = basis.features(points[m:], gradient=gradient)
+        feats = new if m == 0 else tuple(
+            None if old is None else np.concatenate([old[:m], add])
+            for old, add in zip(entry[3], new)
+        )
+        self._surface = (basis, gradient, points.copy(), feats)
+        return feats
+
+    def free_features(self, basis: ShapeBasis, points: np.ndarray) -> tuple[np.ndarray, ...]:
+        """``m_0`` (m,) and ``phi`` (m, r) at free-space points."""
+        entry = self._free
+        m = _common_prefix(entry[1], points) if entry is not None and entry[0] is basis else 0
+        if entry is not None and m == len(points) == len(entry[1]):
+            return entry[2]
+        fm0, fph, _, _ = basis.features(points[m:], gradient=False)
+        if m:
+            fm0 = np.concatenate([entry[2][0][:m], fm0])
+            fph = np.concatenate([entry[2][1][:m], fph])
+        self._free = (basis, points.copy(), (fm0, fph))
+        return fm0, fph
+
+    def library_errors(
+        self, basis: ShapeBasis, points: np.ndarray, normals: np.ndarray | None, sv: float
+    ) -> np.ndarray:
+        """Per library shape (N,): the summed squared error of its fit to the contacts (their
+        ``d = 0`` rows over ``sqrt(sv)``, and their normals' rows), in float32 as the search
+        ranks, summed in float64 point by point."""
+        key = points if normals is None else np.hstack([points, normals])
+        setting = (float(sv), normals is None)
+        entry = self._errors
+        m = 0
+        if entry is not None and entry[0] is basis and entry[1] == setting:
+            m = _common_prefix(entry[2], key)
+        sums = list(entry[3][:m]) if m else []
+        if len(sums) < len(points):
+            m0, ph, gm0, gph = self.surface_features(basis, points, normals)
+            lib_t = basis._library.T
+            total = sums[-1] if sums else np.zeros(lib_t.shape[1])
+            for i in range(len(sums), len(points)):
+                rows = [ph[i : i + 1] / np.sqrt(sv)]
+                rhs = [np.array([-m0[i]]) / np.sqrt(sv)]
+                if normals is not None:
+                    sg = np.sqrt(basis.normal_noise)
+                    rows.append(gph[i] / sg)
+                    rhs.append((normals[i] - gm0[i]) / sg)
+                a = np.concatenate(rows).astype(np.float32)
+                b = np.concatenate(rhs).astype(np.float32)
+                total = total + ((a @ lib_t - b[:, None]) ** 2).sum(axis=0, dtype=np.float64)
+                sums.append(total)
+        if entry is None or len(sums) != len(entry[3]) or m != len(sums):
+            self._errors = (basis, setting, key.copy(), tuple(sums))
+        return sums[-1] if sums else np.zeros(len(basis._library))
+
+
+def _common_prefix(cached: np.ndarray, rows: np.ndarray) -> int:
+    """How many leading rows of ``rows`` equal those of ``cached``."""
+    m = min(len(cached), len(rows))
+    if m == 0 or cached.shape[1:] != rows.shape[1:]:
+        return 0
+    differ = np.flatnonzero(np.any(cached[:m] != rows[:m], axis=1))
+    return int(differ[0]) if len(differ) else m
 
 
 def _ridge(a: np.ndarray, b: np.ndarray, prec: np.ndarray) -> np.ndarray:

@@ -24,7 +24,7 @@ from typing import Any
 import numpy as np
 
 from ..gpis.prior import PriorMean, PriorModel, fit_sphere
-from .model import VARIANTS, LearnedShapeMean, ShapeBasis
+from .model import VARIANTS, FitCache, LearnedShapeMean, ShapeBasis
 
 __all__ = [
     "PRIOR_MEAN_CHOICES",
@@ -82,6 +82,7 @@ class LearnedShapePrior(PriorModel):
         self.path = path
         self.fallback = bool(fallback)
         self.sphere_radius_scale = float(sphere_radius_scale)
+        self._cache = FitCache()  # the episode's per-touch rows (one prior per estimator)
 
     def __repr__(self) -> str:
         return f"LearnedShapePrior({self.path or 'in memory'!s}, variant={self.variant!r})"
@@ -95,7 +96,12 @@ class LearnedShapePrior(PriorModel):
         if normals is not None and not np.any(normals):
             normals = None
         learned = self.basis.fit(
-            surface, normals, free, variant=self.variant, contact_noise=self.contact_noise
+            surface,
+            normals,
+            free,
+            variant=self.variant,
+            contact_noise=self.contact_noise,
+            cache=self._cache,
         )
         if not self.fallback:
             return learned
