@@ -225,3 +225,21 @@ def test_a_body_off_the_workspace_centre_is_found_by_a_second_ring() -> None:
     # contacts")
     assert e["handle_angle_error_deg"] < 2.0
     assert np.max(np.abs(e["dims_error_mm"])) < 1.0
+
+
+def test_a_handle_at_the_workspace_centre_does_not_make_a_metres_wide_body():
+    """suite:9814 (a rounded square) with its handle at the workspace centre: the first ring's
+    lines meet the handle at nearly one point and one flat side nearly on a line. Their
+    circumcircles (7 mm and 22 m) used to start the body fit, which ran away to dims of 22.6 m
+    and a handle 106 deg off (TouchThenGrasp-v0, zero-radius lines); the circles are now held to
+    the radii a mug can have. Measured after the fix: 0.1 mm and 0.3 deg."""
+    import gymnasium as gym
+
+    env = gym.make("TouchThenGrasp-v0", mugs="suite:test")
+    try:
+        _, info = env.reset(seed=579362555)
+    finally:
+        env.close()
+    assert info["mug"] == "suite:9814"
+    assert np.max(np.abs(info["dims_error_mm"])) < 3.0, info["dims_error_mm"]
+    assert info["handle_angle_error_deg"] < 5.0

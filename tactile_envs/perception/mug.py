@@ -146,6 +146,12 @@ LIP_BISECTIONS = 6
 HANDLE_MARGIN = 0.003
 #: Gate (m) of the first, circular body fit: within it of the circle a contact is the body.
 BODY_GATE = 0.005
+#: The body radii (m) a circle through three contacts may have. No mug the BarrettHand can hold
+#: is wider than 0.3 m (its fully spread fingers) or narrower than 3 cm. Contacts on one flat
+#: side of a rounded-square body are nearly collinear, and contacts on a handle that points at
+#: the workspace centre nearly coincide; their circumcircles, metres or millimetres wide, would
+#: otherwise win the vote, and a robust fit started there runs away.
+MIN_BODY_RADIUS, MAX_BODY_RADIUS = 0.015, 0.15
 #: A contact normal within 60 deg of horizontal whose horizontal part is further than this
 #: (cosine) from the radial direction, just outside the body, faces sideways: a side of the
 #: handle or its blend into the wall (the body's own normals are within ~5 deg of radial for
@@ -197,7 +203,8 @@ def _circle_fit(
     xy: np.ndarray, scale: float = 0.001, start: tuple[np.ndarray, float] | None = None
 ) -> tuple[np.ndarray, float]:
     """Robust circle (centre (2,), radius) through ``xy`` (n >= 3): soft-L1 loss of ``scale`` m,
-    from ``start`` (default: the centroid and the median distance to it)."""
+    from ``start`` (default: the centroid and the median distance to it). A fit from ``start``
+    whose radius leaves [:data:`MIN_BODY_RADIUS`, :data:`MAX_BODY_RADIUS`] returns ``start``."""
     if start is None:
         c0 = xy.mean(axis=0)
         r0 = float(np.median(np.linalg.norm(xy - c0, axis=1)))
@@ -208,13 +215,17 @@ def _circle_fit(
         return np.linalg.norm(xy - p[:2], axis=1) - p[2]
 
     sol = least_squares(res, np.r_[c0, r0], loss="soft_l1", f_scale=scale)
-    return sol.x[:2], float(abs(sol.x[2]))
+    radius = float(abs(sol.x[2]))
+    if start is not None and not MIN_BODY_RADIUS <= radius <= MAX_BODY_RADIUS:
+        return c0, r0  # the fit left the radii a mug can have: keep the start
+    return sol.x[:2], radius
 
 
 def _consensus_circle(xy: np.ndarray, nxy: np.ndarray) -> tuple[np.ndarray, float, np.ndarray]:
-    """The circumcircle of three of the contacts ``xy`` (at most the first 16) that the most
-    contacts lie on (within :data:`BODY_GATE`, normal within ~25 deg of radial), and which contacts
-    do: a handle contact with a horizontal normal cannot drag the first body fit."""
+    """The circumcircle of three of the contacts ``xy`` (at most the first 16), at most
+    :data:`MAX_BODY_RADIUS` wide, that the most contacts lie on (within :data:`BODY_GATE`, normal
+    within ~25 deg of radial), and which contacts do: a handle contact with a horizontal normal
+    cannot drag the first body fit."""
     m = min(len(xy), 16)
     idx = np.array([(i, j, k) for i in range(m) for j in range(i + 1, m) for k in range(j + 1, m)])
     p1, p2, p3 = xy[idx[:, 0]], xy[idx[:, 1]], xy[idx[:, 2]]
@@ -224,15 +235,17 @@ def _consensus_circle(xy: np.ndarray, nxy: np.ndarray) -> tuple[np.ndarray, floa
         + p3[:, 0] * (p1[:, 1] - p2[:, 1])
     )
     ok = np.abs(d) > 1e-12
-    if not ok.any():
-        c = xy.mean(axis=0)
-        return c, float(np.median(np.linalg.norm(xy - c, axis=1))), np.ones(len(xy), bool)
     p1, p2, p3, d = p1[ok], p2[ok], p3[ok], d[ok]
     s1, s2, s3 = (p1**2).sum(1), (p2**2).sum(1), (p3**2).sum(1)
     cx = (s1 * (p2[:, 1] - p3[:, 1]) + s2 * (p3[:, 1] - p1[:, 1]) + s3 * (p1[:, 1] - p2[:, 1])) / d
     cy = (s1 * (p3[:, 0] - p2[:, 0]) + s2 * (p1[:, 0] - p3[:, 0]) + s3 * (p2[:, 0] - p1[:, 0])) / d
     centres = np.column_stack([cx, cy])
     radii = np.linalg.norm(p1 - centres, axis=1)
+    keep = (radii >= MIN_BODY_RADIUS) & (radii <= MAX_BODY_RADIUS)
+    if not keep.any():
+        c = xy.mean(axis=0)
+        return c, float(np.median(np.linalg.norm(xy - c, axis=1))), np.ones(len(xy), bool)
+    centres, radii, p1 = centres[keep], radii[keep], p1[keep]
     off = xy[None, :, :] - centres[:, None, :]  # (candidates, contacts, 2)
     dist = np.linalg.norm(off, axis=2)
     cos = np.einsum("cij,ij->ci", off, nxy) / np.maximum(
