@@ -56,7 +56,8 @@ DEFAULT_CONF = Path(__file__).resolve().parent / "configs" / "ppo_batched.yml"
 
 def load_conf(path: str | os.PathLike) -> dict[str, Any]:
     """The ``TactileExploration-v0`` entry of an rl-zoo3 hyperparameter file, with its
-    ``ScaleReward`` scale as ``reward_scale`` and a schedule's initial learning rate."""
+    ``ScaleReward`` scale and clip as ``reward_scale`` and ``reward_clip`` and a schedule's
+    initial learning rate."""
     import yaml
 
     path = Path(path)
@@ -68,10 +69,12 @@ def load_conf(path: str | os.PathLike) -> dict[str, Any]:
     conf = dict(entry)
     lr = conf.get("learning_rate", 3e-4)
     conf["learning_rate"] = float(lr.split("_")[-1]) if isinstance(lr, str) else float(lr)
-    conf["reward_scale"] = 1.0
+    conf["reward_scale"], conf["reward_clip"] = 1.0, None
     for wrapper in conf.get("env_wrapper") or []:
         if isinstance(wrapper, dict) and "tactile_envs.wrappers.ScaleReward" in wrapper:
-            conf["reward_scale"] = float(wrapper["tactile_envs.wrappers.ScaleReward"]["scale"])
+            scale_kwargs = wrapper["tactile_envs.wrappers.ScaleReward"]
+            conf["reward_scale"] = float(scale_kwargs["scale"])
+            conf["reward_clip"] = scale_kwargs.get("clip")
     return conf
 
 
@@ -120,6 +123,7 @@ def bench(
         env_kwargs=kwargs,
         vectorization_mode=VECTOR_MODES[mode],
         reward_scale=conf["reward_scale"],
+        reward_clip=conf["reward_clip"],
         end_on_touch_error=True,  # sync: EndOnTouchError per env; batched: the env's own guard
     )
     build_s = time.perf_counter() - t0

@@ -21,17 +21,34 @@ __all__ = ["EndOnTouchError", "ScaleReward"]
 
 
 class ScaleReward(gym.RewardWrapper):
-    """Multiply the reward by a constant (the error decrease per touch is ~1e-3)."""
+    """Multiply the reward by a constant (the error decrease per touch is ~1e-3), after clipping
+    it to ``[-clip, clip]`` when ``clip`` is given (in the env's own units).
 
-    def __init__(self, env: gym.Env, scale: float = 1.0) -> None:
+    Why clip, for training: ``TactileExploration``'s reward counts an estimate with no surface
+    as an error of one bounding-box diagonal, so on the rare touch that makes the estimate lose
+    (or regain) its surface the reward jumps by about 0.8 (2 of 3,000 random steps on
+    ``suite:train``, where the median magnitude is 1e-4 and the 99th percentile 0.014). Scaled,
+    such a step is worth hundreds of ordinary ones and dominates PPO's value loss; a clip of
+    0.05 leaves every other step as it is.
+    """
+
+    def __init__(self, env: gym.Env, scale: float = 1.0, clip: float | None = None) -> None:
         super().__init__(env)
         scale = float(scale)
         if not np.isfinite(scale) or scale <= 0:
             raise ValueError(f"ScaleReward: scale must be a finite number > 0, got {scale!r}")
+        if clip is not None:
+            clip = float(clip)
+            if not np.isfinite(clip) or clip <= 0:
+                raise ValueError(f"ScaleReward: clip must be None or a number > 0, got {clip!r}")
         self.scale = scale
+        self.clip = clip
 
     def reward(self, reward: float) -> float:
-        return float(reward) * self.scale
+        r = float(reward)
+        if self.clip is not None:
+            r = min(max(r, -self.clip), self.clip)
+        return r * self.scale
 
     def action_masks(self) -> np.ndarray:
         return np.asarray(self.env.unwrapped.action_masks(), dtype=bool)

@@ -237,6 +237,30 @@ def test_reward_scale_scales_rewards_not_episode_returns(vector_env) -> None:
     assert [i["episode"]["r"] for i in last_scaled] == [i["episode"]["r"] for i in last_plain]
 
 
+def test_reward_clip_clips_before_scaling_and_matches_scale_reward(vector_env) -> None:
+    """The adapter's reward_clip is ScaleReward's clip: r -> clip(r, -c, c) * scale, episode
+    returns unclipped; bad clips are refused."""
+    clip = 2e-4  # below this object's largest per-touch changes, so some steps are clipped
+    plain = _rollout(SB3VecEnv(vector_env(2)), 0, SMALL["touch_budget"])
+    clipped = _rollout(
+        SB3VecEnv(vector_env(2), reward_scale=100.0, reward_clip=clip), 0, SMALL["touch_budget"]
+    )
+    raw = np.concatenate([r for _, r, _, _ in plain[1:]])
+    assert np.any(np.abs(raw) > clip), "no step was clipped: the test would not test it"
+    for (_, r1, _, _), (_, rc, _, _) in zip(plain[1:], clipped[1:]):
+        np.testing.assert_allclose(rc, np.clip(r1, -clip, clip) * 100, rtol=1e-6)
+    assert [i["episode"]["r"] for i in clipped[-1][3]] == [i["episode"]["r"] for i in plain[-1][3]]
+    single = ScaleReward(gym.make("TactileExploration-v0", **SMALL), scale=100.0, clip=clip)
+    assert single.reward(0.5) == pytest.approx(clip * 100)
+    assert single.reward(-1e-4) == pytest.approx(-1e-2)
+    for bad in (0, -1, float("nan")):
+        with pytest.raises(ValueError, match="clip must be None or"):
+            SB3VecEnv(vector_env(1), reward_clip=bad)
+        with pytest.raises(ValueError, match="clip must be None or"):
+            ScaleReward(single.env, clip=bad)
+    single.close()
+
+
 def test_ppo_learns_on_the_adapter(vector_env) -> None:
     env = SB3VecEnv(vector_env(2), reward_scale=100.0)
     model = PPO("MultiInputPolicy", env, n_steps=32, batch_size=32, n_epochs=1, seed=0)
@@ -313,7 +337,7 @@ def test_bad_arguments_are_value_errors() -> None:
 
 
 def _wrapped(env: gym.Env) -> gym.Env:
-    return ScaleReward(EndOnTouchError(env), scale=100.0)
+    return ScaleReward(EndOnTouchError(env), scale=100.0, clip=0.05)
 
 
 def _mode(mode: str) -> str:
@@ -330,7 +354,8 @@ MODES = ["sync", "vector_entry_point"]
 @pytest.mark.parametrize("mode", MODES)
 def test_make_vec_env_thunks_and_the_rl_zoo3_hook_translate_the_wrappers(mode: str) -> None:
     """``vec_env_cls`` (thunks) and ``vec_env_wrapper`` (rl-zoo3's DummyVecEnv) build the same
-    env: kwargs from the spec, ScaleReward -> reward_scale, EndOnTouchError per sync sub-env."""
+    env: kwargs from the spec, ScaleReward -> reward_scale and reward_clip, EndOnTouchError per
+    sync sub-env."""
     from functools import partial
 
     cls = partial(BatchedTactileExplorationVecEnv, vectorization_mode=_mode(mode))
@@ -341,6 +366,7 @@ def test_make_vec_env_thunks_and_the_rl_zoo3_hook_translate_the_wrappers(mode: s
     assert isinstance(direct, BatchedTactileExplorationVecEnv) and direct.num_envs == 2
     # sync: the thunks' own ScaleReward applies per sub-env; batched: the probed one's scale
     assert direct.reward_scale == (1.0 if sync else 100.0)
+    assert direct.reward_clip == (None if sync else 0.05)
     assert direct.env_is_wrapped(EndOnTouchError) == [sync, sync]
     if not sync:
         assert direct.env_kwargs == SMALL and direct.end_on_touch_error
@@ -350,6 +376,7 @@ def test_make_vec_env_thunks_and_the_rl_zoo3_hook_translate_the_wrappers(mode: s
     hooked = batched_vec_env(dummy, vectorization_mode=mode)
     assert isinstance(hooked, BatchedTactileExplorationVecEnv) and hooked.num_envs == 2
     assert hooked.env_kwargs == SMALL and hooked.reward_scale == 100.0
+    assert hooked.reward_clip == 0.05
     assert hooked.end_on_touch_error and hooked.env_is_wrapped(EndOnTouchError) == [sync, sync]
     assert batched_vec_env(hooked) is hooked
     a, b = _rollout(direct, 5, 4), _rollout(hooked, 5, 4)

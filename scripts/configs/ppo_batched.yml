@@ -37,7 +37,9 @@ TactileExploration-v0:
     metric_points: 1000
   env_wrapper:
     - tactile_envs.wrappers.EndOnTouchError
-    - tactile_envs.wrappers.ScaleReward: {scale: 100.0}
+    # clip: the rare step whose estimate loses or regains its surface (reward ~ +-0.8, one
+    # bounding-box diagonal; median |r| 1e-4) would dominate the value loss (tactile_envs.wrappers)
+    - tactile_envs.wrappers.ScaleReward: {scale: 100.0, clip: 0.05}
   vec_env_wrapper:
     - tactile_envs.envs.sb3_vec_env.batched_vec_env: {vectorization_mode: auto}
   learning_rate: lin_0.0005

@@ -23,8 +23,9 @@ masks. :class:`SB3VecEnv` translates between the two for *any* ``VectorEnv``:
   vector env with a batched ``action_masks()`` (``(num_envs, K)``) returns its rows, so
   ``sb3_contrib``'s ``MaskablePPO`` (``get_action_masks``) works on both kinds.
 
-Rewards are multiplied by ``reward_scale`` (the batched counterpart of
-:class:`tactile_envs.wrappers.ScaleReward`); ``episode["r"]`` is the return *before* scaling, as
+Rewards are clipped to ``[-reward_clip, reward_clip]`` when it is given, then multiplied by
+``reward_scale`` (the batched counterpart of :class:`tactile_envs.wrappers.ScaleReward` and its
+``clip``); ``episode["r"]`` is the return *before* clipping and scaling, as
 SB3's ``Monitor`` records it under rl-zoo3's ``env_wrapper`` (``Monitor`` is inside the
 wrappers there), so ``rollout/ep_rew_mean`` compares across single-env and batched runs.
 
@@ -39,10 +40,10 @@ rl-zoo3 (2.9.2) has two hooks for a custom vec env, and both are provided:
   (``scripts/train.py --batched`` sets it).
 
 The single-env wrappers of an ``env_wrapper`` list are translated: ``ScaleReward`` becomes
-``reward_scale``, ``Monitor`` is the adapter's own episode bookkeeping, a ``TimeLimit`` other than
-the registered one becomes ``max_episode_steps``. ``EndOnTouchError`` wraps each sub-env of the
-sync vector env; the batched env needs no wrapper: it catches an exception of one slot's step
-itself and ends that episode (truncated, reward 0, ``info["error"]``), which is what
+``reward_scale`` (and its ``clip`` ``reward_clip``), ``Monitor`` is the adapter's own episode
+bookkeeping, a ``TimeLimit`` other than the registered one becomes ``max_episode_steps``.
+``EndOnTouchError`` wraps each sub-env of the sync vector env; the batched env needs no wrapper:
+it catches an exception of one slot's step itself and ends that episode (truncated, reward 0, ``info["error"]``), which is what
 ``EndOnTouchError`` does for the unexecutable-approach ``ValueError`` (the batched env does it
 for *any* exception of a step, so it hides more than the wrapper would).
 :attr:`SB3VecEnv.step_errors` counts such steps (a non-empty ``info["error"]`` or an
@@ -140,12 +141,22 @@ def _reward_scale(value: Any) -> float:
     return scale
 
 
+def _reward_clip(value: Any) -> float | None:
+    if value is None:
+        return None
+    clip = float(value)
+    if not np.isfinite(clip) or clip <= 0:
+        raise ValueError(f"reward_clip must be None or a finite number > 0, got {value!r}")
+    return clip
+
+
 class SB3VecEnv(VecEnv):
     """An SB3 ``VecEnv`` over a Gymnasium 1.x ``VectorEnv`` (see the module docstring).
 
     ``vector_env`` must declare ``metadata["autoreset_mode"]`` (``SAME_STEP``, ``NEXT_STEP`` or
     ``DISABLED``; the last two need ``reset(options={"reset_mask": ...})``). ``reward_scale``
-    multiplies the rewards SB3 sees. ``track_episodes`` (default) writes ``info["episode"]`` on
+    multiplies the rewards SB3 sees, after clipping them to ``[-reward_clip, reward_clip]`` when
+    that is given (see :class:`tactile_envs.wrappers.ScaleReward` for why). ``track_episodes`` (default) writes ``info["episode"]`` on
     done steps (unless the sub-env's own ``Monitor`` already did) and answers
     ``env_is_wrapped(Monitor)`` with True, as SB3's ``evaluate_policy`` expects of an env that
     reports episodes; with ``track_episodes=False`` wrap it in SB3's ``VecMonitor`` instead.
@@ -156,6 +167,7 @@ class SB3VecEnv(VecEnv):
         vector_env: gym.vector.VectorEnv,
         *,
         reward_scale: float = 1.0,
+        reward_clip: float | None = None,
         track_episodes: bool = True,
     ) -> None:
         if not isinstance(vector_env, gym.vector.VectorEnv):
@@ -177,6 +189,7 @@ class SB3VecEnv(VecEnv):
             ) from None
         self.venv = vector_env
         self.reward_scale = _reward_scale(reward_scale)
+        self.reward_clip = _reward_clip(reward_clip)
         self.track_episodes = bool(track_episodes)
         #: sub-env steps that failed and were cut (non-empty ``info["error"]``, or
         #: ``info["touch_error"]`` of :class:`tactile_envs.wrappers.EndOnTouchError`)
@@ -256,6 +269,8 @@ class SB3VecEnv(VecEnv):
                     }
                 self._returns[i] = 0.0
                 self._lengths[i] = 0
+        if self.reward_clip is not None:
+            raw = np.clip(raw, -self.reward_clip, self.reward_clip)
         scaled = (raw * self.reward_scale).astype(np.float32)
         return _copy_obs(obs), scaled, dones, infos
 
@@ -414,13 +429,16 @@ class SB3VecEnv(VecEnv):
         return [is_wrapped(envs[i], wrapper_class) for i in idx]
 
     def __repr__(self) -> str:
-        return f"SB3VecEnv({self.venv!r}, reward_scale={self.reward_scale})"
+        return (
+            f"SB3VecEnv({self.venv!r}, reward_scale={self.reward_scale}, "
+            f"reward_clip={self.reward_clip})"
+        )
 
 
 # ---------------------------------------------------------------------- the batched env for SB3
-def _env_settings(spec: gym.envs.registration.EnvSpec, scale: Callable[[], float]) -> dict:
-    """Env id, kwargs, reward scale and EndOnTouchError of a single env's spec (its wrappers
-    translated; ``scale()`` reads ``ScaleReward.scale``)."""
+def _env_settings(spec: gym.envs.registration.EnvSpec, attr: Callable[[str], Any]) -> dict:
+    """Env id, kwargs, reward scale and clip and EndOnTouchError of a single env's spec (its
+    wrappers translated; ``attr(name)`` reads ``ScaleReward``'s ``scale`` and ``clip``)."""
     kwargs = dict(spec.kwargs)
     kwargs.pop("render_mode", None)  # SB3's make_vec_env asks for rgb_array; training never renders
     names = [w.entry_point for w in spec.additional_wrappers]
@@ -438,7 +456,8 @@ def _env_settings(spec: gym.envs.registration.EnvSpec, scale: Callable[[], float
     return {
         "env_id": spec.id,
         "env_kwargs": kwargs,
-        "reward_scale": scale() if _SCALE_REWARD in names else 1.0,
+        "reward_scale": attr("scale") if _SCALE_REWARD in names else 1.0,
+        "reward_clip": attr("clip") if _SCALE_REWARD in names else None,
         "end_on_touch_error": _END_ON_TOUCH_ERROR in names,
     }
 
@@ -463,8 +482,8 @@ class BatchedTactileExplorationVecEnv(SB3VecEnv):
     ``vectorization_mode="sync"`` builds a ``SyncVectorEnv(autoreset_mode=SAME_STEP)`` instead:
     of the thunks themselves (their wrappers apply per sub-env), else of
     ``gym.make(env_id, **env_kwargs)`` (wrapped in ``EndOnTouchError`` if
-    ``end_on_touch_error``). ``reward_scale`` (default: the probed ``ScaleReward``'s, else 1)
-    multiplies the rewards.
+    ``end_on_touch_error``). ``reward_scale`` and ``reward_clip`` (default: the probed
+    ``ScaleReward``'s ``scale`` and ``clip``, else 1 and none) transform the rewards.
     """
 
     def __init__(
@@ -476,6 +495,7 @@ class BatchedTactileExplorationVecEnv(SB3VecEnv):
         env_id: str = DEFAULT_ENV_ID,
         vectorization_mode: str = "vector_entry_point",
         reward_scale: float | None = None,
+        reward_clip: float | None = None,
         end_on_touch_error: bool = False,
         track_episodes: bool = True,
     ) -> None:
@@ -502,13 +522,15 @@ class BatchedTactileExplorationVecEnv(SB3VecEnv):
             if env_fns is not None and env_kwargs is None:
                 probe = env_fns[0]()
                 try:
-                    settings = _env_settings(probe.spec, lambda: probe.get_wrapper_attr("scale"))
+                    settings = _env_settings(probe.spec, probe.get_wrapper_attr)
                 finally:
                     probe.close()
                 env_id, env_kwargs = settings["env_id"], settings["env_kwargs"]
                 end_on_touch_error = settings["end_on_touch_error"]
                 if reward_scale is None:
                     reward_scale = settings["reward_scale"]
+                if reward_clip is None:
+                    reward_clip = settings["reward_clip"]
             self.env_id, self.env_kwargs = env_id, dict(env_kwargs or {})
             scale = 1.0 if reward_scale is None else reward_scale
             vector_env = _make_vector_env(
@@ -518,7 +540,12 @@ class BatchedTactileExplorationVecEnv(SB3VecEnv):
         #: cuts a failed step's episode by itself)
         self.end_on_touch_error = bool(end_on_touch_error)
         try:
-            super().__init__(vector_env, reward_scale=scale, track_episodes=track_episodes)
+            super().__init__(
+                vector_env,
+                reward_scale=scale,
+                reward_clip=reward_clip,
+                track_episodes=track_episodes,
+            )
         except BaseException:
             vector_env.close()
             raise
@@ -580,7 +607,7 @@ def batched_vec_env(
             )
             return venv
         mode = "vector_entry_point"
-    settings = _env_settings(spec, lambda: venv.get_attr("scale", [0])[0])
+    settings = _env_settings(spec, lambda name: venv.get_attr(name, [0])[0])
     num_envs = venv.num_envs
     venv.close()
     return BatchedTactileExplorationVecEnv(
@@ -589,6 +616,7 @@ def batched_vec_env(
         env_id=settings["env_id"],
         vectorization_mode=mode,
         reward_scale=settings["reward_scale"],
+        reward_clip=settings["reward_clip"],
         end_on_touch_error=settings["end_on_touch_error"],
         track_episodes=track_episodes,
     )
