@@ -95,6 +95,8 @@ class LearnedShapePrior(PriorModel):
             return self.initial()
         if normals is not None and not np.any(normals):
             normals = None
+        if getattr(self, "_cache", None) is None:  # a prior pickled before the cache existed
+            self._cache = FitCache()
         learned = self.basis.fit(
             surface,
             normals,
