@@ -7,8 +7,14 @@ success rate with its 95% Wilson interval, the mean return (success reward minus
 and the median / worst handle-angle and dims errors of the estimate that was grasped with; the
 row ``truth`` asks the same query with the true dims and handle direction on the same trials
 (``TaskGrasp-v0``'s observation), the reference a perfect perception would reach.
+``--grasp-choice predictor`` picks the grasp by the success predictor instead of the query
+(``policies.grasping.PredictorChoice``: every codebook grasp of the task fitted to the estimate,
+the most probable executed), in the estimate's and the truth's rows alike; it was trained on
+``TouchThenGrasp-v1``'s grasps (the WAM, the mug families' codebook, fitted grasps), so use it
+with ``--env TouchThenGrasp-v1``.
 
     python scripts/evaluate_touch_then_grasp.py --n-touches 0 5 10 20 --trials 8
+    python scripts/evaluate_touch_then_grasp.py --env TouchThenGrasp-v1 --grasp-choice predictor
 """
 
 from __future__ import annotations
@@ -32,23 +38,36 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--touch-cost", type=float, default=0.01, help="reward per touch (subtracted)")
     p.add_argument("--K", type=int, default=32, help="candidates per touch decision")
     p.add_argument("--seed", type=int, default=0, help="seed of the trials")
+    p.add_argument(
+        "--env",
+        default="TouchThenGrasp-v0",
+        choices=("TouchThenGrasp-v0", "TouchThenGrasp-v1"),
+        help="env id",
+    )
+    p.add_argument(
+        "--grasp-choice",
+        default="query",
+        choices=("query", "predictor"),
+        help="the thesis's codebook query, or the grasp success predictor",
+    )
     a = p.parse_args(argv)
     import gymnasium as gym
 
     import tactile_envs  # noqa: F401 - registers the envs
     from policies import touch_then_grasp_episode
+    from policies.grasping import PredictorChoice
     from tactile_envs.envs.task_grasp import TaskGraspEnv
-    from tactile_envs.grasp_query import codebook_choice
 
     if any(n < 0 for n in a.n_touches) or a.trials < 1:
         p.error("--n-touches must be >= 0 and --trials >= 1")
     budget = max(max(a.n_touches), 1)
     env = gym.make(
-        "TouchThenGrasp-v0",
+        a.env,
         mugs=a.mugs,
         K=a.K,
         touch_budget=budget,
         touch_cost=a.touch_cost,
+        grasp_choice=PredictorChoice() if a.grasp_choice == "predictor" else None,
     )
     seeds = np.random.default_rng(a.seed).integers(2**31 - 1, size=a.trials).tolist()
     print(
@@ -74,13 +93,18 @@ def main(argv: list[str] | None = None) -> int:
             flush=True,
         )
     base = env.unwrapped
-    truth = TaskGraspEnv(mugs=a.mugs, codebook=base.codebook_records)
+    grasp = base.grasp_env
+    truth = TaskGraspEnv(
+        mugs=a.mugs,
+        codebook=base.codebook_records,
+        arm=grasp.arm,
+        adapt_grasps=grasp.adapt_grasps,
+        grasp_config=grasp.grasp_config,
+    )
     ok = 0
     for trial in trials:
         obs, _ = truth.reset(options=trial)
-        k = codebook_choice(
-            base.codebook_records, trial["task"], obs["object_dims"], obs["handle_direction"]
-        )
+        k = base.choose_grasp(trial["task"], obs["object_dims"], obs["handle_direction"])
         ok += bool(truth.step(k)[4]["is_success"])
     lo, hi = wilson_interval(ok, len(trials))
     print(f"{'truth':>5} {ok / len(trials):>6.2f} [{lo:.2f}, {hi:.2f}]")

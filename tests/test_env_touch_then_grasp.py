@@ -180,3 +180,67 @@ def test_task_grasp_tactile_perception_info_and_observation():
         TaskGraspEnv(perception="tactile", touch_policy="random")
     e.close()
     truth.close()
+
+
+class _Recorder:
+    """A grasp_choice that records what it was given and picks the task's last grasp."""
+
+    def __init__(self) -> None:
+        self.calls: list[tuple] = []
+
+    def __call__(self, indices, records, task, dims, handle, query):
+        self.calls.append((indices, records, task, dims, handle, query))
+        return int(indices[-1])
+
+
+def test_a_grasp_choice_callable_picks_the_grasp_from_the_estimate_only():
+    """grasp_choice sees the task's codebook rows as they would be executed (fitted to the
+    estimate as the grasp env observes it), the estimate and the query's choice, and its pick
+    is executed; a pick outside the task and a non-callable are refused."""
+    chooser = _Recorder()
+    e = _env(grasp_choice=chooser)
+    obs, _ = e.reset(seed=3)
+    _, _, term, _, info = e.step(e.K)  # grasp now
+    assert term and len(chooser.calls) == 1
+    indices, records, task, dims, handle, query = chooser.calls[0]
+    rec = e.codebook_records
+    assert np.array_equal(indices, np.flatnonzero(rec[:, TASK_NAMES.index(task)] == 1))
+    np.testing.assert_array_equal(dims, obs["object_dims"].astype(np.float64))
+    np.testing.assert_array_equal(handle, obs["handle_direction"].astype(np.float64))
+    want = np.stack([adapt_grasp_record(rec[i], dims, handle) for i in indices])
+    np.testing.assert_array_equal(records, want)
+    est = e.perception.estimate()
+    assert query == codebook_choice(rec, task, est.dims, est.handle_direction)
+    assert info["grasp_index"] == indices[-1]
+    np.testing.assert_allclose(
+        info["executed_record"][FIELD_SLICES["finger_velocity"]],
+        want[-1][FIELD_SLICES["finger_velocity"]],
+        atol=1e-6,
+    )
+    e.close()
+    bad = _env(grasp_choice=lambda indices, *rest: -1)
+    bad.reset(seed=3)
+    with pytest.raises(ValueError, match="grasp_choice returned -1, not a codebook index"):
+        bad.step(bad.K)
+    bad.close()
+    with pytest.raises(ValueError, match="grasp_choice must be None"):
+        _env(grasp_choice="predictor")
+
+
+def test_predictor_choice_takes_the_most_probable_and_the_query_on_ties():
+    from policies.grasping import PredictorChoice
+
+    class Fixed:
+        def __init__(self, p):
+            self.p = np.asarray(p, dtype=float)
+
+        def predict_proba(self, records, dims, handle, task):
+            assert len(records) == len(self.p)
+            return self.p
+
+    indices = np.array([4, 7, 9, 12])
+    records = np.zeros((4, 25))
+    args = (records, "delivery", np.array([0.1, 0.1, 0.1]), np.array([1.0, 0.0, 0.0]))
+    assert PredictorChoice(Fixed([0.1, 0.9, 0.3, 0.2]))(indices, *args, 4) == 7
+    assert PredictorChoice(Fixed([0.5, 0.2, 0.5, 0.5]))(indices, *args, 12) == 12  # the query
+    assert PredictorChoice(Fixed([0.5, 0.2, 0.5, 0.5]))(indices, *args, 7) == 4  # first of ties

@@ -24,7 +24,7 @@ from .planner import (
     handle_direction,
     trial_query,
 )
-from .predictor import PredictorPlanner, SuccessPredictor, grasp_features
+from .predictor import PredictorChoice, PredictorPlanner, SuccessPredictor, grasp_features
 from .rehearsal import RehearsalPlanner
 
 __all__ = [
@@ -32,6 +32,7 @@ __all__ = [
     "CodebookPlanner",
     "GraspPlanner",
     "GraspSelector",
+    "PredictorChoice",
     "PredictorPlanner",
     "RehearsalPlanner",
     "ScriptedDemonstrator",

@@ -44,6 +44,7 @@ if TYPE_CHECKING:
 __all__ = [
     "FEATURE_NAMES",
     "PREDICTOR_KIND",
+    "PredictorChoice",
     "PredictorPlanner",
     "SuccessPredictor",
     "cross_validate",
@@ -271,6 +272,54 @@ class PredictorPlanner(GraspPlanner):
     def plan_trial(self, trial: Trial) -> np.ndarray:
         records, p = self.scores(trial)
         return records[int(np.argmax(p))]  # argmax takes the first of ties: the SOM's order
+
+
+class PredictorChoice:
+    """``TouchThenGrasp``'s ``grasp_choice`` by a :class:`SuccessPredictor`: of the codebook's
+    grasps of the task, as they would be executed on the estimated mug, the most probable
+    (ties: the thesis's query's own choice if it is among them, else the first in codebook
+    order). ``predictor``: a fitted :class:`SuccessPredictor` (or anything with its
+    ``predict_proba``), a table file written by :meth:`SuccessPredictor.save`, or None for the
+    shipped one (``assets/grasps/success_outcomes.npz``, refitted on first use, about 3 s).
+
+        env = gym.make("TouchThenGrasp-v1", grasp_choice=PredictorChoice())
+    """
+
+    def __init__(self, predictor: Any = None) -> None:
+        self._file = predictor is None or isinstance(predictor, (str, os.PathLike))
+        self._source = predictor
+        self._predictor = None if self._file else predictor
+
+    @property
+    def predictor(self) -> SuccessPredictor:
+        if self._predictor is None:
+            from .evaluation.planners import PREDICTOR_FILE
+
+            self._predictor = SuccessPredictor.load(self._source or PREDICTOR_FILE)
+        return self._predictor
+
+    def __call__(
+        self,
+        indices: np.ndarray,
+        records: np.ndarray,
+        task: str,
+        dims: np.ndarray,
+        handle_direction: np.ndarray,
+        query_index: int,
+    ) -> int:
+        p = self.predictor.predict_proba(records, dims, handle_direction, task)
+        best = np.flatnonzero(p == p.max())
+        chosen = [int(indices[i]) for i in best]
+        return int(query_index) if int(query_index) in chosen else chosen[0]
+
+    def __getstate__(self) -> dict[str, Any]:  # a file-backed predictor is sent as its path
+        state = dict(self.__dict__)
+        if self._file:
+            state["_predictor"] = None
+        return state
+
+    def __repr__(self) -> str:
+        return f"PredictorChoice({'shipped' if self._source is None else self._source!s})"
 
 
 def _wilson(k: int, n: int) -> str:

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import gymnasium as gym
@@ -11,8 +11,9 @@ from gymnasium import spaces
 
 from tactile_envs.exploration import CANDIDATE_FEATURES, TOUCH_OUTCOMES, feature_bounds
 from tactile_envs.exploration.task import TaskSettings
+from tactile_envs.grasp_adaptation import adapt_grasp_record
 from tactile_envs.grasp_query import DIRECTION_TOLERANCE_DEG, codebook_choice
-from tactile_envs.grasp_records import TASK_NAMES
+from tactile_envs.grasp_records import FIELD_SLICES, TASK_NAMES
 from tactile_envs.perception import (
     DEFAULT_PERCEPTION_CONFIG,
     MugPerception,
@@ -101,6 +102,8 @@ class TouchThenGraspEnv(gym.Env):
     | handle_azimuth_range | "auto" | as ``TaskGrasp-v0``: how the mug is presented |
     | adapt_grasps | True | as ``TaskGrasp-v0``: fit the grasp to the estimated mug |
     | prior_mean | "sphere" | perception's GPIS prior: number, "sphere", "learned[:PATH]" |
+    | grasp_choice | None | None: the thesis's query; else a callable that picks the grasp |
+    |  |  | (:meth:`choose_grasp`), e.g. ``policies.grasping.PredictorChoice()`` |
 
     ## Version History
     * v0: the first release: the grasp by the free-floating wrist at any yaw with the thesis
@@ -138,8 +141,15 @@ class TouchThenGraspEnv(gym.Env):
         adapt_grasps: bool = True,
         prior_mean: float | str = "sphere",
         fingertip_radius: float | None = None,
+        grasp_choice: Callable[..., int] | None = None,
     ) -> None:
         self.K = positive_int(K, "K", minimum=2)
+        if grasp_choice is not None and not callable(grasp_choice):
+            raise ValueError(
+                f"grasp_choice must be None (the thesis's query) or a callable, got "
+                f"{grasp_choice!r}"
+            )
+        self.chooser = grasp_choice
         self.perception_config = DEFAULT_PERCEPTION_CONFIG.replace(
             prior_mean=check_prior_mean(prior_mean)
         )
@@ -243,16 +253,41 @@ class TouchThenGraspEnv(gym.Env):
         return self._obs(), float(reward), bool(self._done), False, info
 
     def grasp_choice(self) -> int:
-        """The codebook index the grasp action would execute now (the query for the estimate)."""
+        """The codebook index the grasp action would execute now: :meth:`choose_grasp` for the
+        current estimate."""
         est = self.perception.estimate()
-        task = self.grasp_env._episode["task"]
-        return codebook_choice(
-            self.codebook_records,
-            task,
-            est.dims,
-            est.handle_direction,
-            self.direction_tolerance_deg,
+        return self.choose_grasp(self.grasp_env._episode["task"], est.dims, est.handle_direction)
+
+    def choose_grasp(self, task: str, dims: Any, handle_direction: Any) -> int:
+        """The codebook index to execute for a task and a belief about the mug (dims, handle).
+
+        By default the thesis's query (:func:`~tactile_envs.grasp_query.codebook_choice`). With
+        a ``grasp_choice`` callable, ``grasp_choice(indices, records, task, dims,
+        handle_direction, query_index)`` picks one of ``indices`` (the codebook's grasps of the
+        task) given ``records``, those grasps as the grasp env would execute them (fitted to the
+        belief when ``adapt_grasps``), the belief as the grasp env observes it (float32) and
+        the query's own choice."""
+        query = codebook_choice(
+            self.codebook_records, task, dims, handle_direction, self.direction_tolerance_deg
         )
+        if self.chooser is None:
+            return query
+        records = np.asarray(self.codebook_records, dtype=np.float64)
+        code = records[:, FIELD_SLICES["task"]]
+        indices = np.flatnonzero(np.argmax(code, axis=1) == TASK_NAMES.index(task))
+        seen = np.clip(np.asarray(dims, dtype=np.float64), 0.0, 0.5)
+        seen = seen.astype(np.float32).astype(np.float64)
+        handle = np.asarray(handle_direction, dtype=np.float32).astype(np.float64)
+        fitted = records[indices]
+        if self.grasp_env.adapt_grasps:
+            fitted = np.stack([adapt_grasp_record(r, seen, handle) for r in fitted])
+        k = int(self.chooser(indices, fitted, task, seen, handle, query))
+        if k not in set(indices.tolist()):
+            raise ValueError(
+                f"grasp_choice returned {k}, not a codebook index of the task {task!r} "
+                f"(allowed: {indices.tolist()})"
+            )
+        return k
 
     def action_masks(self) -> np.ndarray:
         """Valid actions (``sb3_contrib.MaskablePPO``): distinct candidates and the grasp."""
