@@ -243,3 +243,20 @@ def test_a_handle_at_the_workspace_centre_does_not_make_a_metres_wide_body():
     assert info["mug"] == "suite:9814"
     assert np.max(np.abs(info["dims_error_mm"])) < 3.0, info["dims_error_mm"]
     assert info["handle_angle_error_deg"] < 5.0
+
+
+def test_a_barrel_body_grazed_by_a_tangent_line_is_not_taken_for_the_handle():
+    """suite:9398 (a barrel profile, bulge 0.13): a tangent line meant to pass the body grazes
+    its bulge, outside the first body fit by more than the handle margin, with the contact normal
+    across the line. That contact used to end the handle search after two lines, the handle was
+    then guessed from the GPIS surface and came out 62 deg off (TouchThenGrasp-v1); a handle
+    contact must now face the line. Measured after the fix: 3.7 deg, after 7 lines."""
+    import gymnasium as gym
+
+    env = gym.make("TouchThenGrasp-v1", mugs="suite:test", K=32, touch_budget=10)
+    try:
+        _, info = env.reset(seed=1367864806)
+    finally:
+        env.close()
+    assert info["mug"] == "suite:9398"
+    assert info["handle_angle_error_deg"] < 10.0, info["handle_angle_error_deg"]

@@ -157,6 +157,10 @@ MIN_BODY_RADIUS, MAX_BODY_RADIUS = 0.015, 0.15
 #: handle or its blend into the wall (the body's own normals are within ~5 deg of radial for
 #: L/W up to 1.1).
 SIDEWAYS_COSINE = 0.9
+#: A tangent line's contact counts as the handle only if its normal faces the line within 60 deg
+#: (cosine): a handle's side faces the line, while a body bulging past the first fit (a barrel
+#: profile) is grazed with its normal across the line.
+HANDLE_FACING = 0.5
 #: Pads whose contact normals the estimate uses: the touching fingertip (F3; ray touches report
 #: it). The ring's circle is fitted to fingertip contacts only.
 FINGERTIP_PADS = ("f3",)
@@ -813,6 +817,8 @@ class MugPerception:
                 out = float(model.excess(np.asarray(res.point[:2])[None], np.array([z]))[0])
                 if out < HANDLE_MARGIN:
                     continue  # grazed the body: not the handle
+                if res.normal is not None and float(np.asarray(res.normal) @ -t) < HANDLE_FACING:
+                    continue  # grazed a bulge the body fit missed: its normal is across the line
                 hits = [np.asarray(res.point[:2], dtype=float)]
                 back = self._touch(self.task.line(target, -t), count=False)
                 if back.status == "contact":
