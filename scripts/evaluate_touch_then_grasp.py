@@ -79,6 +79,9 @@ def main(argv: list[str] | None = None) -> int:
         t0 = time.perf_counter()
         rows = [touch_then_grasp_episode(env, n, seed=int(s)) for s in seeds]
         trials = [{"mug": r["mug"], "task": r["task"], "yaw": r["yaw"]} for r in rows]
+        # the friction and mass each episode drew (its grasp env's seed, as the env derives it)
+        inner = [int(gym.utils.seeding.np_random(int(s))[0].integers(2**31 - 1)) for s in seeds]
+        drawn = [(r["friction"], r["mass"]) for r in rows]
         ok = sum(bool(r.get("is_success", False)) for r in rows)
         lo, hi = wilson_interval(ok, len(rows))
         ang = np.array([r["handle_angle_error_deg"] for r in rows])
@@ -102,8 +105,10 @@ def main(argv: list[str] | None = None) -> int:
         grasp_config=grasp.grasp_config,
     )
     ok = 0
-    for trial in trials:
-        obs, _ = truth.reset(options=trial)
+    for trial, seed in zip(trials, inner, strict=True):
+        obs, truth_info = truth.reset(seed=seed, options=trial)
+        if (truth_info["friction"], truth_info["mass"]) != drawn.pop(0):
+            raise RuntimeError("the truth row drew another friction or mass than its episode")
         k = base.choose_grasp(trial["task"], obs["object_dims"], obs["handle_direction"])
         ok += bool(truth.step(k)[4]["is_success"])
     lo, hi = wilson_interval(ok, len(trials))
