@@ -164,9 +164,7 @@ def _random_valid(rng: np.random.Generator, masks: np.ndarray) -> np.ndarray:
     return np.array([rng.choice(np.flatnonzero(m)) for m in np.atleast_2d(masks)])
 
 
-def bench_training(
-    mode: str, n: int, steps: int, r: int, k: int, workers: int = 1
-) -> dict:
+def bench_training(mode: str, n: int, steps: int, r: int, k: int, workers: int = 1) -> dict:
     """Env steps/s in the training setting (:data:`TRAINING_KWARGS`, random valid actions,
     episodes restarting): ``mode`` "single" (one env; also step and reset ms), "async"
     (``gymnasium.vector.AsyncVectorEnv`` of ``n`` single envs, one process each) or "batched"

@@ -43,9 +43,10 @@ The single-env wrappers of an ``env_wrapper`` list are translated: ``ScaleReward
 ``reward_scale`` (and its ``clip`` ``reward_clip``), ``Monitor`` is the adapter's own episode
 bookkeeping, a ``TimeLimit`` other than the registered one becomes ``max_episode_steps``.
 ``EndOnTouchError`` wraps each sub-env of the sync vector env; the batched env needs no wrapper:
-it catches an exception of one slot's step itself and ends that episode (truncated, reward 0, ``info["error"]``), which is what
-``EndOnTouchError`` does for the unexecutable-approach ``ValueError`` (the batched env does it
-for *any* exception of a step, so it hides more than the wrapper would).
+it catches an exception of one slot's step itself and ends that episode (truncated, reward 0,
+``info["error"]``), which is what ``EndOnTouchError`` does for the unexecutable-approach
+``ValueError`` (the batched env does it for *any* exception of a step, so it hides more than
+the wrapper would).
 :attr:`SB3VecEnv.step_errors` counts such steps (a non-empty ``info["error"]`` or an
 ``info["touch_error"]``). Any other wrapper is refused.
 """
@@ -156,8 +157,9 @@ class SB3VecEnv(VecEnv):
     ``vector_env`` must declare ``metadata["autoreset_mode"]`` (``SAME_STEP``, ``NEXT_STEP`` or
     ``DISABLED``; the last two need ``reset(options={"reset_mask": ...})``). ``reward_scale``
     multiplies the rewards SB3 sees, after clipping them to ``[-reward_clip, reward_clip]`` when
-    that is given (see :class:`tactile_envs.wrappers.ScaleReward` for why). ``track_episodes`` (default) writes ``info["episode"]`` on
-    done steps (unless the sub-env's own ``Monitor`` already did) and answers
+    that is given (see :class:`tactile_envs.wrappers.ScaleReward` for why). ``track_episodes``
+    (default) writes ``info["episode"]`` on done steps (unless the sub-env's own ``Monitor``
+    already did) and answers
     ``env_is_wrapped(Monitor)`` with True, as SB3's ``evaluate_policy`` expects of an env that
     reports episodes; with ``track_episodes=False`` wrap it in SB3's ``VecMonitor`` instead.
     """

@@ -407,9 +407,13 @@ class FitCache:
         if entry is not None and m == len(points) == len(entry[2]):
             return entry[3]
         new = basis.features(points[m:], gradient=gradient)
-        feats = new if m == 0 else tuple(
-            None if old is None else np.concatenate([old[:m], add])
-            for old, add in zip(entry[3], new)
+        feats = (
+            new
+            if m == 0
+            else tuple(
+                None if old is None else np.concatenate([old[:m], add])
+                for old, add in zip(entry[3], new)
+            )
         )
         self._surface = (basis, gradient, points.copy(), feats)
         return feats
