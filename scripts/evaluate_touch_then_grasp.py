@@ -70,6 +70,9 @@ def main(argv: list[str] | None = None) -> int:
         grasp_choice=PredictorChoice() if a.grasp_choice == "predictor" else None,
     )
     seeds = np.random.default_rng(a.seed).integers(2**31 - 1, size=a.trials).tolist()
+    # each episode's grasp-env seed, as the env derives it: the truth row draws the same friction
+    # and mass
+    inner = [int(gym.utils.seeding.np_random(int(s))[0].integers(2**31 - 1)) for s in seeds]
     print(
         f"{'N':>3} {'success':>8} {'95% CI':>15} {'return':>7} {'angle med/max':>14} "
         f"{'|dims| med/max mm':>18} {'touches':>7} {'s/ep':>5}"
@@ -79,8 +82,6 @@ def main(argv: list[str] | None = None) -> int:
         t0 = time.perf_counter()
         rows = [touch_then_grasp_episode(env, n, seed=int(s)) for s in seeds]
         trials = [{"mug": r["mug"], "task": r["task"], "yaw": r["yaw"]} for r in rows]
-        # the friction and mass each episode drew (its grasp env's seed, as the env derives it)
-        inner = [int(gym.utils.seeding.np_random(int(s))[0].integers(2**31 - 1)) for s in seeds]
         drawn = [(r["friction"], r["mass"]) for r in rows]
         ok = sum(bool(r.get("is_success", False)) for r in rows)
         lo, hi = wilson_interval(ok, len(rows))
@@ -105,9 +106,9 @@ def main(argv: list[str] | None = None) -> int:
         grasp_config=grasp.grasp_config,
     )
     ok = 0
-    for trial, seed in zip(trials, inner, strict=True):
+    for trial, seed, episode in zip(trials, inner, drawn, strict=True):
         obs, truth_info = truth.reset(seed=seed, options=trial)
-        if (truth_info["friction"], truth_info["mass"]) != drawn.pop(0):
+        if (truth_info["friction"], truth_info["mass"]) != episode:
             raise RuntimeError("the truth row drew another friction or mass than its episode")
         k = base.choose_grasp(trial["task"], obs["object_dims"], obs["handle_direction"])
         ok += bool(truth.step(k)[4]["is_success"])

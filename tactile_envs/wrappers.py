@@ -17,7 +17,25 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-__all__ = ["EndOnTouchError", "ScaleReward"]
+__all__ = ["EndOnTouchError", "ScaleReward", "check_reward_clip", "check_reward_scale"]
+
+
+def check_reward_scale(value: Any, name: str = "scale") -> float:
+    """A reward scale: a finite number > 0 (else ``ValueError`` naming ``name``)."""
+    scale = float(value)
+    if not np.isfinite(scale) or scale <= 0:
+        raise ValueError(f"{name} must be a finite number > 0, got {value!r}")
+    return scale
+
+
+def check_reward_clip(value: Any, name: str = "clip") -> float | None:
+    """A reward clip: None (no clip) or a finite number > 0 (else ``ValueError``)."""
+    if value is None:
+        return None
+    clip = float(value)
+    if not np.isfinite(clip) or clip <= 0:
+        raise ValueError(f"{name} must be None or a finite number > 0, got {value!r}")
+    return clip
 
 
 class ScaleReward(gym.RewardWrapper):
@@ -34,15 +52,8 @@ class ScaleReward(gym.RewardWrapper):
 
     def __init__(self, env: gym.Env, scale: float = 1.0, clip: float | None = None) -> None:
         super().__init__(env)
-        scale = float(scale)
-        if not np.isfinite(scale) or scale <= 0:
-            raise ValueError(f"ScaleReward: scale must be a finite number > 0, got {scale!r}")
-        if clip is not None:
-            clip = float(clip)
-            if not np.isfinite(clip) or clip <= 0:
-                raise ValueError(f"ScaleReward: clip must be None or a number > 0, got {clip!r}")
-        self.scale = scale
-        self.clip = clip
+        self.scale = check_reward_scale(scale, "ScaleReward: scale")
+        self.clip = check_reward_clip(clip, "ScaleReward: clip")
 
     def reward(self, reward: float) -> float:
         r = float(reward)

@@ -66,6 +66,8 @@ from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.vec_env import VecEnv
 from stable_baselines3.common.vec_env.base_vec_env import VecEnvIndices
 
+from tactile_envs.wrappers import check_reward_clip, check_reward_scale
+
 __all__ = [
     "DEFAULT_ENV_ID",
     "VECTORIZATION_MODES",
@@ -135,22 +137,6 @@ def _final_obs_at(final_obs: Any, index: int) -> Any:
     return _obs_at(final_obs, index)
 
 
-def _reward_scale(value: Any) -> float:
-    scale = float(value)
-    if not np.isfinite(scale) or scale <= 0:
-        raise ValueError(f"reward_scale must be a finite number > 0, got {value!r}")
-    return scale
-
-
-def _reward_clip(value: Any) -> float | None:
-    if value is None:
-        return None
-    clip = float(value)
-    if not np.isfinite(clip) or clip <= 0:
-        raise ValueError(f"reward_clip must be None or a finite number > 0, got {value!r}")
-    return clip
-
-
 class SB3VecEnv(VecEnv):
     """An SB3 ``VecEnv`` over a Gymnasium 1.x ``VectorEnv`` (see the module docstring).
 
@@ -190,8 +176,8 @@ class SB3VecEnv(VecEnv):
                 f"{[m.value for m in AutoresetMode]}"
             ) from None
         self.venv = vector_env
-        self.reward_scale = _reward_scale(reward_scale)
-        self.reward_clip = _reward_clip(reward_clip)
+        self.reward_scale = check_reward_scale(reward_scale, "reward_scale")
+        self.reward_clip = check_reward_clip(reward_clip, "reward_clip")
         self.track_episodes = bool(track_episodes)
         #: sub-env steps that failed and were cut (non-empty ``info["error"]``, or
         #: ``info["touch_error"]`` of :class:`tactile_envs.wrappers.EndOnTouchError`)
