@@ -33,6 +33,7 @@ from .gpis import (
 )
 from .sampling import farthest_point_sampling
 from .shape_prior.prior import resolve_prior_mean
+from .validation import positive_float
 
 __all__ = ["EstimatorConfig", "ReferenceSurface", "ShapeEstimator", "farthest_point_sampling"]
 
@@ -69,6 +70,11 @@ class EstimatorConfig:
         Normals of the estimated surface: ``"gradient"`` (default, the posterior mean's analytic
         gradient) or ``"marching_cubes"`` (skimage's, cheaper; the vertices are the same, so the
         metrics are too: what a look-ahead that reads only the metrics uses).
+    contact_noise:
+        Standard deviation (m) of the contacts' position noise the estimate assumes (the touch
+        sensor's, a property of the robot). A learned prior's regression adds its variance, in
+        normalised units (times the region's scale), to the basis's own surface error; the GP's
+        ``noise_var`` is unchanged. 0: noiseless contacts.
     """
 
     resolution: int = 32
@@ -81,6 +87,7 @@ class EstimatorConfig:
     free_space: bool = True
     grid_dtype: Literal["float32", "float64"] = "float32"
     surface_normals: Literal["gradient", "marching_cubes"] = "gradient"
+    contact_noise: float = 0.0
 
     def kernel(self) -> SquaredExponentialKernel:
         """The SE kernel of Eq. (3.4) with these hyperparameters."""
@@ -147,7 +154,14 @@ class ShapeEstimator:
             )
         self.kernel = self.config.kernel()
         anchor = None if interior_anchor is None else region.to_normalised(interior_anchor)
-        prior = resolve_prior_mean(self.config.prior_mean, margin=region_margin)
+        noise = positive_float(
+            getattr(self.config, "contact_noise", 0.0), "contact_noise", allow_zero=True
+        )
+        prior = resolve_prior_mean(
+            self.config.prior_mean,
+            margin=region_margin,
+            contact_noise=(noise * region.scale) ** 2,
+        )
         self.posterior = GPISPosterior.for_region(
             region,
             self.config.resolution,

@@ -324,6 +324,38 @@ def test_learned_prior_beats_the_sphere_from_the_initial_touches_on_held_out_obj
     assert np.mean(learned) < 0.9 * np.mean(sphere), (learned, sphere)
 
 
+def test_the_env_contact_noise_reaches_the_learned_prior_in_normalised_units():
+    """A 2 mm contact noise: the estimate's learned prior adds (0.002 * region scale)^2 to its
+    basis's surface error, so the same contacts fit less tightly; 0 gives the noiseless fit."""
+    import gymnasium as gym
+
+    def prior_of(noise: float):
+        env = gym.make(
+            "TactileExploration-v1",
+            object="suite:9001",
+            R=16,
+            K=16,
+            prior_mean="learned",
+            contact_noise=noise,
+        )
+        env.reset(seed=3)
+        est = env.unwrapped._task.estimator
+        model = est.posterior._model
+        env.close()
+        return model, est.region.scale
+
+    noisy, scale = prior_of(0.002)
+    assert noisy.contact_noise == pytest.approx((0.002 * scale) ** 2, rel=1e-12)
+    assert 2e-4 < noisy.contact_noise < 1e-3  # about the basis's own error: it matters
+    quiet, _ = prior_of(0.0)
+    assert quiet.contact_noise == 0.0
+    rng = np.random.default_rng(0)
+    s = rng.uniform(-0.5, 0.5, (8, 3))
+    a = noisy.basis.fit(s, None, None, contact_noise=noisy.contact_noise).coefficients
+    b = quiet.basis.fit(s, None, None, contact_noise=quiet.contact_noise).coefficients
+    assert np.linalg.norm(a) < np.linalg.norm(b)  # more noise: coefficients shrink to the mean
+
+
 def test_two_processes_give_identical_learned_estimates():
     code = (
         "import numpy as np, gymnasium as gym, tactile_envs;"

@@ -161,7 +161,7 @@ class TactileExplorationEnv(gym.Env):
     | initial_touches | "axes" | "axes" or "extremes" |
     | sigma_0, sigma_l, noise_var | 1, 0.25, 0.05 | SE kernel (Eq. 3.4), normalised units |
     | prior_mean | "sphere" | GPIS prior mean: 0.0 (thesis), "sphere", "learned", "learned:PATH" |
-    | contact_noise | 0.0 | std (m) of Gaussian noise on contact positions |
+    | contact_noise | 0.0 | std (m) of Gaussian contact noise (a learned prior's fit assumes it) |
     | contact_normals | False | contact normals as GPIS gradient observations |
     | normal_noise_deg | 0.0 | angular noise (deg, [0, 90)) of the measured normal |
     | approach_evidence | "miss" | "miss" or "segment": free space along every approach too |
@@ -248,17 +248,18 @@ class TactileExplorationEnv(gym.Env):
             check_choice(render_mode, "render_mode", tuple(self.metadata["render_modes"]))
         resolution = positive_int(R, "R", minimum=8)
         check_grid_memory(resolution, 6 + self.touch_budget)
+        self.contact_noise = positive_float(contact_noise, "contact_noise", allow_zero=True)
         self.config = EstimatorConfig(
             resolution=resolution,
             sigma_0=float(sigma_0),
             sigma_l=float(sigma_l),
             noise_var=float(noise_var),
             prior_mean=check_prior_mean(prior_mean),
+            contact_noise=self.contact_noise,  # the estimate knows its sensor's noise
         )
         self.config.kernel()  # validates the hyperparameters
         # a learned model is read (and its margin checked) here, not at the first reset
         resolve_prior_mean(prior_mean, margin=float(region_margin))
-        self.contact_noise = positive_float(contact_noise, "contact_noise", allow_zero=True)
         self.reward_metric = check_choice(reward_metric, "reward_metric", REWARD_METRICS)
         self.travel_cost = positive_float(travel_cost, "travel_cost", allow_zero=True)
         self.success_threshold = positive_float(

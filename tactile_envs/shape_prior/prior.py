@@ -157,11 +157,15 @@ def check_prior_mean(value: Any) -> Any:
     )
 
 
-def resolve_prior_mean(value: Any, *, margin: float | None = None) -> Any:
+def resolve_prior_mean(
+    value: Any, *, margin: float | None = None, contact_noise: float = 0.0
+) -> Any:
     """What :class:`~tactile_envs.gpis.GPISPosterior` takes for a ``prior_mean`` setting.
 
     ``margin``: the region margin the estimate uses; a learned model trained for another one
-    refuses (its shapes would be at another scale in the region's frame).
+    refuses (its shapes would be at another scale in the region's frame). ``contact_noise``:
+    the contacts' variance in normalised units squared, for a learned prior
+    (:class:`LearnedShapePrior`).
     """
     value = check_prior_mean(value)
     if not (isinstance(value, str) and value.startswith("learned")):
@@ -174,4 +178,4 @@ def resolve_prior_mean(value: Any, *, margin: float | None = None) -> Any:
             f"{basis.margin!r}, this estimate uses {float(margin)!r}: train one for it "
             "(scripts/train_prior.py --margin) or use that margin"
         )
-    return LearnedShapePrior(basis, path=path or "shipped")
+    return LearnedShapePrior(basis, contact_noise=contact_noise, path=path or "shipped")
