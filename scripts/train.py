@@ -63,7 +63,7 @@ from tactile_scripts.training.checkpoint import (
 from tactile_scripts.training.evaluation import evaluate_against_random
 from tactile_scripts.training.lineage import parent_model
 from tactile_scripts.training.manifest import jsonable, model_timesteps, write_pair
-from tactile_scripts.training.zoo import ZooRun, import_zoo, run_zoo
+from tactile_scripts.training.zoo import ZooRun, import_zoo, read_hyperparams, run_zoo
 
 __all__ = ["ALGOS", "BATCHED_MODES", "CONFIG_DIR", "TrainResult", "main", "parse_args", "train"]
 
@@ -90,21 +90,13 @@ class TrainResult(dict):
 
 
 def _check_conf(conf_file: Path, env_id: str) -> None:
-    import yaml
-
-    if not conf_file.is_file():
-        raise FileNotFoundError(f"--conf-file: no hyperparameter file at {str(conf_file)!r}")
-    with open(conf_file) as f:
-        try:
-            data = yaml.safe_load(f)
-        except yaml.YAMLError as exc:
-            problem = str(exc).splitlines()[0]
-            raise ValueError(
-                f"--conf-file: {str(conf_file)!r} is not valid YAML: {problem}"
-            ) from None
-    if not isinstance(data, dict) or env_id not in data:
-        has = sorted(data) if isinstance(data, dict) else []
-        raise ValueError(f"--env: {env_id!r} is not in {str(conf_file)!r}; it has {has}")
+    try:
+        read_hyperparams(conf_file, env_id)
+    except FileNotFoundError as exc:
+        raise FileNotFoundError(f"--conf-file: {exc}") from None
+    except ValueError as exc:
+        flag = "--env" if "is not in" in str(exc) else "--conf-file"
+        raise ValueError(f"{flag}: {exc}") from None
 
 
 def _check_batched(batched: str | None, env_id: str, zoo_args: list[str]) -> None:

@@ -132,6 +132,44 @@ def test_resume_refuses_other_settings_and_changed_checkpoints(
     assert "is not valid JSON" in error_of("--resume")
 
 
+def test_a_checkpoint_exports_as_a_model_with_its_manifest(
+    killed_run: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys
+) -> None:
+    """``scripts/export_checkpoint.py`` on the killed run's folder and on a copied checkpoint
+    folder writes the checkpoint's model with a loadable, verified manifest; a changed
+    checkpoint file is refused naming it."""
+    from policies.learned import load_sb3_model
+    from tactile_scripts import export_checkpoint as export_mod
+
+    work = _copy(killed_run, tmp_path)
+    monkeypatch.chdir(work)
+    run_dir = work / "out" / f"{NAME}.run"
+    ckpt = latest_checkpoint(run_dir)
+    copied = work / "archive" / ckpt.record["folder"]
+    shutil.copytree(ckpt.folder, copied)
+    shutil.copy(run_dir / CHECKPOINT_FILE, copied)
+    shutil.copy(run_dir / RUN_FILE, copied)
+    for source, name in ((run_dir, "from_run"), (copied, "from_copy")):
+        assert export_mod.main([str(source), "--out", str(work / "export"), "--name", name]) == 0
+        manifest = json.loads((work / "export" / f"{name}.json").read_text())
+        assert manifest["num_timesteps_done"] == ckpt.num_timesteps
+        assert manifest["n_timesteps"] == TOTAL
+        assert manifest["checkpoint"]["files"] == ckpt.record["files"]
+        assert manifest["model_sha256"] == ckpt.record["files"]["model.zip"]
+        # the run's file with its rl-zoo3 overrides (--env-kwargs, -params)
+        assert manifest["env_kwargs"]["R"] == 12 and manifest["env_kwargs"]["K"] == 8
+        assert manifest["config"]["n_steps"] == 16
+        assert manifest["run_command"].startswith("python scripts/train.py --env ")
+        model, loaded = load_sb3_model(work / "export" / f"{name}.zip", algo="ppo")
+        assert model.num_timesteps == ckpt.num_timesteps
+        assert loaded["model_sha256"] == manifest["model_sha256"]
+    model = copied / "model.zip"
+    model.write_bytes(model.read_bytes()[:-100])
+    assert export_mod.main([str(copied), "--out", str(work / "export"), "--name", "bad"]) == 2
+    assert f"{str(model)!r} does not match its SHA-256" in capsys.readouterr().err
+    assert not (work / "export" / "bad.zip").exists()
+
+
 IMITATION = """
 tiny:
   env_id: TactileExploration-v0

@@ -26,6 +26,7 @@ __all__ = [
     "eval_env_args",
     "import_zoo",
     "kwargs_args",
+    "read_hyperparams",
     "run_zoo",
     "zoo_argv",
 ]
@@ -131,6 +132,23 @@ def _read_yaml(path: Path) -> dict[str, Any]:
     with open(path) as f:
         data = yaml.load(f, Loader=yaml.UnsafeLoader)
     return dict(data or {})
+
+
+def read_hyperparams(conf_file: Path, env_id: str) -> dict[str, Any]:
+    """The hyperparameters of ``env_id`` in an rl-zoo3 hyperparameter file (``ValueError`` or
+    ``FileNotFoundError`` naming the file)."""
+    if not Path(conf_file).is_file():
+        raise FileNotFoundError(f"no hyperparameter file at {str(conf_file)!r}")
+    try:
+        with open(conf_file) as f:
+            data = yaml.safe_load(f)
+    except yaml.YAMLError as exc:
+        problem = str(exc).splitlines()[0]
+        raise ValueError(f"{str(conf_file)!r} is not valid YAML: {problem}") from None
+    if not isinstance(data, dict) or not isinstance(data.get(env_id), dict):
+        has = sorted(data) if isinstance(data, dict) else []
+        raise ValueError(f"{env_id!r} is not in {str(conf_file)!r}; it has {has}")
+    return dict(data[env_id])
 
 
 def run_zoo(algo: str, env_id: str, conf_file: str | Path, **kwargs: Any) -> ZooRun:
