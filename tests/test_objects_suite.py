@@ -103,6 +103,32 @@ def test_cached_object_equals_the_built_one(built):
     assert type(S.suite_object(4)).__name__ == "MugObject"
 
 
+def test_the_cached_reference_gamma_is_the_computed_one_and_old_files_gain_it(built):
+    """The cache keeps the reference points' surface variation (the featured-area metric's
+    ranking, pose-free): a cached object's equals the direct computation on its points, bit for
+    bit; a cache file written without it (an earlier release) gets it on its first load; a
+    resized object computes its own."""
+    from tactile_envs.gpis.surface import surface_variation
+    from tactile_envs.io import atomic_save_npz, load_versioned_npz
+
+    path = S.suite_cache_dir() / "superquadric_00000.npz"
+    header, arrays = load_versioned_npz(path, S._KIND, S.SUITE_VERSION, S._ARRAYS)
+    direct = surface_variation(built[0].reference_points, 16)
+    np.testing.assert_array_equal(arrays["reference_gamma"], direct)
+    np.testing.assert_array_equal(S.suite_object(0).reference_gamma, direct)
+    del arrays["reference_gamma"]
+    atomic_save_npz(path, header, arrays)  # as an earlier release wrote it
+    again = S.suite_object(0)
+    assert again.info["source"] == "cache"
+    np.testing.assert_array_equal(again.reference_gamma, direct)
+    _, upgraded = load_versioned_npz(path, S._KIND, S.SUITE_VERSION, S._ARRAYS)
+    np.testing.assert_array_equal(upgraded["reference_gamma"], direct)
+    small = S.suite_object(0, size=0.05)
+    np.testing.assert_array_equal(
+        small.reference_gamma, surface_variation(small.reference_points, 16)
+    )
+
+
 def test_same_id_same_mesh_digest_in_a_fresh_build(built, tmp_path, monkeypatch):
     monkeypatch.setenv("TACTILE_ENVS_CACHE", str(tmp_path))
     fresh = S.suite_object(2)

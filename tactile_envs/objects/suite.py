@@ -32,8 +32,9 @@ one object.
 Cache: a built object is stored on disk, keyed by the suite version and id, under
 ``$TACTILE_ENVS_CACHE/suite/v<version>/`` (default ``$XDG_CACHE_HOME/tactile-envs`` or
 ``~/.cache/tactile-envs``), written atomically; a cached object loads in milliseconds (the field
-is rebuilt from the id, the mesh and reference points are read). Without a writable cache the
-object is built in memory (about a second).
+is rebuilt from the id, the mesh, reference points and their surface variation are read: an
+episode on a new object does not recompute the featured-area ranking, about 20 ms). Without a
+writable cache the object is built in memory (about a second).
 """
 
 from __future__ import annotations
@@ -505,6 +506,10 @@ def _field(object_id: int, scale: float, offset: Any) -> SDF:
 
 
 _ARRAYS = ("vertices", "faces", "reference_points", "reference_normals")
+#: Arrays a cache file may lack (written by an earlier release; added on first load): the
+#: reference points' surface variation (:attr:`ShapeObject.reference_gamma`), which does not
+#: depend on the pose, so that an episode on a new object does not recompute it.
+_OPTIONAL = ("reference_gamma",)
 
 
 def _cache_path(object_id: int) -> Path:
@@ -517,22 +522,41 @@ def _load_or_build(object_id: int, use_cache: bool) -> tuple[dict[str, Any], str
         try:
             header, arrays = load_versioned_npz(path, _KIND, SUITE_VERSION, _ARRAYS)
             if header.get("id") == object_id:
-                return {**header, **arrays}, "cache"
+                data = {**header, **arrays}
+                if "reference_gamma" not in data:  # a file of an earlier release: add it
+                    data["reference_gamma"] = _reference_gamma(data["reference_points"])
+                    _save(object_id, data)
+                return data, "cache"
         except (FileNotFoundError, ValueError, OSError):
             pass
     build = _build_mug if family_of(object_id) == "mug" else _build_field_object
     data = build(object_id)
     data["digest"] = mesh_digest(data["vertices"], data["faces"])
+    data["reference_gamma"] = _reference_gamma(data["reference_points"])
     if use_cache:
-        header = {k: v for k, v in data.items() if k not in _ARRAYS}
-        header.update(kind=_KIND, schema_version=SUITE_VERSION, id=object_id)
-        header["family"] = family_of(object_id)
-        try:
-            path.parent.mkdir(parents=True, exist_ok=True)
-            atomic_save_npz(path, header, {k: np.asarray(data[k]) for k in _ARRAYS})
-        except OSError:
-            pass  # a read-only cache: the object is still built
+        _save(object_id, data)
     return data, "built"
+
+
+def _reference_gamma(points: np.ndarray) -> np.ndarray:
+    """:attr:`ShapeObject.reference_gamma` of these reference points (the same computation)."""
+    from ..gpis.surface import surface_variation
+
+    return np.asarray(surface_variation(np.asarray(points, dtype=np.float64), 16))
+
+
+def _save(object_id: int, data: dict[str, Any]) -> None:
+    """Write a suite object's cache file (atomically; a read-only cache is left alone)."""
+    arrays = (*_ARRAYS, *_OPTIONAL)
+    header = {k: v for k, v in data.items() if k not in arrays}
+    header.update(kind=_KIND, schema_version=SUITE_VERSION, id=object_id)
+    header["family"] = family_of(object_id)
+    try:
+        path = _cache_path(object_id)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        atomic_save_npz(path, header, {k: np.asarray(data[k]) for k in arrays if k in data})
+    except OSError:
+        pass  # a read-only cache: the object is still built
 
 
 def _scaled_mug_attrs(attrs: dict[str, Any], s: float) -> dict[str, Any]:
@@ -582,5 +606,12 @@ def suite_object(
         field,
     )
     if "mug" in data:
-        return MugObject(*args, info=info, mug=_scaled_mug_attrs(data["mug"], s))
-    return ShapeObject(*args, info=info)
+        obj: ShapeObject = MugObject(*args, info=info, mug=_scaled_mug_attrs(data["mug"], s))
+    else:
+        obj = ShapeObject(*args, info=info)
+    if s == 1.0:  # the points as stored: their gamma as computed from them (a scaled copy's is
+        # the same up to rounding, so it is recomputed, exactly as before)
+        gamma = np.array(data["reference_gamma"], dtype=np.float64)
+        gamma.setflags(write=False)
+        obj.__dict__["reference_gamma"] = gamma  # functools.cached_property's slot
+    return obj
