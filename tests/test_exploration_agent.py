@@ -1,6 +1,7 @@
 """The shipped exploration agent (assets/checkpoints/exploration_agent.zip: cost-sensitive
-imitation of the look-ahead oracle, then PPO): its manifest is the recipe that made it,
-``learned:`` loads it, and on unseen objects it beats random touches."""
+imitation of the look-ahead oracle, 16k PPO steps, then a checkpoint of a 1M-step PPO run on the
+batched env): its manifest is the recipe that made it, ``learned:`` loads it, and on unseen
+objects it beats random touches."""
 
 from __future__ import annotations
 
@@ -29,15 +30,23 @@ def test_the_manifest_is_the_recipe_that_made_the_agent(manifest: dict) -> None:
     assert manifest["env_id"] == "TactileExploration-v0" and manifest["algo"] == "ppo"
     configs = REPO / "scripts" / "configs"
     recipe = yaml.safe_load((configs / "imitation.yml").read_text())["cost_sensitive"]
+    # stage 3: a checkpoint of PPO on the batched env (scripts/configs/ppo_batched.yml)
+    batched = yaml.safe_load((configs / "ppo_batched.yml").read_text())["TactileExploration-v0"]
+    assert manifest["trainer"] == "rl_zoo3" and manifest["batched"] == "vector_entry_point"
+    assert manifest["conf_file"] == "scripts/configs/ppo_batched.yml"
+    assert manifest["env_kwargs"] == recipe["env_kwargs"] == batched["env_kwargs"]
+    assert manifest["config"]["policy"] == batched["policy"]
+    ckpt = manifest["checkpoint"]
+    assert ckpt["num_timesteps"] == manifest["num_timesteps_done"] == 458752
+    assert ckpt["files"]["model.zip"] == manifest["model_sha256"]
+    assert manifest["n_timesteps"] == 1_000_000
+    assert manifest["run_command"].startswith("python scripts/train.py --env TactileExploration-v0")
     # stage 2: PPO (scripts/configs/ppo.yml) on the recipe's env, from the imitation model
-    assert manifest["trainer"] == "rl_zoo3" and manifest["env_kwargs"] == recipe["env_kwargs"]
-    assert manifest["recipe"]["command"].startswith(
-        "python scripts/imitate.py --recipe cost_sensitive"
-    )
-    ppo = yaml.safe_load((configs / "ppo.yml").read_text())["TactileExploration-v0"]
-    assert manifest["config"]["policy"] == ppo["policy"]
+    stage2 = manifest["init_from"]
+    assert stage2["num_timesteps"] == 16384 and "-n 16384" in stage2["command"]
+    assert manifest["total_timesteps"] == 458752 + 16384
     # stage 1: the imitation rounds of the recipe
-    parent = manifest["init_from"]
+    parent = stage2["parent"]
     assert parent["trainer"] == "imitation" and parent["env_kwargs"] == recipe["env_kwargs"]
     assert parent["command"].startswith("python scripts/imitate.py --recipe cost_sensitive")
     imitation = parent["imitation"]
@@ -46,6 +55,7 @@ def test_the_manifest_is_the_recipe_that_made_the_agent(manifest: dict) -> None:
     assert [r["states"] for r in rounds] == list(np.cumsum(recipe["dagger"]["states_per_round"]))
     assert imitation["labelled_states"] == rounds[-1]["states"]
     assert all("heldout_captured" in r for r in rounds)
+    assert len(manifest["recipe"]["stages"]) == len(manifest["recipe"]["commands"]) == 3
     # trained on the suite's train split only: the test split and the benchmark shapes are unseen
     assert manifest["env_kwargs"]["object"] == "suite:train"
 
@@ -89,9 +99,9 @@ def test_the_agent_beats_random_touches_on_unseen_objects(manifest: dict) -> Non
     )
     # Paired by seed (the same object and placement), not by the mean: one episode whose estimate
     # nearly loses its surface (0.08-0.23 for both policies on seed 1) dominates a mean of a few,
-    # and rounding-level differences between machines move it by 3x. Measured: lower on 11 of 12
-    # (suite:test, seeds 0-11, 20 touches; means 0.0266 vs 0.0415); a policy no better than
-    # random is lower on 9 or more of 12 with probability 0.07.
+    # and rounding-level differences between machines move it by 3x. Measured: lower on 10 of 12
+    # (suite:test, seeds 0-11, 20 touches; means 0.0249 vs 0.0415; the previous agent: 11 of 12,
+    # 0.0266); a policy no better than random is lower on 9 or more of 12 with probability 0.07.
     assert wins >= 9, finals
 
 
