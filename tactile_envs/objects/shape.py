@@ -38,7 +38,7 @@ from tactile_envs.objects.sdf import SDF, as_points
 
 FloatArray = NDArray[np.float64]
 
-__all__ = ["RayHit", "ShapeObject"]
+__all__ = ["RayHit", "ShapeObject", "reference_gamma"]
 
 
 class RayHit(NamedTuple):
@@ -54,6 +54,14 @@ def _readonly(arr: ArrayLike, dtype: Any = np.float64) -> NDArray[Any]:
     out = np.array(arr, dtype=dtype, copy=True)
     out.setflags(write=False)
     return out
+
+
+def reference_gamma(points: ArrayLike) -> FloatArray:
+    """:attr:`ShapeObject.reference_gamma` of reference points: their surface variation
+    (Eq. 3.18) over 16 neighbours (the object suite's disk cache stores it)."""
+    from tactile_envs.gpis.surface import surface_variation
+
+    return np.asarray(surface_variation(np.asarray(points, dtype=np.float64), 16))
 
 
 class ShapeObject:
@@ -139,10 +147,9 @@ class ShapeObject:
     def reference_gamma(self) -> FloatArray:
         """Surface variation ``gamma`` (Eq. 3.18, 16 neighbours) of each reference point: what
         the featured-area metric ranks by. It does not depend on the object's pose, so it is
-        computed once per object and shared by every episode's metrics."""
-        from tactile_envs.gpis.surface import surface_variation
-
-        return _readonly(surface_variation(self.reference_points, 16))
+        computed once per object and shared by every episode's metrics
+        (:func:`reference_gamma`)."""
+        return _readonly(reference_gamma(self.reference_points))
 
     @cached_property
     def _triangles(self) -> FloatArray:

@@ -69,7 +69,7 @@ from tactile_envs.objects.sdf import (
     Transformed,
     Union,
 )
-from tactile_envs.objects.shape import ShapeObject
+from tactile_envs.objects.shape import ShapeObject, reference_gamma
 
 __all__ = [
     "FAMILIES",
@@ -524,7 +524,7 @@ def _load_or_build(object_id: int, use_cache: bool) -> tuple[dict[str, Any], str
             if header.get("id") == object_id:
                 data = {**header, **arrays}
                 if "reference_gamma" not in data:  # a file of an earlier release: add it
-                    data["reference_gamma"] = _reference_gamma(data["reference_points"])
+                    data["reference_gamma"] = reference_gamma(data["reference_points"])
                     _save(object_id, data)
                 return data, "cache"
         except (FileNotFoundError, ValueError, OSError):
@@ -532,17 +532,10 @@ def _load_or_build(object_id: int, use_cache: bool) -> tuple[dict[str, Any], str
     build = _build_mug if family_of(object_id) == "mug" else _build_field_object
     data = build(object_id)
     data["digest"] = mesh_digest(data["vertices"], data["faces"])
-    data["reference_gamma"] = _reference_gamma(data["reference_points"])
+    data["reference_gamma"] = reference_gamma(data["reference_points"])
     if use_cache:
         _save(object_id, data)
     return data, "built"
-
-
-def _reference_gamma(points: np.ndarray) -> np.ndarray:
-    """:attr:`ShapeObject.reference_gamma` of these reference points (the same computation)."""
-    from ..gpis.surface import surface_variation
-
-    return np.asarray(surface_variation(np.asarray(points, dtype=np.float64), 16))
 
 
 def _save(object_id: int, data: dict[str, Any]) -> None:
