@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import pickle
+
 import numpy as np
 import pytest
 
@@ -123,6 +125,15 @@ def test_the_cached_reference_gamma_is_the_computed_one_and_old_files_gain_it(bu
     np.testing.assert_array_equal(again.reference_gamma, direct)
     _, upgraded = load_versioned_npz(path, S._KIND, S.SUITE_VERSION, S._ARRAYS)
     np.testing.assert_array_equal(upgraded["reference_gamma"], direct)
+    # what the registry hands out (a copy) and a pickled object keep it: nothing recomputes it
+    from tactile_envs.objects import make_object
+
+    handed = make_object("suite:0")
+    assert "reference_gamma" in handed.__dict__  # set, not computed on first use
+    np.testing.assert_array_equal(handed.reference_gamma, direct)
+    back = pickle.loads(pickle.dumps(handed))
+    np.testing.assert_array_equal(back.__dict__["reference_gamma"], direct)
+    assert not back.reference_gamma.flags.writeable
     small = S.suite_object(0, size=0.05)
     np.testing.assert_array_equal(
         small.reference_gamma, surface_variation(small.reference_points, 16)

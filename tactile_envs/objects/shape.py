@@ -107,14 +107,18 @@ class ShapeObject:
 
     def __getstate__(self) -> dict[str, Any]:
         state = self.__dict__.copy()
-        for key in ("mesh", "_triangles", "ray_caster", "reference_gamma"):
+        for key in ("mesh", "_triangles", "ray_caster"):
             state.pop(key, None)  # cached, rebuilt on demand
+        # reference_gamma stays (32 kB at 4,000 points; a function of the read-only reference
+        # points): a copy (the registry hands out copies) would otherwise recompute it, ~20 ms
         return state
 
     def __setstate__(self, state: dict[str, Any]) -> None:
         self.__dict__.update(state)
         for key in ("vertices", "faces", "reference_points", "reference_normals", "bounds"):
             getattr(self, key).setflags(write=False)
+        if "reference_gamma" in state:
+            self.__dict__["reference_gamma"].setflags(write=False)
 
     def __repr__(self) -> str:
         e = self.extent
