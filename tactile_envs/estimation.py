@@ -154,9 +154,7 @@ class ShapeEstimator:
             )
         self.kernel = self.config.kernel()
         anchor = None if interior_anchor is None else region.to_normalised(interior_anchor)
-        noise = positive_float(
-            getattr(self.config, "contact_noise", 0.0), "contact_noise", allow_zero=True
-        )
+        noise = positive_float(self.config.contact_noise, "contact_noise", allow_zero=True)
         prior = resolve_prior_mean(
             self.config.prior_mean,
             margin=region_margin,
